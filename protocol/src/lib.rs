@@ -1,0 +1,19 @@
+//! The contract between the stereopsis stages: message types, the wire envelope and codec,
+//! and the iceoryx2 service names. It depends on no stage; every stage depends on it.
+//!
+//! The thesis's "data structure history" (I D) passes a spatial network of regions from
+//! L_EYE and R_EYE up to EYES; [`RegionNetwork`] is that network on the wire.
+
+mod codec;
+mod envelope;
+mod network;
+pub mod services;
+
+pub use envelope::{
+    decode, decode_header, encode_into, encode_to_vec, encoded_len, DecodeError, EncodeError,
+    Header, Message, MessageKind, HEADER_LEN, MAGIC, MAX_BODY_LEN, PROTOCOL_VERSION,
+};
+pub use network::{
+    ArrowDirection, ChainDirection, ExtractionParams, Interval, InvalidNetwork, Location, Nearest,
+    Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, TraceSpan, Window,
+};

@@ -1,0 +1,356 @@
+//! The spatial network of regions (thesis II D, II E, Appendix 2): what L_EYE and R_EYE pass
+//! up to EYES, carrying every REGION field of II D.
+//!
+//! Conventions: lines count top-down from 0, columns left-to-right from 0; a region's
+//! identifier is its index in [`RegionNetwork::regions`]. STEREGION and TOUCHED_TIME, the two
+//! REGION fields used only during fusion, belong to EYES and are not sent.
+
+use serde::{Deserialize, Serialize};
+
+/// Which camera a network comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+/// A window of the original image (thesis I C: only windows of the image were used).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Window {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// The parameters the network was extracted with, so that a consumer (or a replay) knows
+/// exactly what it has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ExtractionParams {
+    /// CONTRAST: an arrow is placed where neighbouring pixels differ by more than this.
+    pub contrast: u8,
+    /// Block averaging factor k: each window pixel is the mean of a k×k block.
+    pub block: u32,
+    /// The window of the original image, before block averaging; `None` is the whole image.
+    pub window: Option<Window>,
+    /// Consumption (II C): point regions whose strongest arrow is at most this gradient are
+    /// consumed into the major trend of their area; 0 disables consumption.
+    pub consume_gradient: u8,
+    /// How far (in cells) the *nearest* search of Appendix 2 looks across an enclosing region.
+    pub nearest_reach: u32,
+}
+
+/// TYPE (II D).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum RegionType {
+    /// A region of uniform intensity: grouped arrowless cells, extended to its enclosing edge.
+    Uniform,
+    /// A region of change with internal arrows (arrows between two of its own cells).
+    Shaded,
+    /// A region of change of more than one cell without internal arrows, e.g. a one-cell-wide
+    /// line of double arrows along an edge. The thesis's TYPE has no name for it; like a
+    /// uniform region it needs no SHADE_VECTOR.
+    Change,
+    /// A single-cell region, plotted as `+`.
+    Point,
+}
+
+/// LOCATION: the upper-most, left-most pixel of a region.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Location {
+    pub line: u32,
+    pub column: u32,
+}
+
+/// One line interval of a region: columns `start..=end` of `line`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Interval {
+    pub line: u32,
+    pub start: u32,
+    pub end: u32,
+}
+
+impl Interval {
+    pub fn len(&self) -> u32 {
+        self.end - self.start + 1
+    }
+
+    /// Never true: an interval holds at least one cell.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+}
+
+/// The 8 directions of a BOUNDARY_TRACE link, Freeman's numbering: 0 = east, counting
+/// counter-clockwise as seen on the screen (lines grow downward, so north is line − 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ChainDirection {
+    East = 0,
+    NorthEast = 1,
+    North = 2,
+    NorthWest = 3,
+    West = 4,
+    SouthWest = 5,
+    South = 6,
+    SouthEast = 7,
+}
+
+impl ChainDirection {
+    pub const ALL: [ChainDirection; 8] = [
+        Self::East,
+        Self::NorthEast,
+        Self::North,
+        Self::NorthWest,
+        Self::West,
+        Self::SouthWest,
+        Self::South,
+        Self::SouthEast,
+    ];
+
+    /// The direction of a trace code, `None` if the code is not 0..=7.
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// (Δline, Δcolumn) of one move.
+    pub fn delta(self) -> (i32, i32) {
+        match self {
+            Self::East => (0, 1),
+            Self::NorthEast => (-1, 1),
+            Self::North => (-1, 0),
+            Self::NorthWest => (-1, -1),
+            Self::West => (0, -1),
+            Self::SouthWest => (1, -1),
+            Self::South => (1, 0),
+            Self::SouthEast => (1, 1),
+        }
+    }
+}
+
+/// The four directions a gradient arrow can point (from brighter to darker pixel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ArrowDirection {
+    North = 0,
+    East = 1,
+    South = 2,
+    West = 3,
+}
+
+impl ArrowDirection {
+    pub const ALL: [ArrowDirection; 4] = [Self::North, Self::East, Self::South, Self::West];
+
+    /// (Δline, Δcolumn) of the pixel the arrow points into.
+    pub fn delta(self) -> (i32, i32) {
+        match self {
+            Self::North => (-1, 0),
+            Self::East => (0, 1),
+            Self::South => (1, 0),
+            Self::West => (0, -1),
+        }
+    }
+
+    pub fn opposite(self) -> Self {
+        Self::ALL[(self as usize + 2) % 4]
+    }
+}
+
+/// One row of a SHADE_VECTOR: how many internal arrows point one way, and their mean
+/// gradient intensity (the absolute intensity difference across the arrow).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ShadeEntry {
+    pub count: u32,
+    pub intensity: f32,
+}
+
+/// SHADE_VECTOR (II D), indexed by [`ArrowDirection`]; boundary arrows excluded.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ShadeVector(pub [ShadeEntry; 4]);
+
+impl ShadeVector {
+    pub fn get(&self, direction: ArrowDirection) -> ShadeEntry {
+        self.0[direction as usize]
+    }
+
+    /// Total count of internal arrows.
+    pub fn arrows(&self) -> u32 {
+        self.0.iter().map(|e| e.count).sum()
+    }
+}
+
+/// A run of positions along a BOUNDARY_TRACE: positions `start .. start + len`, where
+/// position 0 is LOCATION and position i is the pixel reached after i moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct TraceSpan {
+    pub start: u32,
+    pub len: u32,
+}
+
+/// One OUTSIDE link (II E): the neighbour, and the substrings of this region's boundary
+/// trace that touch it (the interface).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Outsider {
+    pub region: u32,
+    pub interface: Vec<TraceSpan>,
+}
+
+/// One *nearest* link (Appendix 2): a region met by the search perpendicular to this
+/// region's boundary across an enclosing region, and the separation distance in cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Nearest {
+    pub region: u32,
+    pub distance: u32,
+}
+
+/// REGION (II D): the characterization of one feature.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    pub region_type: RegionType,
+    pub location: Location,
+    /// The last line that contains the region.
+    pub bottom: u32,
+    /// Number of cells.
+    pub area: u32,
+    /// The outer boundary as chain codes ([`ChainDirection`] numbers), starting and ending at
+    /// LOCATION; empty for a point region.
+    pub boundary_trace: Vec<u8>,
+    /// Count of the trace's moves with a vertical component: the "vertical_size" subfield the
+    /// thesis proposes (III E) to order the unfused list by stereo information.
+    pub vertical_size: u32,
+    /// Mean intensity of the region's pixels.
+    pub intensity: f32,
+    pub shade_vector: ShadeVector,
+    /// Adjacent regions this region encloses.
+    pub insiders: Vec<u32>,
+    /// Adjacent regions this region does not enclose, with the interface on this region's trace.
+    pub outsiders: Vec<Outsider>,
+    /// Regions at separation distance ≥ 2 (distance 1 is the OUTSIDE/INSIDE relation itself).
+    pub nearest: Vec<Nearest>,
+    /// The stack of line intervals, top-down, left-to-right.
+    pub intervals: Vec<Interval>,
+}
+
+impl Region {
+    /// Number of image lines the region spans.
+    pub fn height(&self) -> u32 {
+        self.bottom - self.location.line + 1
+    }
+
+    /// Number of distinct positions along the trace (at least 1: LOCATION itself).
+    pub fn trace_positions(&self) -> u32 {
+        (self.boundary_trace.len() as u32).max(1)
+    }
+}
+
+/// The spatial network of one image (II E): every pixel in exactly one region.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RegionNetwork {
+    pub side: Side,
+    pub frame: u64,
+    /// Size of the (windowed, block-averaged) image the regions partition.
+    pub width: u32,
+    pub height: u32,
+    pub params: ExtractionParams,
+    pub regions: Vec<Region>,
+    /// The windowed intensity image, row-major, if the eye was asked to pass it (II D's
+    /// suggested alternative, for line-by-line intensity correlation in EYES).
+    pub intensity_image: Option<Vec<u8>>,
+}
+
+/// Why a decoded network is not self-consistent.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("region {region}: {problem}")]
+pub struct InvalidNetwork {
+    pub region: usize,
+    pub problem: String,
+}
+
+impl RegionNetwork {
+    /// Checks the invariants a consumer indexes by: every reference in range, every
+    /// coordinate inside the image, intervals ordered and summing to AREA.
+    pub fn check(&self) -> Result<(), InvalidNetwork> {
+        let fail = |region: usize, problem: String| Err(InvalidNetwork { region, problem });
+        if let Some(image) = &self.intensity_image {
+            if image.len() as u64 != self.width as u64 * self.height as u64 {
+                return fail(0, format!("intensity image of {} bytes", image.len()));
+            }
+        }
+        let count = self.regions.len() as u64;
+        let in_range = |id: u32| (id as u64) < count;
+        for (index, region) in self.regions.iter().enumerate() {
+            let loc = region.location;
+            if loc.line >= self.height || loc.column >= self.width {
+                return fail(index, format!("location {loc:?} outside the image"));
+            }
+            if region.bottom < loc.line || region.bottom >= self.height {
+                return fail(index, format!("bottom {} out of range", region.bottom));
+            }
+            let mut area = 0u64;
+            let mut previous: Option<Interval> = None;
+            for interval in &region.intervals {
+                if interval.start > interval.end || interval.end >= self.width {
+                    return fail(index, format!("bad interval {interval:?}"));
+                }
+                if interval.line < loc.line || interval.line > region.bottom {
+                    return fail(index, format!("interval {interval:?} outside its lines"));
+                }
+                if let Some(p) = previous {
+                    let ordered = p.line < interval.line
+                        || (p.line == interval.line && p.end < interval.start);
+                    if !ordered {
+                        return fail(index, format!("intervals out of order at {interval:?}"));
+                    }
+                }
+                previous = Some(*interval);
+                area += interval.len() as u64;
+            }
+            if area != region.area as u64 {
+                return fail(
+                    index,
+                    format!("area {} but intervals hold {area}", region.area),
+                );
+            }
+            if region.boundary_trace.iter().any(|&c| c > 7) {
+                return fail(index, "trace code above 7".into());
+            }
+            let positions = region.trace_positions();
+            for o in &region.outsiders {
+                if !in_range(o.region) || o.region as usize == index {
+                    return fail(index, format!("outsider {} out of range", o.region));
+                }
+                if o.interface
+                    .iter()
+                    .any(|s| s.len == 0 || s.start >= positions)
+                {
+                    return fail(index, format!("interface with {} off the trace", o.region));
+                }
+            }
+            if region
+                .insiders
+                .iter()
+                .any(|&i| !in_range(i) || i as usize == index)
+            {
+                return fail(index, "insider out of range".into());
+            }
+            if region
+                .nearest
+                .iter()
+                .any(|n| !in_range(n.region) || n.region as usize == index)
+            {
+                return fail(index, "nearest out of range".into());
+            }
+        }
+        Ok(())
+    }
+}
+
+impl crate::Message for RegionNetwork {
+    const KIND: crate::MessageKind = crate::MessageKind::RegionNetwork;
+
+    fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.check().map_err(|e| e.to_string())
+    }
+}
