@@ -1,0 +1,191 @@
+//! Thesis II E: the spatial network — OUTSIDE and INSIDE.
+//!
+//! R_a is OUTSIDE R_b if R_a is not enclosed by R_b and some cell of R_a is 4-adjacent to a
+//! cell of R_b; R_a is INSIDE R_b if R_b is OUTSIDE R_a and R_a is not OUTSIDE R_b. So every
+//! adjacent pair is related one of two ways: side by side (each OUTSIDE the other), or one
+//! enclosing the other (the enclosed one INSIDE, the encloser OUTSIDE it).
+//!
+//! "Enclosed" is computed on the region adjacency graph plus one node for the world beyond the
+//! image border: R encloses Q when every 4-connected path from Q to the border crosses R, i.e.
+//! R is an articulation point separating Q from the border node. One depth-first search
+//! (Tarjan's low-link) yields, for every region, its innermost encloser; the encloser chain
+//! holds every region that encloses it. This equals "inside the closed BOUNDARY_TRACE", which
+//! the property tests check.
+
+use protocol::TraceSpan;
+
+/// Adjacency of regions in compressed rows; `border[r]`: region r touches the image border.
+pub struct Adjacency {
+    offsets: Vec<u32>,
+    targets: Vec<u32>,
+    pub border: Vec<bool>,
+}
+
+impl Adjacency {
+    pub fn build(labels: &[u32], w: usize, h: usize, regions: usize) -> Self {
+        let mut pairs: Vec<Vec<u32>> = vec![Vec::new(); regions];
+        let mut border = vec![false; regions];
+        let add = |a: u32, b: u32, pairs: &mut Vec<Vec<u32>>| {
+            let list = &mut pairs[a as usize];
+            if list.last() != Some(&b) {
+                list.push(b);
+            }
+            let list = &mut pairs[b as usize];
+            if list.last() != Some(&a) {
+                list.push(a);
+            }
+        };
+        for y in 0..h {
+            let row = y * w;
+            for x in 0..w {
+                let a = labels[row + x];
+                if x + 1 < w && labels[row + x + 1] != a {
+                    add(a, labels[row + x + 1], &mut pairs);
+                }
+                if y + 1 < h && labels[row + w + x] != a {
+                    add(a, labels[row + w + x], &mut pairs);
+                }
+            }
+        }
+        for x in 0..w {
+            border[labels[x] as usize] = true;
+            border[labels[(h - 1) * w + x] as usize] = true;
+        }
+        for y in 0..h {
+            border[labels[y * w] as usize] = true;
+            border[labels[y * w + w - 1] as usize] = true;
+        }
+        let mut offsets = Vec::with_capacity(regions + 1);
+        let mut targets = Vec::new();
+        offsets.push(0);
+        for list in &mut pairs {
+            list.sort_unstable();
+            list.dedup();
+            targets.extend_from_slice(list);
+            offsets.push(targets.len() as u32);
+        }
+        Adjacency {
+            offsets,
+            targets,
+            border,
+        }
+    }
+
+    /// The regions 4-adjacent to `r`, ascending.
+    pub fn of(&self, r: u32) -> &[u32] {
+        &self.targets[self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize]
+    }
+
+    pub fn len(&self) -> usize {
+        self.border.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.border.is_empty()
+    }
+}
+
+/// For every region, its innermost encloser (`None` if nothing encloses it).
+pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
+    let n = adjacency.len();
+    // Node 0 is the world beyond the border; region r is node r + 1.
+    let neighbours = |v: usize| -> Box<dyn Iterator<Item = usize> + '_> {
+        if v == 0 {
+            Box::new((0..n).filter(|&r| adjacency.border[r]).map(|r| r + 1))
+        } else {
+            let r = v - 1;
+            let world = adjacency.border[r].then_some(0);
+            Box::new(world.into_iter().chain(adjacency.of(r as u32).iter().map(|&q| q as usize + 1)))
+        }
+    };
+    const UNSEEN: u32 = u32::MAX;
+    let mut disc = vec![UNSEEN; n + 1];
+    let mut low = vec![0u32; n + 1];
+    let mut parent = vec![usize::MAX; n + 1];
+    let mut preorder = Vec::with_capacity(n + 1);
+    let mut stack: Vec<(usize, Box<dyn Iterator<Item = usize> + '_>)> = Vec::new();
+    disc[0] = 0;
+    low[0] = 0;
+    preorder.push(0);
+    stack.push((0, neighbours(0)));
+    while let Some((v, iter)) = stack.last_mut() {
+        let v = *v;
+        match iter.next() {
+            Some(u) if disc[u] == UNSEEN => {
+                disc[u] = preorder.len() as u32;
+                low[u] = disc[u];
+                parent[u] = v;
+                preorder.push(u);
+                stack.push((u, neighbours(u)));
+            }
+            Some(u) => {
+                if u != parent[v] {
+                    low[v] = low[v].min(disc[u]);
+                }
+            }
+            None => {
+                stack.pop();
+                if let Some((p, _)) = stack.last() {
+                    low[*p] = low[*p].min(low[v]);
+                }
+            }
+        }
+    }
+    let mut encloser: Vec<Option<u32>> = vec![None; n + 1];
+    for &v in preorder.iter().skip(1) {
+        let p = parent[v];
+        encloser[v] = if p != 0 && low[v] >= disc[p] {
+            Some((p - 1) as u32)
+        } else {
+            encloser[p]
+        };
+    }
+    encloser.remove(0);
+    encloser
+}
+
+/// True if `outer` encloses `region` (somewhere up its encloser chain).
+pub fn encloses(enclosers: &[Option<u32>], outer: u32, region: u32) -> bool {
+    let mut current = enclosers[region as usize];
+    while let Some(e) = current {
+        if e == outer {
+            return true;
+        }
+        current = enclosers[e as usize];
+    }
+    false
+}
+
+/// For each of `outsiders` (ascending), the maximal runs of trace positions whose pixel is
+/// 4-adjacent to it: the interface substrings of II E, in one pass along the trace.
+pub fn interfaces(
+    labels: &[u32],
+    w: usize,
+    h: usize,
+    positions: &[(u32, u32)],
+    outsiders: &[u32],
+) -> Vec<Vec<TraceSpan>> {
+    let mut spans: Vec<Vec<TraceSpan>> = vec![Vec::new(); outsiders.len()];
+    for (i, &(x, y)) in positions.iter().enumerate() {
+        let (x, y) = (x as usize, y as usize);
+        let around = [
+            (x > 0).then(|| labels[y * w + x - 1]),
+            (x + 1 < w).then(|| labels[y * w + x + 1]),
+            (y > 0).then(|| labels[(y - 1) * w + x]),
+            (y + 1 < h).then(|| labels[(y + 1) * w + x]),
+        ];
+        for label in around.into_iter().flatten() {
+            let Ok(k) = outsiders.binary_search(&label) else {
+                continue;
+            };
+            let at = i as u32;
+            match spans[k].last_mut() {
+                Some(span) if span.start + span.len == at => span.len += 1,
+                // Already counted: this pixel touches the neighbour on two sides.
+                Some(span) if span.start + span.len == at + 1 => {}
+                _ => spans[k].push(TraceSpan { start: at, len: 1 }),
+            }
+        }
+    }
+    spans
+}

@@ -1,0 +1,104 @@
+//! Disjoint sets of cells, with cannot-link constraints: the bookkeeping under the grouping
+//! of II C. A constraint (u, v) forbids any union that would put u and v in one region; the
+//! diagonal rule uses it so that regions never intersect (see `grouping`).
+
+use std::collections::HashMap;
+
+pub(crate) struct UnionFind {
+    parent: Vec<u32>,
+    size: Vec<u32>,
+    /// The constraints, as pairs of cells.
+    constraints: Vec<(u32, u32)>,
+    /// For each root that has any, the indices of its constraints.
+    constrained: HashMap<u32, Vec<u32>>,
+}
+
+impl UnionFind {
+    pub(crate) fn new(n: usize) -> Self {
+        UnionFind {
+            parent: (0..n as u32).collect(),
+            size: vec![1; n],
+            constraints: Vec::new(),
+            constrained: HashMap::new(),
+        }
+    }
+
+    pub(crate) fn find(&mut self, mut x: u32) -> u32 {
+        while self.parent[x as usize] != x {
+            let grand = self.parent[self.parent[x as usize] as usize];
+            self.parent[x as usize] = grand;
+            x = grand;
+        }
+        x
+    }
+
+    pub(crate) fn size_of_root(&self, root: u32) -> u32 {
+        self.size[root as usize]
+    }
+
+    /// Forbids `u` and `v` from ever sharing a region.
+    pub(crate) fn forbid(&mut self, u: u32, v: u32) {
+        let index = self.constraints.len() as u32;
+        self.constraints.push((u, v));
+        let (ru, rv) = (self.find(u), self.find(v));
+        self.constrained.entry(ru).or_default().push(index);
+        self.constrained.entry(rv).or_default().push(index);
+    }
+
+    /// True if some constraint forbids merging the regions of roots `ra` and `rb`.
+    fn forbidden(&mut self, ra: u32, rb: u32) -> bool {
+        let (la, lb) = (
+            self.constrained.get(&ra).map_or(0, Vec::len),
+            self.constrained.get(&rb).map_or(0, Vec::len),
+        );
+        if la == 0 || lb == 0 {
+            return false;
+        }
+        let key = if la <= lb { ra } else { rb };
+        let list = self.constrained[&key].clone();
+        list.iter().any(|&k| {
+            let (u, v) = self.constraints[k as usize];
+            let (fu, fv) = (self.find(u), self.find(v));
+            (fu == ra && fv == rb) || (fu == rb && fv == ra)
+        })
+    }
+
+    /// Merges the regions of `a` and `b` unless a constraint forbids it; returns the new root,
+    /// or `None` if they were not merged (forbidden or already one).
+    pub(crate) fn union(&mut self, a: u32, b: u32) -> Option<u32> {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra == rb || self.forbidden(ra, rb) {
+            return None;
+        }
+        let (big, small) = if self.size[ra as usize] >= self.size[rb as usize] {
+            (ra, rb)
+        } else {
+            (rb, ra)
+        };
+        self.parent[small as usize] = big;
+        self.size[big as usize] += self.size[small as usize];
+        if let Some(moved) = self.constrained.remove(&small) {
+            self.constrained.entry(big).or_default().extend(moved);
+        }
+        Some(big)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constraints_survive_unions() {
+        let mut sets = UnionFind::new(6);
+        sets.forbid(0, 5);
+        assert!(sets.union(0, 1).is_some());
+        assert!(sets.union(4, 5).is_some());
+        assert!(sets.union(1, 2).is_some());
+        assert!(sets.union(2, 4).is_none(), "would put 0 and 5 together");
+        assert!(sets.union(3, 4).is_some());
+        assert_eq!(sets.find(3), sets.find(5));
+        assert_ne!(sets.find(0), sets.find(5));
+        assert_eq!(sets.size_of_root(sets.find(0)), 3);
+    }
+}
