@@ -14,7 +14,14 @@ fn main() {
     for path in &paths {
         for block in [1u32, 2] {
             let file = BufReader::new(File::open(path).expect("open image"));
-            let image = load(file, InputOptions { window: None, block }).expect("decode image");
+            let image = load(
+                file,
+                InputOptions {
+                    window: None,
+                    block,
+                },
+            )
+            .expect("decode image");
             for contrast in [6u8, 8, 12] {
                 for consume in [0u8, contrast * 3 / 2, contrast * 2, contrast * 3] {
                     let params = protocol::ExtractionParams {
@@ -26,9 +33,14 @@ fn main() {
                     let start = Instant::now();
                     let net = features::extract(&image, Side::Left, 0, &params).network;
                     let ms = start.elapsed().as_secs_f64() * 1e3;
-                    let count = |t: RegionType| net.regions.iter().filter(|r| r.region_type == t).count();
+                    let count =
+                        |t: RegionType| net.regions.iter().filter(|r| r.region_type == t).count();
                     let points = count(RegionType::Point);
-                    let name = std::path::Path::new(path).iter().rev().take(2).collect::<Vec<_>>();
+                    let name = std::path::Path::new(path)
+                        .iter()
+                        .rev()
+                        .take(2)
+                        .collect::<Vec<_>>();
                     println!(
                         "| {:?} | {block} | {contrast} | {consume} | {} | {} | {} | {} | {points} | {:.0} | {ms:.1} |",
                         name.iter().rev().collect::<std::path::PathBuf>(),

@@ -117,7 +117,11 @@ impl GradientArrows {
 
     /// Total number of arrows (each counted once, not once per cell).
     pub fn count(&self) -> usize {
-        self.cells.iter().map(|c| c.arrows() as usize).sum::<usize>() / 2
+        self.cells
+            .iter()
+            .map(|c| c.arrows() as usize)
+            .sum::<usize>()
+            / 2
     }
 }
 
@@ -128,11 +132,19 @@ mod tests {
 
     #[test]
     fn arrows_point_from_bright_to_dark_and_are_recorded_on_both_cells() {
-        let image = GrayImage::from_fn(2, 2, |x, y| Luma([[[100, 50], [120, 100]][y as usize][x as usize]]));
+        let image = GrayImage::from_fn(2, 2, |x, y| {
+            Luma([[[100, 50], [120, 100]][y as usize][x as usize]])
+        });
         let arrows = GradientArrows::compute(&image, 8);
         let tl = arrows.cell(0, 0);
-        assert_eq!(tl.0 & ArrowCell::out_bit(ArrowDirection::East), ArrowCell::out_bit(ArrowDirection::East));
-        assert_eq!(arrows.cell(1, 0).0 & ArrowCell::in_bit(ArrowDirection::West), ArrowCell::in_bit(ArrowDirection::West));
+        assert_eq!(
+            tl.0 & ArrowCell::out_bit(ArrowDirection::East),
+            ArrowCell::out_bit(ArrowDirection::East)
+        );
+        assert_eq!(
+            arrows.cell(1, 0).0 & ArrowCell::in_bit(ArrowDirection::West),
+            ArrowCell::in_bit(ArrowDirection::West)
+        );
         // (0,1)=120 is brighter than (0,0)=100: the arrow points north, into (0,0).
         assert!(tl.0 & ArrowCell::in_bit(ArrowDirection::South) != 0);
         assert!(arrows.cell(0, 1).0 & ArrowCell::out_bit(ArrowDirection::North) != 0);
@@ -148,9 +160,14 @@ mod tests {
 
     #[test]
     fn reversal_swaps_out_and_in_bits() {
-        let cell = ArrowCell(ArrowCell::out_bit(ArrowDirection::North) | ArrowCell::in_bit(ArrowDirection::West));
+        let cell = ArrowCell(
+            ArrowCell::out_bit(ArrowDirection::North) | ArrowCell::in_bit(ArrowDirection::West),
+        );
         let back = cell.reversed();
-        assert_eq!(back.0, ArrowCell::in_bit(ArrowDirection::North) | ArrowCell::out_bit(ArrowDirection::West));
+        assert_eq!(
+            back.0,
+            ArrowCell::in_bit(ArrowDirection::North) | ArrowCell::out_bit(ArrowDirection::West)
+        );
         assert_eq!(back.reversed(), cell);
     }
 }

@@ -25,7 +25,11 @@ pub struct Characterized {
     pub intervals: Vec<Interval>,
 }
 
-pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Grouping) -> Vec<Characterized> {
+pub fn characterize(
+    image: &GrayImage,
+    arrows: &GradientArrows,
+    grouping: &Grouping,
+) -> Vec<Characterized> {
     let (w, h) = (grouping.width, grouping.height);
     let labels = &grouping.labels;
     let px = image.as_raw();
@@ -47,9 +51,16 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
                 x += 1;
             }
             let r = label as usize;
-            location[r].get_or_insert(Location { line: y as u32, column: start as u32 });
+            location[r].get_or_insert(Location {
+                line: y as u32,
+                column: start as u32,
+            });
             bottom[r] = y as u32;
-            intervals[r].push(Interval { line: y as u32, start: start as u32, end: (x - 1) as u32 });
+            intervals[r].push(Interval {
+                line: y as u32,
+                start: start as u32,
+                end: (x - 1) as u32,
+            });
         }
         for x in 0..w {
             let i = row + x;
@@ -59,7 +70,10 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
             }
             let r = labels[i] as usize;
             // Each internal arrow once: across the east and the south edge of its cell.
-            for (edge, j) in [(ArrowDirection::East, i + 1), (ArrowDirection::South, i + w)] {
+            for (edge, j) in [
+                (ArrowDirection::East, i + 1),
+                (ArrowDirection::South, i + w),
+            ] {
                 if !cell.has_arrow(edge) || labels[j] as usize != r {
                     continue;
                 }
@@ -77,7 +91,11 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
             let area: u32 = intervals[r].iter().map(Interval::len).sum();
             let shade_vector = ShadeVector(shade[r].map(|(count, sum)| ShadeEntry {
                 count,
-                intensity: if count == 0 { 0.0 } else { sum as f32 / count as f32 },
+                intensity: if count == 0 {
+                    0.0
+                } else {
+                    sum as f32 / count as f32
+                },
             }));
             let region_type = if area == 1 {
                 RegionType::Point

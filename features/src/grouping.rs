@@ -190,7 +190,17 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
     // 5. Consumption of weak point regions.
     if params.consume_gradient > 0 {
         for _ in 0..CONSUMPTION_ROUNDS {
-            if consume(px, code, w, h, params.consume_gradient, &claimed, &mut sets, &mut uniform_root) == 0 {
+            if consume(
+                px,
+                code,
+                w,
+                h,
+                params.consume_gradient,
+                &claimed,
+                &mut sets,
+                &mut uniform_root,
+            ) == 0
+            {
                 break;
             }
         }
@@ -217,10 +227,17 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
 }
 
 /// The cell beyond `(x, y)` in direction `step`, if inside the image.
-pub(crate) fn neighbour(x: usize, y: usize, w: usize, h: usize, step: ArrowDirection) -> Option<usize> {
+pub(crate) fn neighbour(
+    x: usize,
+    y: usize,
+    w: usize,
+    h: usize,
+    step: ArrowDirection,
+) -> Option<usize> {
     let (dy, dx) = step.delta();
     let (nx, ny) = (x as i64 + dx as i64, y as i64 + dy as i64);
-    (nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h).then(|| ny as usize * w + nx as usize)
+    (nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h)
+        .then(|| ny as usize * w + nx as usize)
 }
 
 /// Consumption repeats while it makes progress, up to this many rounds: a point next to a

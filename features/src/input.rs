@@ -59,7 +59,8 @@ pub fn load(reader: impl BufRead + Seek, options: InputOptions) -> Result<GrayIm
     if width as u64 * height as u64 > MAX_PIXELS {
         return Err(InputError::TooLarge { width, height });
     }
-    let image = DynamicImage::from_decoder(decoder).map_err(|e| InputError::Decode(e.to_string()))?;
+    let image =
+        DynamicImage::from_decoder(decoder).map_err(|e| InputError::Decode(e.to_string()))?;
     prepare(&image.into_luma8(), options)
 }
 
@@ -120,14 +121,23 @@ mod tests {
 
     fn png_bytes(image: &DynamicImage) -> Vec<u8> {
         let mut bytes = Vec::new();
-        image.write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Png).unwrap();
+        image
+            .write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .unwrap();
         bytes
     }
 
     #[test]
     fn block_averaging_rounds_the_mean_and_drops_the_remainder() {
         let image = GrayImage::from_fn(5, 4, |x, y| Luma([(x + 10 * y) as u8]));
-        let out = prepare(&image, InputOptions { window: None, block: 2 }).unwrap();
+        let out = prepare(
+            &image,
+            InputOptions {
+                window: None,
+                block: 2,
+            },
+        )
+        .unwrap();
         assert_eq!(out.dimensions(), (2, 2));
         // block (0,0): 0,1,10,11 → 5.5 → 6
         assert_eq!(out.get_pixel(0, 0)[0], 6);
@@ -137,21 +147,49 @@ mod tests {
     #[test]
     fn a_window_is_cut_before_averaging() {
         let image = GrayImage::from_fn(8, 8, |x, y| Luma([(x + 8 * y) as u8]));
-        let window = Some(Window { x: 2, y: 3, width: 4, height: 2 });
+        let window = Some(Window {
+            x: 2,
+            y: 3,
+            width: 4,
+            height: 2,
+        });
         let out = prepare(&image, InputOptions { window, block: 1 }).unwrap();
         assert_eq!(out.dimensions(), (4, 2));
         assert_eq!(out.get_pixel(0, 0)[0], 26);
-        let outside = Some(Window { x: 6, y: 0, width: 4, height: 2 });
+        let outside = Some(Window {
+            x: 6,
+            y: 0,
+            width: 4,
+            height: 2,
+        });
         assert!(matches!(
-            prepare(&image, InputOptions { window: outside, block: 1 }),
+            prepare(
+                &image,
+                InputOptions {
+                    window: outside,
+                    block: 1
+                }
+            ),
             Err(InputError::WindowOutside { .. })
         ));
         assert!(matches!(
-            prepare(&image, InputOptions { window: None, block: 0 }),
+            prepare(
+                &image,
+                InputOptions {
+                    window: None,
+                    block: 0
+                }
+            ),
             Err(InputError::BadBlock { .. })
         ));
         assert!(matches!(
-            prepare(&image, InputOptions { window: None, block: 5 }),
+            prepare(
+                &image,
+                InputOptions {
+                    window: None,
+                    block: 5
+                }
+            ),
             Err(InputError::TooSmall { .. })
         ));
     }
@@ -159,10 +197,24 @@ mod tests {
     #[test]
     fn colour_and_sixteen_bit_images_become_eight_bit_luma() {
         let rgb = DynamicImage::ImageRgb8(ImageBuffer::from_pixel(3, 3, Rgb([200u8, 200, 200])));
-        let out = load(Cursor::new(png_bytes(&rgb)), InputOptions { window: None, block: 1 }).unwrap();
+        let out = load(
+            Cursor::new(png_bytes(&rgb)),
+            InputOptions {
+                window: None,
+                block: 1,
+            },
+        )
+        .unwrap();
         assert_eq!(out.get_pixel(1, 1)[0], 200);
         let wide = DynamicImage::ImageLuma16(ImageBuffer::from_pixel(3, 3, Luma([65535u16])));
-        let out = load(Cursor::new(png_bytes(&wide)), InputOptions { window: None, block: 1 }).unwrap();
+        let out = load(
+            Cursor::new(png_bytes(&wide)),
+            InputOptions {
+                window: None,
+                block: 1,
+            },
+        )
+        .unwrap();
         assert_eq!(out.get_pixel(0, 0)[0], 255);
     }
 
@@ -170,17 +222,36 @@ mod tests {
     fn garbage_and_tiny_images_are_errors() {
         let garbage = Cursor::new(b"this is not an image at all".to_vec());
         assert!(matches!(
-            load(garbage, InputOptions { window: None, block: 1 }),
+            load(
+                garbage,
+                InputOptions {
+                    window: None,
+                    block: 1
+                }
+            ),
             Err(InputError::UnknownFormat(_))
         ));
         let tiny = DynamicImage::ImageLuma8(GrayImage::new(1, 1));
         assert!(matches!(
-            load(Cursor::new(png_bytes(&tiny)), InputOptions { window: None, block: 1 }),
+            load(
+                Cursor::new(png_bytes(&tiny)),
+                InputOptions {
+                    window: None,
+                    block: 1
+                }
+            ),
             Err(InputError::TooSmall { .. })
         ));
         let mut truncated = png_bytes(&DynamicImage::ImageLuma8(GrayImage::new(40, 40)));
         truncated.truncate(truncated.len() / 2);
-        assert!(load(Cursor::new(truncated), InputOptions { window: None, block: 1 }).is_err());
+        assert!(load(
+            Cursor::new(truncated),
+            InputOptions {
+                window: None,
+                block: 1
+            }
+        )
+        .is_err());
     }
 }
 
@@ -194,8 +265,17 @@ mod limit_tests {
         // A PGM header claiming 10 000 × 10 000 pixels, with no pixel data behind it.
         let header = b"P5\n10000 10000\n255\n".to_vec();
         assert!(matches!(
-            load(Cursor::new(header), InputOptions { window: None, block: 1 }),
-            Err(InputError::TooLarge { width: 10000, height: 10000 })
+            load(
+                Cursor::new(header),
+                InputOptions {
+                    window: None,
+                    block: 1
+                }
+            ),
+            Err(InputError::TooLarge {
+                width: 10000,
+                height: 10000
+            })
         ));
     }
 }

@@ -58,7 +58,10 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
     let characterized = characterize::characterize(image, &arrows, &grouping);
     let adjacency = network::Adjacency::build(&grouping.labels, w, h, grouping.region_count());
     let enclosers = network::enclosers(&adjacency);
-    let traces: Vec<&[(u32, u32)]> = characterized.iter().map(|c| c.trace.positions.as_slice()).collect();
+    let traces: Vec<&[(u32, u32)]> = characterized
+        .iter()
+        .map(|c| c.trace.positions.as_slice())
+        .collect();
     let nearest = nearest::nearest(
         &grouping.labels,
         w,
@@ -77,7 +80,8 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
                 .of(r as u32)
                 .iter()
                 .partition(|&&q| enclosers[q as usize] == Some(r as u32));
-            let interfaces = network::interfaces(&grouping.labels, w, h, &c.trace.positions, &outsiders);
+            let interfaces =
+                network::interfaces(&grouping.labels, w, h, &c.trace.positions, &outsiders);
             let vertical_size = c.trace.codes.iter().filter(|&&d| d % 4 != 0).count() as u32;
             Region {
                 region_type: c.region_type,

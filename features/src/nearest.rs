@@ -45,8 +45,14 @@ pub fn nearest(
                             continue;
                         }
                         if k >= 2 && label != r as u32 {
-                            found[r].push(Nearest { region: label, distance: k });
-                            found[label as usize].push(Nearest { region: r as u32, distance: k });
+                            found[r].push(Nearest {
+                                region: label,
+                                distance: k,
+                            });
+                            found[label as usize].push(Nearest {
+                                region: r as u32,
+                                distance: k,
+                            });
                         }
                         break;
                     }

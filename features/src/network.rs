@@ -95,7 +95,11 @@ pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
         } else {
             let r = v - 1;
             let world = adjacency.border[r].then_some(0);
-            Box::new(world.into_iter().chain(adjacency.of(r as u32).iter().map(|&q| q as usize + 1)))
+            Box::new(
+                world
+                    .into_iter()
+                    .chain(adjacency.of(r as u32).iter().map(|&q| q as usize + 1)),
+            )
         }
     };
     const UNSEEN: u32 = u32::MAX;

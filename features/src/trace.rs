@@ -30,13 +30,15 @@ pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u3
     let (sx, sy) = (start.0 as i64, start.1 as i64);
     let next = |x: i64, y: i64, arrived: u8| -> Option<u8> {
         // Scan clockwise (decreasing Freeman index) from just past the last background pixel.
-        let first = (if arrived % 2 == 0 { arrived + 2 } else { arrived + 3 }) % 8;
-        (0..8u8)
-            .map(|k| (first + 8 - k) % 8)
-            .find(|&d| {
-                let (dy, dx) = ChainDirection::ALL[d as usize].delta();
-                inside(x + dx as i64, y + dy as i64)
-            })
+        let first = (if arrived % 2 == 0 {
+            arrived + 2
+        } else {
+            arrived + 3
+        }) % 8;
+        (0..8u8).map(|k| (first + 8 - k) % 8).find(|&d| {
+            let (dy, dx) = ChainDirection::ALL[d as usize].delta();
+            inside(x + dx as i64, y + dy as i64)
+        })
     };
     let mut result = Trace {
         codes: Vec::new(),
@@ -61,7 +63,11 @@ pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u3
         arrived = d;
         result.codes.push(d);
         result.positions.push((x as u32, y as u32));
-        assert!(result.codes.len() <= 4 * width * height + 8, "trace of region {label} does not close: {:?}", &result.codes[..64.min(result.codes.len())]);
+        assert!(
+            result.codes.len() <= 4 * width * height + 8,
+            "trace of region {label} does not close: {:?}",
+            &result.codes[..64.min(result.codes.len())]
+        );
     }
     // The last position is LOCATION again; positions hold each pixel of the loop once.
     result.positions.pop();
@@ -80,7 +86,14 @@ mod tests {
             .flat_map(|r| r.chars().map(|c| (c == '#') as u32))
             .collect();
         let start = labels.iter().position(|&l| l == 1).unwrap();
-        trace(&labels, width, height, 1, ((start % width) as u32, (start / width) as u32)).codes
+        trace(
+            &labels,
+            width,
+            height,
+            1,
+            ((start % width) as u32, (start / width) as u32),
+        )
+        .codes
     }
 
     #[test]

@@ -99,6 +99,7 @@ mod tests {
         assert!(sets.union(3, 4).is_some());
         assert_eq!(sets.find(3), sets.find(5));
         assert_ne!(sets.find(0), sets.find(5));
-        assert_eq!(sets.size_of_root(sets.find(0)), 3);
+        let root = sets.find(0);
+        assert_eq!(sets.size_of_root(root), 3);
     }
 }

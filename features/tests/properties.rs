@@ -45,7 +45,10 @@ fn params() -> impl Strategy<Value = ExtractionParams> {
 
 /// Pixels (x, y) on or inside the closed polygon through the trace positions.
 fn filled(positions: &[(u32, u32)], w: usize, h: usize) -> BTreeSet<(usize, usize)> {
-    let on: BTreeSet<(usize, usize)> = positions.iter().map(|&(x, y)| (x as usize, y as usize)).collect();
+    let on: BTreeSet<(usize, usize)> = positions
+        .iter()
+        .map(|&(x, y)| (x as usize, y as usize))
+        .collect();
     let mut out = on.clone();
     let n = positions.len();
     for py in 0..h {
@@ -57,7 +60,10 @@ fn filled(positions: &[(u32, u32)], w: usize, h: usize) -> BTreeSet<(usize, usiz
             let mut inside = false;
             for k in 0..n {
                 let (x1, y1) = (positions[k].0 as f64, positions[k].1 as f64);
-                let (x2, y2) = (positions[(k + 1) % n].0 as f64, positions[(k + 1) % n].1 as f64);
+                let (x2, y2) = (
+                    positions[(k + 1) % n].0 as f64,
+                    positions[(k + 1) % n].1 as f64,
+                );
                 if (y1 > fy) != (y2 > fy) {
                     let xi = x1 + (fy - y1) * (x2 - x1) / (y2 - y1);
                     if fx < xi {
@@ -90,7 +96,11 @@ fn walk(region: &protocol::Region) -> (Vec<(u32, u32)>, (i64, i64)) {
 }
 
 fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCaseError> {
-    let Extraction { arrows, grouping, network } = extract(image, Side::Left, 3, params);
+    let Extraction {
+        arrows,
+        grouping,
+        network,
+    } = extract(image, Side::Left, 3, params);
     let (w, h) = (grouping.width, grouping.height);
     let labels = &grouping.labels;
     let regions = &network.regions;
@@ -115,15 +125,29 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
             }
         }
         let first = labels.iter().position(|&l| l == r as u32).unwrap();
-        prop_assert_eq!((region.location.column as usize, region.location.line as usize), (first % w, first / w));
+        prop_assert_eq!(
+            (
+                region.location.column as usize,
+                region.location.line as usize
+            ),
+            (first % w, first / w)
+        );
     }
     prop_assert!(seen.iter().all(|&s| s));
 
     // No intersecting regions: no 2×2 block whose diagonals are two different regions.
     for y in 0..h - 1 {
         for x in 0..w - 1 {
-            let (a, b, c, d) = (labels[y * w + x], labels[y * w + x + 1], labels[(y + 1) * w + x], labels[(y + 1) * w + x + 1]);
-            prop_assert!(!(a == d && b == c && a != b), "regions intersect at ({x}, {y})");
+            let (a, b, c, d) = (
+                labels[y * w + x],
+                labels[y * w + x + 1],
+                labels[(y + 1) * w + x],
+                labels[(y + 1) * w + x + 1],
+            );
+            prop_assert!(
+                !(a == d && b == c && a != b),
+                "regions intersect at ({x}, {y})"
+            );
         }
     }
 
@@ -144,9 +168,17 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     let mut fills = Vec::new();
     for (r, region) in regions.iter().enumerate() {
         let (positions, end) = walk(region);
-        prop_assert_eq!(end, (region.location.column as i64, region.location.line as i64), "trace does not close");
+        prop_assert_eq!(
+            end,
+            (region.location.column as i64, region.location.line as i64),
+            "trace does not close"
+        );
         for &(x, y) in &positions {
-            prop_assert_eq!(labels[y as usize * w + x as usize], r as u32, "trace leaves its region");
+            prop_assert_eq!(
+                labels[y as usize * w + x as usize],
+                r as u32,
+                "trace leaves its region"
+            );
         }
         fills.push(filled(&positions, w, h));
     }
@@ -169,13 +201,25 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     }
 
     // OUTSIDE / INSIDE as II E defines them.
-    let outsiders = |r: usize| -> BTreeSet<u32> { regions[r].outsiders.iter().map(|o| o.region).collect() };
+    let outsiders =
+        |r: usize| -> BTreeSet<u32> { regions[r].outsiders.iter().map(|o| o.region).collect() };
     for (r, region) in regions.iter().enumerate() {
         let neighbours = adjacent.get(&(r as u32)).cloned().unwrap_or_default();
-        let expected_out: BTreeSet<u32> = neighbours.iter().copied().filter(|&q| !encloses(r, q as usize)).collect();
-        let expected_in: BTreeSet<u32> = neighbours.iter().copied().filter(|&q| encloses(r, q as usize)).collect();
+        let expected_out: BTreeSet<u32> = neighbours
+            .iter()
+            .copied()
+            .filter(|&q| !encloses(r, q as usize))
+            .collect();
+        let expected_in: BTreeSet<u32> = neighbours
+            .iter()
+            .copied()
+            .filter(|&q| encloses(r, q as usize))
+            .collect();
         prop_assert_eq!(outsiders(r), expected_out);
-        prop_assert_eq!(region.insiders.iter().copied().collect::<BTreeSet<u32>>(), expected_in.clone());
+        prop_assert_eq!(
+            region.insiders.iter().copied().collect::<BTreeSet<u32>>(),
+            expected_in.clone()
+        );
         for &q in &expected_in {
             // Q INSIDE R  ⇔  R OUTSIDE Q and Q not OUTSIDE R.
             prop_assert!(outsiders(q as usize).contains(&(r as u32)));
@@ -184,14 +228,23 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
         // Every interface is a non-empty run of trace pixels that touch the outsider.
         let (positions, _) = walk(region);
         for o in &region.outsiders {
-            prop_assert!(!o.interface.is_empty(), "outsider {} without interface", o.region);
+            prop_assert!(
+                !o.interface.is_empty(),
+                "outsider {} without interface",
+                o.region
+            );
             for span in &o.interface {
                 for p in span.start..span.start + span.len {
                     let (x, y) = positions[p as usize];
                     let (x, y) = (x as usize, y as usize);
-                    let touches = [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)]
-                        .iter()
-                        .any(|&(nx, ny)| nx < w && ny < h && labels[ny * w + nx] == o.region);
+                    let touches = [
+                        (x.wrapping_sub(1), y),
+                        (x + 1, y),
+                        (x, y.wrapping_sub(1)),
+                        (x, y + 1),
+                    ]
+                    .iter()
+                    .any(|&(nx, ny)| nx < w && ny < h && labels[ny * w + nx] == o.region);
                     prop_assert!(touches);
                 }
             }
@@ -201,7 +254,11 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     // Nearest, by brute force from every cell of every region.
     let mut expected: BTreeMap<(u32, u32), u32> = BTreeMap::new();
     for (r, region) in regions.iter().enumerate() {
-        let encloser = region.outsiders.iter().map(|o| o.region as usize).find(|&m| encloses(m, r));
+        let encloser = region
+            .outsiders
+            .iter()
+            .map(|o| o.region as usize)
+            .find(|&m| encloses(m, r));
         let Some(m) = encloser else { continue };
         for iv in &region.intervals {
             for x0 in iv.start..=iv.end {
