@@ -30,7 +30,7 @@ pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u3
     let (sx, sy) = (start.0 as i64, start.1 as i64);
     let next = |x: i64, y: i64, arrived: u8| -> Option<u8> {
         // Scan clockwise (decreasing Freeman index) from just past the last background pixel.
-        let first = (if arrived % 2 == 0 {
+        let first = (if arrived.is_multiple_of(2) {
             arrived + 2
         } else {
             arrived + 3
