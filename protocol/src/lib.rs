@@ -6,6 +6,8 @@
 
 mod codec;
 mod envelope;
+#[cfg(feature = "ipc")]
+pub mod ipc;
 mod network;
 pub mod services;
 

@@ -1,0 +1,198 @@
+//! The eye process of thesis chapter II, shared by both eyes ("L_EYE and R_EYE execute
+//! independently"): image file(s) in, the spatial network of each frame out, published over
+//! iceoryx2 on `stereopsis/{left,right}/network` and optionally written to files and pictures.
+//! The algorithm is the `features` library; this crate only converts at the boundary: flags,
+//! files, IPC. `r_eye` is this library with the side fixed to the right.
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use features::input::{load, InputOptions};
+use protocol::{ExtractionParams, RegionType, Side, Window};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Extract the spatial network of regions from an image (thesis chapter II) and publish it.
+#[derive(Debug, Parser)]
+#[command(version)]
+pub struct Args {
+    /// Image file(s): PNG, PGM/PPM, JPEG or TIFF, 8 or 16 bit, grey or colour. Several files
+    /// are the frames of a sequence, in the order given.
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+    /// Frame number of the first image; the following images count up from it.
+    #[arg(long, default_value_t = 0)]
+    pub first_frame: u64,
+    /// Window of the original image to use, as x,y,width,height (before block averaging).
+    #[arg(long, value_parser = parse_window)]
+    pub window: Option<Window>,
+    /// Block averaging factor k: each pixel of the window is the mean of a k×k block.
+    #[arg(long, default_value_t = 1)]
+    pub block: u32,
+    /// CONTRAST: an arrow is placed where neighbouring pixels differ by more than this.
+    #[arg(long, default_value_t = features::DEFAULT_CONTRAST)]
+    pub contrast: u8,
+    /// Consumption: point regions joined across an edge of at most this gradient
+    /// [default: 2 × CONTRAST]; 0 disables consumption.
+    #[arg(long)]
+    pub consume: Option<u8>,
+    /// How many cells the *nearest* search looks across an enclosing region.
+    #[arg(long, default_value_t = features::DEFAULT_NEAREST_REACH)]
+    pub nearest_reach: u32,
+    /// Do not pass the intensity image in the network (it lets EYES correlate intensities).
+    #[arg(long)]
+    pub no_intensity_image: bool,
+    /// Also write each network (the wire envelope) to this file; `{frame}` in the name is
+    /// replaced by the frame number.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Write the thesis's pictures (gradient arrows, region boundaries) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+    /// Screen pixels per image pixel in the pictures.
+    #[arg(long, default_value_t = 4)]
+    pub plot_scale: u32,
+    /// Do not publish over iceoryx2 (files only).
+    #[arg(long)]
+    pub no_publish: bool,
+    /// Prefix of the service names, to run pipelines side by side.
+    #[arg(long, default_value = "")]
+    pub prefix: String,
+    /// After the last frame, stay alive (serving the publisher's history to late
+    /// subscribers) until SIGINT or SIGTERM.
+    #[arg(long)]
+    pub hold: bool,
+}
+
+fn parse_window(text: &str) -> Result<Window, String> {
+    let parts: Vec<u32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("window `{text}`: {e}; expected x,y,width,height"))?;
+    let [x, y, width, height] = parts[..] else {
+        return Err(format!("window `{text}`: expected four numbers x,y,width,height"));
+    };
+    Ok(Window { x, y, width, height })
+}
+
+impl Args {
+    /// The validated extraction parameters.
+    pub fn params(&self) -> ExtractionParams {
+        ExtractionParams {
+            contrast: self.contrast,
+            block: self.block,
+            window: self.window,
+            consume_gradient: self.consume.unwrap_or(self.contrast.saturating_mul(2)),
+            nearest_reach: self.nearest_reach,
+        }
+    }
+}
+
+/// The process: parse, run, map an error to exit code 2.
+pub fn main(side: Side) -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let args = Args::parse();
+    match run(side, &args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("{}: error: {error:#}", program(side));
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn program(side: Side) -> &'static str {
+    match side {
+        Side::Left => "l_eye",
+        Side::Right => "r_eye",
+    }
+}
+
+/// Extracts and publishes every frame of `args`.
+pub fn run(side: Side, args: &Args) -> Result<()> {
+    let params = args.params();
+    let options = InputOptions { window: args.window, block: args.block };
+    let publisher = if args.no_publish {
+        None
+    } else {
+        let node = protocol::ipc::node(program(side)).context("starting iceoryx2")?;
+        let service = protocol::services::network(&args.prefix, side);
+        let publisher = protocol::ipc::Publisher::new(&node, &service)
+            .with_context(|| format!("opening service {service}"))?;
+        Some((node, publisher))
+    };
+    for (k, path) in args.images.iter().enumerate() {
+        let frame = args.first_frame + k as u64;
+        let captured = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        let file = std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+        let image = load(std::io::BufReader::new(file), options)
+            .with_context(|| format!("{}: cannot use as input", path.display()))?;
+        let start = Instant::now();
+        let mut extraction = features::extract(&image, side, frame, &params);
+        let extract_ms = start.elapsed().as_secs_f64() * 1e3;
+        if !args.no_intensity_image {
+            extraction.network.intensity_image = Some(image.as_raw().clone());
+        }
+        let net = &extraction.network;
+        let points = net.regions.iter().filter(|r| r.region_type == RegionType::Point).count();
+        let mut bytes = 0;
+        if let Some((_, publisher)) = &publisher {
+            bytes = publisher.publish(net, captured).context("publishing the network")?;
+        }
+        tracing::info!(
+            frame,
+            width = net.width,
+            height = net.height,
+            regions = net.regions.len(),
+            points,
+            extract_ms = format!("{extract_ms:.2}"),
+            bytes,
+            "extracted"
+        );
+        if let Some(out) = &args.out {
+            let target = PathBuf::from(out.to_string_lossy().replace("{frame}", &frame.to_string()));
+            let encoded = protocol::encode_to_vec(net, captured).context("encoding the network")?;
+            write_atomically(&target, &encoded)?;
+        }
+        if let Some(dir) = &args.plots {
+            std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+            let stem = format!("{}_{frame}", program(side));
+            let arrows = features::plot::arrows_picture(&image, &extraction.arrows, args.plot_scale);
+            let regions = features::plot::regions_picture(&extraction.grouping, net, args.plot_scale);
+            for (name, picture) in [("arrows", arrows), ("regions", regions)] {
+                let target = dir.join(format!("{stem}_{name}.png"));
+                let mut encoded = Vec::new();
+                picture
+                    .write_to(&mut std::io::Cursor::new(&mut encoded), image::ImageFormat::Png)
+                    .context("encoding a picture")?;
+                write_atomically(&target, &encoded)?;
+            }
+        }
+    }
+    if args.hold {
+        if let Some((node, publisher)) = &publisher {
+            tracing::info!("holding until SIGINT or SIGTERM");
+            while node.wait(Duration::from_millis(100)).is_ok() {
+                publisher.update_connections().context("serving late subscribers")?;
+            }
+        } else {
+            bail!("--hold needs publishing (it contradicts --no-publish)");
+        }
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to a temporary name beside `target`, then renames it: a crash never leaves
+/// a half-written file.
+pub fn write_atomically(target: &Path, bytes: &[u8]) -> Result<()> {
+    let name = target.file_name().with_context(|| format!("{}: not a file name", target.display()))?;
+    let temporary = target.with_file_name(format!(".{}.partial", name.to_string_lossy()));
+    std::fs::write(&temporary, bytes).with_context(|| format!("{}: cannot write", temporary.display()))?;
+    std::fs::rename(&temporary, target).with_context(|| format!("{}: cannot write", target.display()))?;
+    Ok(())
+}

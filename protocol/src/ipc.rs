@@ -1,0 +1,134 @@
+//! The iceoryx2 transport of the pipeline (DESIGN.md, IPC), shared by every stage binary so
+//! that publishers and subscribers agree on each service's settings (iceoryx2 refuses to open
+//! a service whose settings differ from its creator's).
+//!
+//! Each service is publish-subscribe over `[u8]` (one envelope per sample, written straight
+//! into the loaned sample) paired with an event service: `publish` notifies after `send`, so a
+//! subscriber waits on a WaitSet instead of polling.
+
+use crate::{decode, encode_into, encoded_len, DecodeError, Header, Message};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+/// Frames a publisher keeps for subscribers that start (or restart) late.
+pub const HISTORY: usize = 8;
+/// Frames a subscriber can hold unread.
+pub const BUFFER: usize = HISTORY;
+/// Publishers per service: the running stage plus a swapped-in replacement.
+pub const MAX_PUBLISHERS: usize = 2;
+/// Subscribers per service: the consumer, a recorder, a replacement, a monitor.
+pub const MAX_SUBSCRIBERS: usize = 4;
+/// First allocation of a publisher's sample memory; it grows by powers of two.
+pub const INITIAL_SLICE_LEN: usize = 1 << 20;
+
+pub type Node = iceoryx2::node::Node<ipc::Service>;
+
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    #[error("iceoryx2: {0}")]
+    Iceoryx(String),
+    #[error(transparent)]
+    Encode(#[from] crate::EncodeError),
+}
+
+fn iox(e: impl core::fmt::Debug) -> IpcError {
+    IpcError::Iceoryx(format!("{e:?}"))
+}
+
+/// Creates this process's node. Silences iceoryx2's own log (it warns when no config file
+/// exists, which is the normal case), and removes what dead processes left behind, so that a
+/// killed stage never stops the next run from starting.
+pub fn node(name: &str) -> Result<Node, IpcError> {
+    set_log_level(LogLevel::Error);
+    let node = NodeBuilder::new()
+        .name(&NodeName::new(name).map_err(iox)?)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(iox)?;
+    let _ = node.try_cleanup_dead_nodes();
+    Ok(node)
+}
+
+fn pubsub(node: &Node, service: &str) -> Result<PubSubFactory<ipc::Service, [u8], ()>, IpcError> {
+    node.service_builder(&service.try_into().map_err(iox)?)
+        .publish_subscribe::<[u8]>()
+        .history_size(HISTORY)
+        .subscriber_max_buffer_size(BUFFER)
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .open_or_create()
+        .map_err(iox)
+}
+
+fn event(node: &Node, service: &str) -> Result<EventFactory<ipc::Service>, IpcError> {
+    node.service_builder(&format!("{service}/event").as_str().try_into().map_err(iox)?)
+        .event()
+        .open_or_create()
+        .map_err(iox)
+}
+
+/// Publishes messages of one service.
+pub struct Publisher {
+    publisher: IoxPublisher<ipc::Service, [u8], ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl Publisher {
+    pub fn new(node: &Node, service: &str) -> Result<Self, IpcError> {
+        let publisher = pubsub(node, service)?
+            .publisher_builder()
+            .initial_max_slice_len(INITIAL_SLICE_LEN)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(iox)?;
+        let notifier = event(node, service)?.notifier_builder().create().map_err(iox)?;
+        Ok(Publisher { publisher, notifier })
+    }
+
+    /// Encodes `message` straight into a loaned sample, sends it and wakes the subscribers.
+    /// Returns the bytes sent.
+    pub fn publish<M: Message>(&self, message: &M, timestamp_ns: u64) -> Result<usize, IpcError> {
+        let len = encoded_len(message)?;
+        let mut sample = self.publisher.loan_slice(len).map_err(iox)?;
+        encode_into(message, timestamp_ns, sample.payload_mut())?;
+        sample.send().map_err(iox)?;
+        self.notifier.notify().map_err(iox)?;
+        Ok(len)
+    }
+
+    /// Delivers history to subscribers that connected since the last send.
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        self.publisher.update_connections().map_err(iox)
+    }
+}
+
+/// Receives messages of one service; `listener` is attached to a WaitSet by the caller.
+pub struct Subscriber {
+    subscriber: IoxSubscriber<ipc::Service, [u8], ()>,
+    pub listener: iceoryx2::port::listener::Listener<ipc::Service>,
+}
+
+impl Subscriber {
+    pub fn new(node: &Node, service: &str) -> Result<Self, IpcError> {
+        let subscriber = pubsub(node, service)?.subscriber_builder().create().map_err(iox)?;
+        let listener = event(node, service)?.listener_builder().create().map_err(iox)?;
+        Ok(Subscriber { subscriber, listener })
+    }
+
+    /// The next message, if one is waiting: `Some(Err(..))` for a malformed one, which the
+    /// caller logs and skips.
+    pub fn receive<M: Message>(&self) -> Result<Option<Result<(Header, M, usize), DecodeError>>, IpcError> {
+        // Drain the wake-ups; the samples themselves are what counts.
+        let _ = self.listener.try_wait(|_| {});
+        let Some(sample) = self.subscriber.receive().map_err(iox)? else {
+            return Ok(None);
+        };
+        let bytes = sample.payload();
+        Ok(Some(decode::<M>(bytes).map(|(h, m)| (h, m, bytes.len()))))
+    }
+}
