@@ -11,6 +11,8 @@ pub(crate) struct UnionFind {
     constraints: Vec<(u32, u32)>,
     /// For each root that has any, the indices of its constraints.
     constrained: HashMap<u32, Vec<u32>>,
+    /// Per root: does `constrained` hold a list for it? (The fast path of every union.)
+    has_constraints: Vec<bool>,
 }
 
 impl UnionFind {
@@ -20,6 +22,7 @@ impl UnionFind {
             size: vec![1; n],
             constraints: Vec::new(),
             constrained: HashMap::new(),
+            has_constraints: vec![false; n],
         }
     }
 
@@ -43,10 +46,15 @@ impl UnionFind {
         let (ru, rv) = (self.find(u), self.find(v));
         self.constrained.entry(ru).or_default().push(index);
         self.constrained.entry(rv).or_default().push(index);
+        self.has_constraints[ru as usize] = true;
+        self.has_constraints[rv as usize] = true;
     }
 
     /// True if some constraint forbids merging the regions of roots `ra` and `rb`.
     fn forbidden(&mut self, ra: u32, rb: u32) -> bool {
+        if !self.has_constraints[ra as usize] || !self.has_constraints[rb as usize] {
+            return false;
+        }
         let (la, lb) = (
             self.constrained.get(&ra).map_or(0, Vec::len),
             self.constrained.get(&rb).map_or(0, Vec::len),
@@ -55,12 +63,14 @@ impl UnionFind {
             return false;
         }
         let key = if la <= lb { ra } else { rb };
-        let list = self.constrained[&key].clone();
-        list.iter().any(|&k| {
+        let list = self.constrained.remove(&key).unwrap_or_default();
+        let found = list.iter().any(|&k| {
             let (u, v) = self.constraints[k as usize];
             let (fu, fv) = (self.find(u), self.find(v));
             (fu == ra && fv == rb) || (fu == rb && fv == ra)
-        })
+        });
+        self.constrained.insert(key, list);
+        found
     }
 
     /// Merges the regions of `a` and `b` unless a constraint forbids it; returns the new root,
@@ -77,8 +87,11 @@ impl UnionFind {
         };
         self.parent[small as usize] = big;
         self.size[big as usize] += self.size[small as usize];
-        if let Some(moved) = self.constrained.remove(&small) {
-            self.constrained.entry(big).or_default().extend(moved);
+        if self.has_constraints[small as usize] {
+            if let Some(moved) = self.constrained.remove(&small) {
+                self.constrained.entry(big).or_default().extend(moved);
+                self.has_constraints[big as usize] = true;
+            }
         }
         Some(big)
     }

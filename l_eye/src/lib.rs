@@ -70,9 +70,16 @@ fn parse_window(text: &str) -> Result<Window, String> {
         .collect::<Result<_, _>>()
         .map_err(|e| format!("window `{text}`: {e}; expected x,y,width,height"))?;
     let [x, y, width, height] = parts[..] else {
-        return Err(format!("window `{text}`: expected four numbers x,y,width,height"));
+        return Err(format!(
+            "window `{text}`: expected four numbers x,y,width,height"
+        ));
     };
-    Ok(Window { x, y, width, height })
+    Ok(Window {
+        x,
+        y,
+        width,
+        height,
+    })
 }
 
 impl Args {
@@ -116,7 +123,10 @@ fn program(side: Side) -> &'static str {
 /// Extracts and publishes every frame of `args`.
 pub fn run(side: Side, args: &Args) -> Result<()> {
     let params = args.params();
-    let options = InputOptions { window: args.window, block: args.block };
+    let options = InputOptions {
+        window: args.window,
+        block: args.block,
+    };
     let publisher = if args.no_publish {
         None
     } else {
@@ -128,8 +138,11 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
     };
     for (k, path) in args.images.iter().enumerate() {
         let frame = args.first_frame + k as u64;
-        let captured = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
-        let file = std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+        let captured = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        let file = std::fs::File::open(path)
+            .with_context(|| format!("{}: cannot open", path.display()))?;
         let image = load(std::io::BufReader::new(file), options)
             .with_context(|| format!("{}: cannot use as input", path.display()))?;
         let start = Instant::now();
@@ -139,10 +152,16 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             extraction.network.intensity_image = Some(image.as_raw().clone());
         }
         let net = &extraction.network;
-        let points = net.regions.iter().filter(|r| r.region_type == RegionType::Point).count();
+        let points = net
+            .regions
+            .iter()
+            .filter(|r| r.region_type == RegionType::Point)
+            .count();
         let mut bytes = 0;
         if let Some((_, publisher)) = &publisher {
-            bytes = publisher.publish(net, captured).context("publishing the network")?;
+            bytes = publisher
+                .publish(net, captured)
+                .context("publishing the network")?;
         }
         tracing::info!(
             frame,
@@ -155,20 +174,27 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             "extracted"
         );
         if let Some(out) = &args.out {
-            let target = PathBuf::from(out.to_string_lossy().replace("{frame}", &frame.to_string()));
+            let target =
+                PathBuf::from(out.to_string_lossy().replace("{frame}", &frame.to_string()));
             let encoded = protocol::encode_to_vec(net, captured).context("encoding the network")?;
             write_atomically(&target, &encoded)?;
         }
         if let Some(dir) = &args.plots {
-            std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("{}: cannot create", dir.display()))?;
             let stem = format!("{}_{frame}", program(side));
-            let arrows = features::plot::arrows_picture(&image, &extraction.arrows, args.plot_scale);
-            let regions = features::plot::regions_picture(&extraction.grouping, net, args.plot_scale);
+            let arrows =
+                features::plot::arrows_picture(&image, &extraction.arrows, args.plot_scale);
+            let regions =
+                features::plot::regions_picture(&extraction.grouping, net, args.plot_scale);
             for (name, picture) in [("arrows", arrows), ("regions", regions)] {
                 let target = dir.join(format!("{stem}_{name}.png"));
                 let mut encoded = Vec::new();
                 picture
-                    .write_to(&mut std::io::Cursor::new(&mut encoded), image::ImageFormat::Png)
+                    .write_to(
+                        &mut std::io::Cursor::new(&mut encoded),
+                        image::ImageFormat::Png,
+                    )
                     .context("encoding a picture")?;
                 write_atomically(&target, &encoded)?;
             }
@@ -178,7 +204,9 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
         if let Some((node, publisher)) = &publisher {
             tracing::info!("holding until SIGINT or SIGTERM");
             while node.wait(Duration::from_millis(100)).is_ok() {
-                publisher.update_connections().context("serving late subscribers")?;
+                publisher
+                    .update_connections()
+                    .context("serving late subscribers")?;
             }
         } else {
             bail!("--hold needs publishing (it contradicts --no-publish)");
@@ -190,9 +218,13 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
 /// Writes `bytes` to a temporary name beside `target`, then renames it: a crash never leaves
 /// a half-written file.
 pub fn write_atomically(target: &Path, bytes: &[u8]) -> Result<()> {
-    let name = target.file_name().with_context(|| format!("{}: not a file name", target.display()))?;
+    let name = target
+        .file_name()
+        .with_context(|| format!("{}: not a file name", target.display()))?;
     let temporary = target.with_file_name(format!(".{}.partial", name.to_string_lossy()));
-    std::fs::write(&temporary, bytes).with_context(|| format!("{}: cannot write", temporary.display()))?;
-    std::fs::rename(&temporary, target).with_context(|| format!("{}: cannot write", target.display()))?;
+    std::fs::write(&temporary, bytes)
+        .with_context(|| format!("{}: cannot write", temporary.display()))?;
+    std::fs::rename(&temporary, target)
+        .with_context(|| format!("{}: cannot write", target.display()))?;
     Ok(())
 }

@@ -66,10 +66,15 @@ fn pubsub(node: &Node, service: &str) -> Result<PubSubFactory<ipc::Service, [u8]
 }
 
 fn event(node: &Node, service: &str) -> Result<EventFactory<ipc::Service>, IpcError> {
-    node.service_builder(&format!("{service}/event").as_str().try_into().map_err(iox)?)
-        .event()
-        .open_or_create()
-        .map_err(iox)
+    node.service_builder(
+        &format!("{service}/event")
+            .as_str()
+            .try_into()
+            .map_err(iox)?,
+    )
+    .event()
+    .open_or_create()
+    .map_err(iox)
 }
 
 /// Publishes messages of one service.
@@ -86,8 +91,14 @@ impl Publisher {
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(iox)?;
-        let notifier = event(node, service)?.notifier_builder().create().map_err(iox)?;
-        Ok(Publisher { publisher, notifier })
+        let notifier = event(node, service)?
+            .notifier_builder()
+            .create()
+            .map_err(iox)?;
+        Ok(Publisher {
+            publisher,
+            notifier,
+        })
     }
 
     /// Encodes `message` straight into a loaned sample, sends it and wakes the subscribers.
@@ -115,14 +126,25 @@ pub struct Subscriber {
 
 impl Subscriber {
     pub fn new(node: &Node, service: &str) -> Result<Self, IpcError> {
-        let subscriber = pubsub(node, service)?.subscriber_builder().create().map_err(iox)?;
-        let listener = event(node, service)?.listener_builder().create().map_err(iox)?;
-        Ok(Subscriber { subscriber, listener })
+        let subscriber = pubsub(node, service)?
+            .subscriber_builder()
+            .create()
+            .map_err(iox)?;
+        let listener = event(node, service)?
+            .listener_builder()
+            .create()
+            .map_err(iox)?;
+        Ok(Subscriber {
+            subscriber,
+            listener,
+        })
     }
 
     /// The next message, if one is waiting: `Some(Err(..))` for a malformed one, which the
     /// caller logs and skips.
-    pub fn receive<M: Message>(&self) -> Result<Option<Result<(Header, M, usize), DecodeError>>, IpcError> {
+    pub fn receive<M: Message>(
+        &self,
+    ) -> Result<Option<Result<(Header, M, usize), DecodeError>>, IpcError> {
         // Drain the wake-ups; the samples themselves are what counts.
         let _ = self.listener.try_wait(|_| {});
         let Some(sample) = self.subscriber.receive().map_err(iox)? else {
