@@ -118,6 +118,10 @@ impl Publisher {
     }
 }
 
+/// One received message: its header, the decoded message and its size on the wire; or why
+/// it did not decode.
+pub type Received<M> = Result<(Header, M, usize), DecodeError>;
+
 /// Receives messages of one service; `listener` is attached to a WaitSet by the caller.
 pub struct Subscriber {
     subscriber: IoxSubscriber<ipc::Service, [u8], ()>,
@@ -142,9 +146,7 @@ impl Subscriber {
 
     /// The next message, if one is waiting: `Some(Err(..))` for a malformed one, which the
     /// caller logs and skips.
-    pub fn receive<M: Message>(
-        &self,
-    ) -> Result<Option<Result<(Header, M, usize), DecodeError>>, IpcError> {
+    pub fn receive<M: Message>(&self) -> Result<Option<Received<M>>, IpcError> {
         // Drain the wake-ups; the samples themselves are what counts.
         let _ = self.listener.try_wait(|_| {});
         let Some(sample) = self.subscriber.receive().map_err(iox)? else {
