@@ -38,12 +38,12 @@ fn main() {
         let t4 = t.elapsed();
         let enc = features::network::enclosers(&adj);
         let t5 = t.elapsed();
-        let traces: Vec<&[(u32, u32)]> = ch.iter().map(|c| c.trace.positions.as_slice()).collect();
         let _n = features::nearest::nearest(
             &grouping.labels,
             grouping.width,
             grouping.height,
-            &traces,
+            &ch.positions,
+            &ch.position_spans,
             &enc,
             &adj,
             params.nearest_reach,

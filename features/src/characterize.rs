@@ -4,119 +4,164 @@
 //!
 //! SHADE_VECTOR counts the region's internal arrows only (both pixels in the region: "boundary
 //! excluded"), per direction the arrow points, with their mean gradient intensity
-//! |I(bright) − I(dark)|.
+//! |I(bright) − I(dark)|. The variable-length fields go to shared pools, one span per region.
 
-use crate::arrows::GradientArrows;
+use crate::arrows::{ArrowCell, GradientArrows};
 use crate::grouping::Grouping;
-use crate::trace::{trace, Trace};
+use crate::trace::trace_into;
 use image::GrayImage;
-use protocol::{ArrowDirection, Interval, Location, RegionType, ShadeEntry, ShadeVector};
+use protocol::{ArrowDirection, Interval, Location, RegionType, ShadeEntry, ShadeVector, Span};
 
-/// The network-independent part of a region.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Characterized {
+/// The scalar fields of one region.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegionStats {
     pub region_type: RegionType,
     pub location: Location,
     pub bottom: u32,
     pub area: u32,
-    pub trace: Trace,
     pub intensity: f32,
     pub shade_vector: ShadeVector,
-    pub intervals: Vec<Interval>,
+    pub vertical_size: u32,
 }
 
-pub fn characterize(
-    image: &GrayImage,
-    arrows: &GradientArrows,
-    grouping: &Grouping,
-) -> Vec<Characterized> {
+/// Every region's characterization: scalars, and spans of the interval and trace pools.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Characterization {
+    pub stats: Vec<RegionStats>,
+    pub intervals: Vec<Interval>,
+    pub interval_spans: Vec<Span>,
+    pub trace_codes: Vec<u8>,
+    pub trace_spans: Vec<Span>,
+    /// (x, y) of each trace position; a point region has one (its LOCATION).
+    pub positions: Vec<(u32, u32)>,
+    pub position_spans: Vec<Span>,
+}
+
+impl Characterization {
+    pub fn positions_of(&self, r: usize) -> &[(u32, u32)] {
+        &self.positions[self.position_spans[r].range()]
+    }
+}
+
+pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Grouping) -> Characterization {
     let (w, h) = (grouping.width, grouping.height);
     let labels = &grouping.labels;
     let px = image.as_raw();
     let n = grouping.region_count();
     let mut sums = vec![0u64; n];
-    let mut intervals: Vec<Vec<Interval>> = vec![Vec::new(); n];
-    let mut location = vec![None::<Location>; n];
+    let mut area = vec![0u32; n];
+    let mut runs = vec![0u32; n];
+    let mut location = vec![Location { line: u32::MAX, column: 0 }; n];
     let mut bottom = vec![0u32; n];
     // Per region and direction: (count, sum of gradients).
     let mut shade = vec![[(0u32, 0u64); 4]; n];
     for y in 0..h {
-        let row = y * w;
+        let row = &labels[y * w..(y + 1) * w];
         let mut x = 0;
         while x < w {
-            let label = labels[row + x];
+            let label = row[x];
             let start = x;
-            while x < w && labels[row + x] == label {
-                sums[label as usize] += px[row + x] as u64;
+            while x < w && row[x] == label {
+                sums[label as usize] += px[y * w + x] as u64;
                 x += 1;
             }
             let r = label as usize;
-            location[r].get_or_insert(Location {
-                line: y as u32,
-                column: start as u32,
-            });
+            if location[r].line == u32::MAX {
+                location[r] = Location { line: y as u32, column: start as u32 };
+            }
             bottom[r] = y as u32;
-            intervals[r].push(Interval {
-                line: y as u32,
-                start: start as u32,
-                end: (x - 1) as u32,
-            });
-        }
-        for x in 0..w {
-            let i = row + x;
-            let cell = arrows.cells[i];
-            if cell.is_arrowless() {
-                continue;
-            }
-            let r = labels[i] as usize;
-            // Each internal arrow once: across the east and the south edge of its cell.
-            for (edge, j) in [
-                (ArrowDirection::East, i + 1),
-                (ArrowDirection::South, i + w),
-            ] {
-                if !cell.has_arrow(edge) || labels[j] as usize != r {
-                    continue;
-                }
-                let points_out = cell.0 & crate::arrows::ArrowCell::out_bit(edge) != 0;
-                let direction = if points_out { edge } else { edge.opposite() };
-                let entry = &mut shade[r][direction as usize];
-                entry.0 += 1;
-                entry.1 += (px[i] as i64 - px[j] as i64).unsigned_abs();
-            }
+            runs[r] += 1;
+            area[r] += (x - start) as u32;
         }
     }
-    (0..n)
-        .map(|r| {
-            let location = location[r].expect("every region has a first cell");
-            let area: u32 = intervals[r].iter().map(Interval::len).sum();
-            let shade_vector = ShadeVector(shade[r].map(|(count, sum)| ShadeEntry {
-                count,
-                intensity: if count == 0 {
-                    0.0
-                } else {
-                    sum as f32 / count as f32
-                },
-            }));
-            let region_type = if area == 1 {
-                RegionType::Point
-            } else if grouping.uniform[r] {
-                RegionType::Uniform
-            } else if shade_vector.arrows() > 0 {
-                RegionType::Shaded
-            } else {
-                RegionType::Change
-            };
-            let trace = trace(labels, w, h, r as u32, (location.column, location.line));
-            Characterized {
-                region_type,
-                location,
-                bottom: bottom[r],
-                area,
-                trace,
-                intensity: sums[r] as f32 / area as f32,
-                shade_vector,
-                intervals: std::mem::take(&mut intervals[r]),
+    // Internal arrows, each once: across the east and the south edge of its cell.
+    for (i, cell) in arrows.cells.iter().enumerate() {
+        if cell.is_arrowless() {
+            continue;
+        }
+        let r = labels[i] as usize;
+        let (x, y) = (i % w, i / w);
+        for (edge, j, exists) in [(ArrowDirection::East, i + 1, x + 1 < w), (ArrowDirection::South, i + w, y + 1 < h)] {
+            if !exists || !cell.has_arrow(edge) || labels[j] as usize != r {
+                continue;
             }
-        })
-        .collect()
+            let points_out = cell.0 & ArrowCell::out_bit(edge) != 0;
+            let direction = if points_out { edge } else { edge.opposite() };
+            let entry = &mut shade[r][direction as usize];
+            entry.0 += 1;
+            entry.1 += (px[i] as i64 - px[j] as i64).unsigned_abs();
+        }
+    }
+    // Intervals, grouped by region (a counting sort that keeps raster order within a region).
+    let mut interval_spans = Vec::with_capacity(n);
+    let mut total = 0u32;
+    for &count in &runs {
+        interval_spans.push(Span { start: total, len: count });
+        total += count;
+    }
+    let mut intervals = vec![Interval { line: 0, start: 0, end: 0 }; total as usize];
+    let mut cursor: Vec<u32> = interval_spans.iter().map(|s| s.start).collect();
+    for y in 0..h {
+        let row = &labels[y * w..(y + 1) * w];
+        let mut x = 0;
+        while x < w {
+            let label = row[x];
+            let start = x;
+            while x < w && row[x] == label {
+                x += 1;
+            }
+            let slot = &mut cursor[label as usize];
+            intervals[*slot as usize] = Interval { line: y as u32, start: start as u32, end: (x - 1) as u32 };
+            *slot += 1;
+        }
+    }
+    let mut out = Characterization {
+        stats: Vec::with_capacity(n),
+        intervals,
+        interval_spans,
+        ..Characterization::default()
+    };
+    for r in 0..n {
+        let codes_start = out.trace_codes.len();
+        let positions_start = out.positions.len();
+        trace_into(
+            labels,
+            w,
+            h,
+            r as u32,
+            (location[r].column, location[r].line),
+            &mut out.trace_codes,
+            &mut out.positions,
+        );
+        let codes = &out.trace_codes[codes_start..];
+        out.trace_spans.push(Span { start: codes_start as u32, len: codes.len() as u32 });
+        out.position_spans.push(Span {
+            start: positions_start as u32,
+            len: (out.positions.len() - positions_start) as u32,
+        });
+        let vertical_size = codes.iter().filter(|&&d| d % 4 != 0).count() as u32;
+        let shade_vector = ShadeVector(shade[r].map(|(count, sum)| ShadeEntry {
+            count,
+            intensity: if count == 0 { 0.0 } else { sum as f32 / count as f32 },
+        }));
+        let region_type = if area[r] == 1 {
+            RegionType::Point
+        } else if grouping.uniform[r] {
+            RegionType::Uniform
+        } else if shade_vector.arrows() > 0 {
+            RegionType::Shaded
+        } else {
+            RegionType::Change
+        };
+        out.stats.push(RegionStats {
+            region_type,
+            location: location[r],
+            bottom: bottom[r],
+            area: area[r],
+            intensity: sums[r] as f32 / area[r] as f32,
+            shade_vector,
+            vertical_size,
+        });
+    }
+    out
 }

@@ -189,21 +189,7 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
 
     // 5. Consumption of weak point regions.
     if params.consume_gradient > 0 {
-        for _ in 0..CONSUMPTION_ROUNDS {
-            if consume(
-                px,
-                code,
-                w,
-                h,
-                params.consume_gradient,
-                &claimed,
-                &mut sets,
-                &mut uniform_root,
-            ) == 0
-            {
-                break;
-            }
-        }
+        consume(px, code, w, h, params.consume_gradient, &claimed, &mut sets, &mut uniform_root);
     }
 
     // Number regions by LOCATION: the first cell met in raster order.
@@ -244,7 +230,9 @@ pub(crate) fn neighbour(
 /// consumed point can join the grown region in the next round.
 const CONSUMPTION_ROUNDS: usize = 4;
 
-/// One round of consumption; returns how many points were consumed.
+/// Step 5, in rounds. Within a round a point only joins a region that was more than one cell
+/// when the round began (the joins are applied after the scan), so points never chain into
+/// regions of points.
 #[allow(clippy::too_many_arguments)]
 fn consume(
     px: &[u8],
@@ -255,50 +243,52 @@ fn consume(
     claimed: &[bool],
     sets: &mut UnionFind,
     uniform_root: &mut [bool],
-) -> usize {
-    // Sizes before consumption: a point only joins a region that was already more than one cell,
-    // so consumption never chains points together.
-    let roots: Vec<u32> = (0..(w * h) as u32).map(|i| sets.find(i)).collect();
-    let size = |cell: usize, sets: &UnionFind| sets.size_of_root(roots[cell]);
-    let mut joins = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            if size(i, sets) != 1 {
-                continue;
-            }
-            // A dot (arrows on all four edges, all out or all in) is a feature at the
-            // resolution, not a trendless gradient: it keeps its identity.
-            if code[i].0 == 0x55 || code[i].0 == 0xAA {
-                continue;
-            }
-            // The weakest edge to a neighbouring region of more than one cell: (gradient, cell).
+) {
+    // A dot (arrows on all four edges, all out or all in) is a feature at the resolution, not
+    // a trendless gradient: it keeps its identity.
+    let mut points: Vec<u32> = (0..(w * h) as u32)
+        .filter(|&i| sets.is_singleton(i) && code[i as usize].0 != 0x55 && code[i as usize].0 != 0xAA)
+        .collect();
+    let limit = consume_gradient as i16;
+    let mut joins: Vec<(u32, u32)> = Vec::new();
+    for _ in 0..CONSUMPTION_ROUNDS {
+        joins.clear();
+        for &p in &points {
+            let i = p as usize;
+            let (x, y) = (i % w, i / w);
+            // The weakest edge to a neighbouring region of more than one cell.
             let mut best: Option<(i16, usize)> = None;
             for step in ArrowDirection::ALL {
                 let Some(q) = neighbour(x, y, w, h, step) else {
                     continue;
                 };
                 // Into a uniform region only across an arrowless edge.
-                if size(q, sets) < 2 || (claimed[q] && code[i].has_arrow(step)) {
+                if claimed[q] && code[i].has_arrow(step) {
                     continue;
                 }
                 let gradient = (px[i] as i16 - px[q] as i16).abs();
-                if gradient <= consume_gradient as i16 && best.is_none_or(|(g, _)| gradient < g) {
+                if gradient > limit || best.is_some_and(|(g, _)| gradient >= g) {
+                    continue;
+                }
+                let root = sets.find(q as u32);
+                if sets.size_of_root(root) >= 2 {
                     best = Some((gradient, q));
                 }
             }
             if let Some((_, q)) = best {
-                joins.push((i, q));
+                joins.push((p, q as u32));
             }
         }
-    }
-    let mut consumed = 0;
-    for (i, q) in joins {
-        let target_uniform = uniform_root[roots[q] as usize];
-        if let Some(root) = sets.union(i as u32, q as u32) {
-            uniform_root[root as usize] = target_uniform;
-            consumed += 1;
+        if joins.is_empty() {
+            break;
         }
+        for &(p, q) in &joins {
+            let target = sets.find(q);
+            let target_uniform = uniform_root[target as usize];
+            if let Some(root) = sets.union(p, q) {
+                uniform_root[root as usize] = target_uniform;
+            }
+        }
+        points.retain(|&p| sets.is_singleton(p));
     }
-    consumed
 }

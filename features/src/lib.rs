@@ -17,7 +17,7 @@ pub mod trace;
 mod union_find;
 
 use image::GrayImage;
-use protocol::{ExtractionParams, Outsider, Region, RegionNetwork, Side};
+use protocol::{ExtractionParams, Region, RegionNetwork, Side, Span};
 
 /// Defaults chosen from measurements on real images; see `ARCHITECTURE.md`, "Defaults".
 pub const DEFAULT_CONTRAST: u8 = 8;
@@ -55,63 +55,81 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         },
     );
     let (w, h) = (grouping.width, grouping.height);
-    let characterized = characterize::characterize(image, &arrows, &grouping);
-    let adjacency = network::Adjacency::build(&grouping.labels, w, h, grouping.region_count());
+    let n = grouping.region_count();
+    let ch = characterize::characterize(image, &arrows, &grouping);
+    let adjacency = network::Adjacency::build(&grouping.labels, w, h, n);
     let enclosers = network::enclosers(&adjacency);
-    let traces: Vec<&[(u32, u32)]> = characterized
-        .iter()
-        .map(|c| c.trace.positions.as_slice())
-        .collect();
-    let nearest = nearest::nearest(
+    let (nearest, nearest_spans) = nearest::nearest(
         &grouping.labels,
         w,
         h,
-        &traces,
+        &ch.positions,
+        &ch.position_spans,
         &enclosers,
         &adjacency,
         params.nearest_reach,
     );
-    let regions = characterized
-        .into_iter()
-        .zip(nearest)
-        .enumerate()
-        .map(|(r, (c, nearest))| {
-            let (insiders, outsiders): (Vec<u32>, Vec<u32>) = adjacency
-                .of(r as u32)
-                .iter()
-                .partition(|&&q| enclosers[q as usize] == Some(r as u32));
-            let interfaces =
-                network::interfaces(&grouping.labels, w, h, &c.trace.positions, &outsiders);
-            let vertical_size = c.trace.codes.iter().filter(|&&d| d % 4 != 0).count() as u32;
-            Region {
-                region_type: c.region_type,
-                location: c.location,
-                bottom: c.bottom,
-                area: c.area,
-                boundary_trace: c.trace.codes,
-                vertical_size,
-                intensity: c.intensity,
-                shade_vector: c.shade_vector,
-                insiders,
-                outsiders: outsiders
-                    .into_iter()
-                    .zip(interfaces)
-                    .map(|(region, interface)| Outsider { region, interface })
-                    .collect(),
-                nearest,
-                intervals: c.intervals,
-            }
-        })
-        .collect();
-    let network = RegionNetwork {
+    let mut network = RegionNetwork {
         side,
         frame,
         width: w as u32,
         height: h as u32,
         params: *params,
-        regions,
+        regions: Vec::with_capacity(n),
+        trace_codes: Vec::new(),
+        intervals: Vec::new(),
+        insiders: Vec::new(),
+        outsiders: Vec::new(),
+        interfaces: Vec::new(),
+        nearest,
         intensity_image: None,
     };
+    let mut outsiders = Vec::new();
+    let mut scratch = Vec::new();
+    for (r, stats) in ch.stats.iter().enumerate() {
+        let insiders_start = network.insiders.len();
+        outsiders.clear();
+        for &q in adjacency.of(r as u32) {
+            if enclosers[q as usize] == Some(r as u32) {
+                network.insiders.push(q);
+            } else {
+                outsiders.push(q);
+            }
+        }
+        let outsiders_start = network.outsiders.len();
+        network::outsiders_into(
+            &grouping.labels,
+            w,
+            h,
+            ch.positions_of(r),
+            &outsiders,
+            &mut scratch,
+            &mut network.interfaces,
+            &mut network.outsiders,
+        );
+        network.regions.push(Region {
+            region_type: stats.region_type,
+            location: stats.location,
+            bottom: stats.bottom,
+            area: stats.area,
+            vertical_size: stats.vertical_size,
+            intensity: stats.intensity,
+            shade_vector: stats.shade_vector,
+            boundary_trace: ch.trace_spans[r],
+            intervals: ch.interval_spans[r],
+            insiders: Span {
+                start: insiders_start as u32,
+                len: (network.insiders.len() - insiders_start) as u32,
+            },
+            outsiders: Span {
+                start: outsiders_start as u32,
+                len: outsiders.len() as u32,
+            },
+            nearest: nearest_spans[r],
+        });
+    }
+    network.trace_codes = ch.trace_codes;
+    network.intervals = ch.intervals;
     Extraction {
         arrows,
         grouping,

@@ -13,24 +13,28 @@
 //! relation is made symmetric with the smaller distance, so that two dots each see the other.
 
 use crate::network::Adjacency;
-use protocol::{ArrowDirection, Nearest};
+use protocol::{ArrowDirection, Nearest, Span};
 
-/// The nearest links of every region, ascending by region.
+/// The nearest links of every region, ascending by region: a pool and one span per region.
+/// `positions[position_spans[r]]` are the trace pixels of region r.
+#[allow(clippy::too_many_arguments)]
 pub fn nearest(
     labels: &[u32],
     w: usize,
     h: usize,
-    traces: &[&[(u32, u32)]],
+    positions: &[(u32, u32)],
+    position_spans: &[Span],
     enclosers: &[Option<u32>],
     adjacency: &Adjacency,
     reach: u32,
-) -> Vec<Vec<Nearest>> {
-    let n = traces.len();
-    let mut found: Vec<Vec<Nearest>> = vec![Vec::new(); n];
+) -> (Vec<Nearest>, Vec<Span>) {
+    let n = position_spans.len();
+    // (region, other, distance), both ways round.
+    let mut found: Vec<(u32, u32, u32)> = Vec::new();
     if reach >= 2 {
-        for (r, positions) in traces.iter().enumerate() {
+        for (r, span) in position_spans.iter().enumerate() {
             let Some(medium) = enclosers[r] else { continue };
-            for &(x, y) in positions.iter() {
+            for &(x, y) in &positions[span.range()] {
                 for direction in ArrowDirection::ALL {
                     let (dy, dx) = direction.delta();
                     let (mut cx, mut cy) = (x as i64, y as i64);
@@ -45,14 +49,8 @@ pub fn nearest(
                             continue;
                         }
                         if k >= 2 && label != r as u32 {
-                            found[r].push(Nearest {
-                                region: label,
-                                distance: k,
-                            });
-                            found[label as usize].push(Nearest {
-                                region: r as u32,
-                                distance: k,
-                            });
+                            found.push((r as u32, label, k));
+                            found.push((label, r as u32, k));
                         }
                         break;
                     }
@@ -60,11 +58,19 @@ pub fn nearest(
             }
         }
     }
-    for (r, list) in found.iter_mut().enumerate() {
-        list.sort_unstable_by_key(|l| (l.region, l.distance));
-        list.dedup_by_key(|l| l.region);
-        let adjacent = adjacency.of(r as u32);
-        list.retain(|l| adjacent.binary_search(&l.region).is_err());
+    found.sort_unstable();
+    // The smallest distance of each pair comes first; pairs that also touch are already related.
+    found.dedup_by_key(|&mut (r, l, _)| (r, l));
+    found.retain(|&(r, l, _)| adjacency.of(r).binary_search(&l).is_err());
+    let mut pool = Vec::with_capacity(found.len());
+    let mut spans = Vec::with_capacity(n);
+    let mut entries = found.iter().peekable();
+    for r in 0..n as u32 {
+        let start = pool.len();
+        while let Some(&(_, region, distance)) = entries.next_if(|(e, _, _)| *e == r) {
+            pool.push(Nearest { region, distance });
+        }
+        spans.push(Span { start: start as u32, len: (pool.len() - start) as u32 });
     }
-    found
+    (pool, spans)
 }

@@ -12,7 +12,7 @@
 //! holds every region that encloses it. This equals "inside the closed BOUNDARY_TRACE", which
 //! the property tests check.
 
-use protocol::TraceSpan;
+use protocol::{Outsider, Span, TraceSpan};
 
 /// Adjacency of regions in compressed rows; `border[r]`: region r touches the image border.
 pub struct Adjacency {
@@ -23,30 +23,60 @@ pub struct Adjacency {
 
 impl Adjacency {
     pub fn build(labels: &[u32], w: usize, h: usize, regions: usize) -> Self {
-        let mut pairs: Vec<Vec<u32>> = vec![Vec::new(); regions];
-        let mut border = vec![false; regions];
-        let add = |a: u32, b: u32, pairs: &mut Vec<Vec<u32>>| {
-            let list = &mut pairs[a as usize];
-            if list.last() != Some(&b) {
-                list.push(b);
-            }
-            let list = &mut pairs[b as usize];
-            if list.last() != Some(&a) {
-                list.push(a);
+        // Counting pass, filling pass, then sort and deduplicate each region's row in place.
+        let mut count = vec![0u32; regions + 1];
+        let each_pair = |mut visit: Box<dyn FnMut(u32, u32) + '_>| {
+            for y in 0..h {
+                let row = y * w;
+                for x in 0..w {
+                    let a = labels[row + x];
+                    if x + 1 < w && labels[row + x + 1] != a {
+                        visit(a, labels[row + x + 1]);
+                    }
+                    if y + 1 < h && labels[row + w + x] != a {
+                        visit(a, labels[row + w + x]);
+                    }
+                }
             }
         };
-        for y in 0..h {
-            let row = y * w;
-            for x in 0..w {
-                let a = labels[row + x];
-                if x + 1 < w && labels[row + x + 1] != a {
-                    add(a, labels[row + x + 1], &mut pairs);
-                }
-                if y + 1 < h && labels[row + w + x] != a {
-                    add(a, labels[row + w + x], &mut pairs);
+        each_pair(Box::new(|a, b| {
+            count[a as usize] += 1;
+            count[b as usize] += 1;
+        }));
+        let mut offsets = Vec::with_capacity(regions + 1);
+        let mut total = 0u32;
+        for &c in &count[..regions] {
+            offsets.push(total);
+            total += c;
+        }
+        offsets.push(total);
+        let mut targets = vec![0u32; total as usize];
+        let mut cursor = offsets.clone();
+        each_pair(Box::new(|a, b| {
+            targets[cursor[a as usize] as usize] = b;
+            cursor[a as usize] += 1;
+            targets[cursor[b as usize] as usize] = a;
+            cursor[b as usize] += 1;
+        }));
+        let mut write = 0usize;
+        let mut compact_offsets = Vec::with_capacity(regions + 1);
+        for r in 0..regions {
+            let row = &mut targets[offsets[r] as usize..offsets[r + 1] as usize];
+            row.sort_unstable();
+            compact_offsets.push(write as u32);
+            let mut last = u32::MAX;
+            for k in offsets[r] as usize..offsets[r + 1] as usize {
+                let t = targets[k];
+                if t != last {
+                    targets[write] = t;
+                    write += 1;
+                    last = t;
                 }
             }
         }
+        compact_offsets.push(write as u32);
+        targets.truncate(write);
+        let mut border = vec![false; regions];
         for x in 0..w {
             border[labels[x] as usize] = true;
             border[labels[(h - 1) * w + x] as usize] = true;
@@ -55,17 +85,8 @@ impl Adjacency {
             border[labels[y * w] as usize] = true;
             border[labels[y * w + w - 1] as usize] = true;
         }
-        let mut offsets = Vec::with_capacity(regions + 1);
-        let mut targets = Vec::new();
-        offsets.push(0);
-        for list in &mut pairs {
-            list.sort_unstable();
-            list.dedup();
-            targets.extend_from_slice(list);
-            offsets.push(targets.len() as u32);
-        }
         Adjacency {
-            offsets,
+            offsets: compact_offsets,
             targets,
             border,
         }
@@ -160,16 +181,21 @@ pub fn encloses(enclosers: &[Option<u32>], outer: u32, region: u32) -> bool {
     false
 }
 
-/// For each of `outsiders` (ascending), the maximal runs of trace positions whose pixel is
-/// 4-adjacent to it: the interface substrings of II E, in one pass along the trace.
-pub fn interfaces(
+/// Appends to `pool` one [`Outsider`] per region of `outsiders` (ascending), each with the
+/// maximal runs of trace positions whose pixel is 4-adjacent to it (the interface substrings of
+/// II E) appended to `interfaces`. `scratch` is reused between calls.
+#[allow(clippy::too_many_arguments)]
+pub fn outsiders_into(
     labels: &[u32],
     w: usize,
     h: usize,
     positions: &[(u32, u32)],
     outsiders: &[u32],
-) -> Vec<Vec<TraceSpan>> {
-    let mut spans: Vec<Vec<TraceSpan>> = vec![Vec::new(); outsiders.len()];
+    scratch: &mut Vec<(u32, u32)>,
+    interfaces: &mut Vec<TraceSpan>,
+    pool: &mut Vec<Outsider>,
+) {
+    scratch.clear();
     for (i, &(x, y)) in positions.iter().enumerate() {
         let (x, y) = (x as usize, y as usize);
         let around = [
@@ -179,17 +205,25 @@ pub fn interfaces(
             (y + 1 < h).then(|| labels[(y + 1) * w + x]),
         ];
         for label in around.into_iter().flatten() {
-            let Ok(k) = outsiders.binary_search(&label) else {
-                continue;
-            };
-            let at = i as u32;
-            match spans[k].last_mut() {
-                Some(span) if span.start + span.len == at => span.len += 1,
-                // Already counted: this pixel touches the neighbour on two sides.
-                Some(span) if span.start + span.len == at + 1 => {}
-                _ => spans[k].push(TraceSpan { start: at, len: 1 }),
+            if let Ok(k) = outsiders.binary_search(&label) {
+                scratch.push((k as u32, i as u32));
             }
         }
     }
-    spans
+    scratch.sort_unstable();
+    scratch.dedup();
+    let mut events = scratch.iter().peekable();
+    for (k, &region) in outsiders.iter().enumerate() {
+        let start = interfaces.len();
+        while let Some(&(_, at)) = events.next_if(|(e, _)| *e == k as u32) {
+            match interfaces[start..].last_mut() {
+                Some(span) if span.start + span.len == at => span.len += 1,
+                _ => interfaces.push(TraceSpan { start: at, len: 1 }),
+            }
+        }
+        pool.push(Outsider {
+            region,
+            interface: Span { start: start as u32, len: (interfaces.len() - start) as u32 },
+        });
+    }
 }

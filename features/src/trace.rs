@@ -20,6 +20,21 @@ pub struct Trace {
 
 /// Traces the region `label` whose LOCATION is `start` = (x, y).
 pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u32, u32)) -> Trace {
+    let mut result = Trace::default();
+    trace_into(labels, width, height, label, start, &mut result.codes, &mut result.positions);
+    result
+}
+
+/// [`trace`], appending the codes and positions to shared pools.
+pub fn trace_into(
+    labels: &[u32],
+    width: usize,
+    height: usize,
+    label: u32,
+    start: (u32, u32),
+    codes: &mut Vec<u8>,
+    positions: &mut Vec<(u32, u32)>,
+) {
     let inside = |x: i64, y: i64| {
         x >= 0
             && y >= 0
@@ -29,49 +44,36 @@ pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u3
     };
     let (sx, sy) = (start.0 as i64, start.1 as i64);
     let next = |x: i64, y: i64, arrived: u8| -> Option<u8> {
-        // Scan clockwise (decreasing Freeman index) from just past the last background pixel.
-        let first = (if arrived.is_multiple_of(2) {
-            arrived + 2
-        } else {
-            arrived + 3
-        }) % 8;
+        // Scan clockwise (decreasing Freeman index), starting at the background pixel examined
+        // just before the current one was found: 2 past an even move, 3 past an odd one.
+        let first = (if arrived.is_multiple_of(2) { arrived + 2 } else { arrived + 3 }) % 8;
         (0..8u8).map(|k| (first + 8 - k) % 8).find(|&d| {
             let (dy, dx) = ChainDirection::ALL[d as usize].delta();
             inside(x + dx as i64, y + dy as i64)
         })
     };
-    let mut result = Trace {
-        codes: Vec::new(),
-        positions: vec![start],
-    };
+    let codes_start = codes.len();
+    positions.push(start);
     // At LOCATION the west, north-west, north and north-east cells are outside: scan as if
     // LOCATION had been entered by a move north.
     let Some(first_move) = next(sx, sy, ChainDirection::North as u8) else {
-        return result;
+        return;
     };
     let (mut x, mut y, mut arrived) = (sx, sy, ChainDirection::North as u8);
     loop {
-        let Some(d) = next(x, y, arrived) else {
-            unreachable!("a region of more than one cell always has a next boundary pixel");
-        };
-        if x == sx && y == sy && !result.codes.is_empty() && d == first_move {
+        let d = next(x, y, arrived).expect("a region of more than one cell has a next boundary pixel");
+        if x == sx && y == sy && codes.len() > codes_start && d == first_move {
             break;
         }
         let (dy, dx) = ChainDirection::ALL[d as usize].delta();
         x += dx as i64;
         y += dy as i64;
         arrived = d;
-        result.codes.push(d);
-        result.positions.push((x as u32, y as u32));
-        assert!(
-            result.codes.len() <= 4 * width * height + 8,
-            "trace of region {label} does not close: {:?}",
-            &result.codes[..64.min(result.codes.len())]
-        );
+        codes.push(d);
+        positions.push((x as u32, y as u32));
     }
     // The last position is LOCATION again; positions hold each pixel of the loop once.
-    result.positions.pop();
-    result
+    positions.pop();
 }
 
 #[cfg(test)]

@@ -35,6 +35,11 @@ impl UnionFind {
         x
     }
 
+    /// True if `x` is a region of one cell.
+    pub(crate) fn is_singleton(&self, x: u32) -> bool {
+        self.parent[x as usize] == x && self.size[x as usize] == 1
+    }
+
     pub(crate) fn size_of_root(&self, root: u32) -> u32 {
         self.size[root as usize]
     }

@@ -80,10 +80,11 @@ fn filled(positions: &[(u32, u32)], w: usize, h: usize) -> BTreeSet<(usize, usiz
 }
 
 /// The pixel positions along a region's trace, by walking its chain codes from LOCATION.
-fn walk(region: &protocol::Region) -> (Vec<(u32, u32)>, (i64, i64)) {
+fn walk(network: &protocol::RegionNetwork, r: usize) -> (Vec<(u32, u32)>, (i64, i64)) {
+    let region = &network.regions[r];
     let (mut x, mut y) = (region.location.column as i64, region.location.line as i64);
     let mut positions = vec![(x as u32, y as u32)];
-    for &code in &region.boundary_trace {
+    for &code in network.trace_of(r) {
         let (dy, dx) = ChainDirection::from_code(code).expect("code 0..7").delta();
         x += dx as i64;
         y += dy as i64;
@@ -116,7 +117,7 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     // Partition: every pixel in exactly one region, and the intervals are the labels.
     let mut seen = vec![false; w * h];
     for (r, region) in regions.iter().enumerate() {
-        for iv in &region.intervals {
+        for iv in network.intervals_of(r) {
             for x in iv.start..=iv.end {
                 let i = iv.line as usize * w + x as usize;
                 prop_assert!(!seen[i], "pixel in two regions");
@@ -167,7 +168,7 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     }
     let mut fills = Vec::new();
     for (r, region) in regions.iter().enumerate() {
-        let (positions, end) = walk(region);
+        let (positions, end) = walk(&network, r);
         prop_assert_eq!(
             end,
             (region.location.column as i64, region.location.line as i64),
@@ -188,9 +189,9 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     };
     for (r, fill) in fills.iter().enumerate() {
         let mut expected: BTreeSet<(usize, usize)> = BTreeSet::new();
-        for (q, region) in regions.iter().enumerate() {
+        for q in 0..regions.len() {
             if q == r || encloses(r, q) {
-                for iv in &region.intervals {
+                for iv in network.intervals_of(q) {
                     for x in iv.start..=iv.end {
                         expected.insert((x as usize, iv.line as usize));
                     }
@@ -202,8 +203,8 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
 
     // OUTSIDE / INSIDE as II E defines them.
     let outsiders =
-        |r: usize| -> BTreeSet<u32> { regions[r].outsiders.iter().map(|o| o.region).collect() };
-    for (r, region) in regions.iter().enumerate() {
+        |r: usize| -> BTreeSet<u32> { network.outsiders_of(r).iter().map(|o| o.region).collect() };
+    for r in 0..regions.len() {
         let neighbours = adjacent.get(&(r as u32)).cloned().unwrap_or_default();
         let expected_out: BTreeSet<u32> = neighbours
             .iter()
@@ -217,7 +218,7 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
             .collect();
         prop_assert_eq!(outsiders(r), expected_out);
         prop_assert_eq!(
-            region.insiders.iter().copied().collect::<BTreeSet<u32>>(),
+            network.insiders_of(r).iter().copied().collect::<BTreeSet<u32>>(),
             expected_in.clone()
         );
         for &q in &expected_in {
@@ -226,14 +227,14 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
             prop_assert!(!outsiders(r).contains(&q));
         }
         // Every interface is a non-empty run of trace pixels that touch the outsider.
-        let (positions, _) = walk(region);
-        for o in &region.outsiders {
+        let (positions, _) = walk(&network, r);
+        for o in network.outsiders_of(r) {
             prop_assert!(
-                !o.interface.is_empty(),
+                o.interface.len > 0,
                 "outsider {} without interface",
                 o.region
             );
-            for span in &o.interface {
+            for span in network.interface_of(o) {
                 for p in span.start..span.start + span.len {
                     let (x, y) = positions[p as usize];
                     let (x, y) = (x as usize, y as usize);
@@ -253,14 +254,14 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
 
     // Nearest, by brute force from every cell of every region.
     let mut expected: BTreeMap<(u32, u32), u32> = BTreeMap::new();
-    for (r, region) in regions.iter().enumerate() {
-        let encloser = region
-            .outsiders
+    for r in 0..regions.len() {
+        let encloser = network
+            .outsiders_of(r)
             .iter()
             .map(|o| o.region as usize)
             .find(|&m| encloses(m, r));
         let Some(m) = encloser else { continue };
-        for iv in &region.intervals {
+        for iv in network.intervals_of(r) {
             for x0 in iv.start..=iv.end {
                 for (dx, dy) in [(0i64, -1i64), (1, 0), (0, 1), (-1, 0)] {
                     let (mut x, mut y) = (x0 as i64, iv.line as i64);
@@ -288,8 +289,8 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
     }
     expected.retain(|(a, b), _| !adjacent.get(a).is_some_and(|s| s.contains(b)));
     let mut actual: BTreeMap<(u32, u32), u32> = BTreeMap::new();
-    for (r, region) in regions.iter().enumerate() {
-        for n in &region.nearest {
+    for r in 0..regions.len() {
+        for n in network.nearest_of(r) {
             actual.insert((r as u32, n.region), n.distance);
         }
     }

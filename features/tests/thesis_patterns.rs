@@ -9,15 +9,14 @@ fn network(image: &GrayImage) -> RegionNetwork {
 }
 
 fn region_at(net: &RegionNetwork, x: u32, y: u32) -> (usize, &Region) {
-    net.regions
-        .iter()
-        .enumerate()
-        .find(|(_, r)| {
-            r.intervals
+    let r = (0..net.regions.len())
+        .find(|&r| {
+            net.intervals_of(r)
                 .iter()
                 .any(|iv| iv.line == y && iv.start <= x && x <= iv.end)
         })
-        .expect("every pixel is in a region")
+        .expect("every pixel is in a region");
+    (r, &net.regions[r])
 }
 
 /// A Lambertian sphere lit from the upper left of the camera, on a dark ground: the gradient
@@ -51,11 +50,11 @@ fn a_shaded_sphere_gives_one_shade_region_around_a_uniform_highlight() {
     let (h, highlight) = region_at(&net, hx, hy);
     assert_eq!(highlight.region_type, RegionType::Uniform);
     // The highlight is inside exactly one region, a shade region.
-    assert_eq!(highlight.outsiders.len(), 1, "{:?}", highlight.outsiders);
-    let s = highlight.outsiders[0].region as usize;
+    assert_eq!(net.outsiders_of(h).len(), 1, "{:?}", net.outsiders_of(h));
+    let s = net.outsiders_of(h)[0].region as usize;
     let shade = &net.regions[s];
     assert_eq!(shade.region_type, RegionType::Shaded);
-    assert!(shade.insiders.contains(&(h as u32)));
+    assert!(net.insiders_of(s).contains(&(h as u32)));
     // The shade region is the bulk of the sphere outside the highlight.
     let disk = std::f64::consts::PI * radius * radius;
     assert!(
@@ -119,7 +118,7 @@ fn a_bar_gives_a_bar_region() {
         for (image, vertical_bar) in [(vertical, true), (horizontal, false)] {
             let net = network(&image);
             let (x, y) = if vertical_bar { (9, 8) } else { (8, 9) };
-            let (_, region) = region_at(&net, x, y);
+            let (r, region) = region_at(&net, x, y);
             assert_eq!(
                 region.region_type,
                 RegionType::Change,
@@ -132,7 +131,7 @@ fn a_bar_gives_a_bar_region() {
                 assert_eq!(region.height(), 1);
             }
             // The bar is one region inside the ground.
-            assert_eq!(region.outsiders.len(), 1);
+            assert_eq!(net.outsiders_of(r).len(), 1);
         }
     }
 }
@@ -215,9 +214,10 @@ fn random_dots_are_related_to_their_near_neighbours_by_nearest() {
     for (k, _) in dots.iter().enumerate() {
         let dot = &net.regions[ids[k]];
         assert_eq!(dot.area, 9, "each dot is one region");
-        assert_eq!(dot.outsiders.len(), 1, "inside the ground");
-        assert!(!dot.nearest.is_empty(), "dot {k} has near neighbours");
-        for n in &dot.nearest {
+        assert_eq!(net.outsiders_of(ids[k]).len(), 1, "inside the ground");
+        let nearest = net.nearest_of(ids[k]);
+        assert!(!nearest.is_empty(), "dot {k} has near neighbours");
+        for n in nearest {
             let j = ids
                 .iter()
                 .position(|&id| id == n.region as usize)
@@ -225,7 +225,7 @@ fn random_dots_are_related_to_their_near_neighbours_by_nearest() {
             assert_eq!(Some(&n.distance), expected.get(&(k, j)), "dots {k} and {j}");
         }
         let count = expected.keys().filter(|(a, _)| *a == k).count();
-        assert_eq!(dot.nearest.len(), count, "dot {k}");
+        assert_eq!(nearest.len(), count, "dot {k}");
     }
 }
 

@@ -17,5 +17,6 @@ pub use envelope::{
 };
 pub use network::{
     ArrowDirection, ChainDirection, ExtractionParams, Interval, InvalidNetwork, Location, Nearest,
-    Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, TraceSpan, Window,
+    Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, Span, TraceSpan,
+    Window,
 };

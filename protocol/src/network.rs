@@ -185,12 +185,31 @@ pub struct TraceSpan {
     pub len: u32,
 }
 
+/// A slice `start .. start + len` of one of the [`RegionNetwork`]'s pools. The variable-length
+/// fields of all regions live in a few shared arrays rather than one allocation per field per
+/// region: tens of thousands of regions cost a handful of allocations, on the wire and off.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct Span {
+    pub start: u32,
+    pub len: u32,
+}
+
+impl Span {
+    pub fn range(self) -> std::ops::Range<usize> {
+        self.start as usize..self.start as usize + self.len as usize
+    }
+
+    fn within(self, pool: usize) -> bool {
+        self.start as u64 + self.len as u64 <= pool as u64
+    }
+}
+
 /// One OUTSIDE link (II E): the neighbour, and the substrings of this region's boundary
-/// trace that touch it (the interface).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// trace that touch it (the interface, a span of [`RegionNetwork::interfaces`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Outsider {
     pub region: u32,
-    pub interface: Vec<TraceSpan>,
+    pub interface: Span,
 }
 
 /// One *nearest* link (Appendix 2): a region met by the search perpendicular to this
@@ -201,8 +220,9 @@ pub struct Nearest {
     pub distance: u32,
 }
 
-/// REGION (II D): the characterization of one feature.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// REGION (II D): the characterization of one feature. Its lists are spans of the network's
+/// pools; read them with the [`RegionNetwork`] accessors (`trace_of`, `intervals_of`, ...).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Region {
     pub region_type: RegionType,
     pub location: Location,
@@ -210,23 +230,25 @@ pub struct Region {
     pub bottom: u32,
     /// Number of cells.
     pub area: u32,
-    /// The outer boundary as chain codes ([`ChainDirection`] numbers), starting and ending at
-    /// LOCATION; empty for a point region.
-    pub boundary_trace: Vec<u8>,
     /// Count of the trace's moves with a vertical component: the "vertical_size" subfield the
     /// thesis proposes (III E) to order the unfused list by stereo information.
     pub vertical_size: u32,
     /// Mean intensity of the region's pixels.
     pub intensity: f32,
     pub shade_vector: ShadeVector,
-    /// Adjacent regions this region encloses.
-    pub insiders: Vec<u32>,
-    /// Adjacent regions this region does not enclose, with the interface on this region's trace.
-    pub outsiders: Vec<Outsider>,
-    /// Regions at separation distance ≥ 2 (distance 1 is the OUTSIDE/INSIDE relation itself).
-    pub nearest: Vec<Nearest>,
-    /// The stack of line intervals, top-down, left-to-right.
-    pub intervals: Vec<Interval>,
+    /// BOUNDARY_TRACE, in [`RegionNetwork::trace_codes`]: the outer boundary as chain codes
+    /// ([`ChainDirection`] numbers), starting and ending at LOCATION; empty for a point region.
+    pub boundary_trace: Span,
+    /// The stack of line intervals, top-down, left-to-right, in [`RegionNetwork::intervals`].
+    pub intervals: Span,
+    /// Adjacent regions this region encloses, in [`RegionNetwork::insiders`].
+    pub insiders: Span,
+    /// Adjacent regions this region does not enclose, with the interface on this region's
+    /// trace, in [`RegionNetwork::outsiders`].
+    pub outsiders: Span,
+    /// Regions at separation distance ≥ 2 (distance 1 is the OUTSIDE/INSIDE relation itself),
+    /// in [`RegionNetwork::nearest`].
+    pub nearest: Span,
 }
 
 impl Region {
@@ -237,7 +259,7 @@ impl Region {
 
     /// Number of distinct positions along the trace (at least 1: LOCATION itself).
     pub fn trace_positions(&self) -> u32 {
-        (self.boundary_trace.len() as u32).max(1)
+        self.boundary_trace.len.max(1)
     }
 }
 
@@ -251,6 +273,13 @@ pub struct RegionNetwork {
     pub height: u32,
     pub params: ExtractionParams,
     pub regions: Vec<Region>,
+    /// The pools the regions' spans index.
+    pub trace_codes: Vec<u8>,
+    pub intervals: Vec<Interval>,
+    pub insiders: Vec<u32>,
+    pub outsiders: Vec<Outsider>,
+    pub interfaces: Vec<TraceSpan>,
+    pub nearest: Vec<Nearest>,
     /// The windowed intensity image, row-major, if the eye was asked to pass it (II D's
     /// suggested alternative, for line-by-line intensity correlation in EYES).
     pub intensity_image: Option<Vec<u8>>,
@@ -265,8 +294,39 @@ pub struct InvalidNetwork {
 }
 
 impl RegionNetwork {
-    /// Checks the invariants a consumer indexes by: every reference in range, every
-    /// coordinate inside the image, intervals ordered and summing to AREA.
+    /// BOUNDARY_TRACE of region `r`.
+    pub fn trace_of(&self, r: usize) -> &[u8] {
+        &self.trace_codes[self.regions[r].boundary_trace.range()]
+    }
+
+    /// The line intervals of region `r`.
+    pub fn intervals_of(&self, r: usize) -> &[Interval] {
+        &self.intervals[self.regions[r].intervals.range()]
+    }
+
+    /// INSIDERS of region `r`, ascending.
+    pub fn insiders_of(&self, r: usize) -> &[u32] {
+        &self.insiders[self.regions[r].insiders.range()]
+    }
+
+    /// OUTSIDERS of region `r`, ascending by region.
+    pub fn outsiders_of(&self, r: usize) -> &[Outsider] {
+        &self.outsiders[self.regions[r].outsiders.range()]
+    }
+
+    /// The interface substrings of one OUTSIDE link.
+    pub fn interface_of(&self, outsider: &Outsider) -> &[TraceSpan] {
+        &self.interfaces[outsider.interface.range()]
+    }
+
+    /// The *nearest* links of region `r`, ascending by region.
+    pub fn nearest_of(&self, r: usize) -> &[Nearest] {
+        &self.nearest[self.regions[r].nearest.range()]
+    }
+
+    /// Checks the invariants a consumer indexes by: every span inside its pool, every
+    /// reference in range, every coordinate inside the image, intervals ordered and summing to
+    /// AREA. After this the accessors cannot panic.
     pub fn check(&self) -> Result<(), InvalidNetwork> {
         let fail = |region: usize, problem: String| Err(InvalidNetwork { region, problem });
         if let Some(image) = &self.intensity_image {
@@ -274,9 +334,24 @@ impl RegionNetwork {
                 return fail(0, format!("intensity image of {} bytes", image.len()));
             }
         }
+        if self.trace_codes.iter().any(|&c| c > 7) {
+            return fail(0, "trace code above 7".into());
+        }
         let count = self.regions.len() as u64;
         let in_range = |id: u32| (id as u64) < count;
         for (index, region) in self.regions.iter().enumerate() {
+            let spans = [
+                (region.boundary_trace, self.trace_codes.len(), "trace"),
+                (region.intervals, self.intervals.len(), "intervals"),
+                (region.insiders, self.insiders.len(), "insiders"),
+                (region.outsiders, self.outsiders.len(), "outsiders"),
+                (region.nearest, self.nearest.len(), "nearest"),
+            ];
+            for (span, pool, name) in spans {
+                if !span.within(pool) {
+                    return fail(index, format!("{name} span {span:?} outside its pool of {pool}"));
+                }
+            }
             let loc = region.location;
             if loc.line >= self.height || loc.column >= self.width {
                 return fail(index, format!("location {loc:?} outside the image"));
@@ -286,7 +361,7 @@ impl RegionNetwork {
             }
             let mut area = 0u64;
             let mut previous: Option<Interval> = None;
-            for interval in &region.intervals {
+            for interval in self.intervals_of(index) {
                 if interval.start > interval.end || interval.end >= self.width {
                     return fail(index, format!("bad interval {interval:?}"));
                 }
@@ -304,38 +379,28 @@ impl RegionNetwork {
                 area += interval.len() as u64;
             }
             if area != region.area as u64 {
-                return fail(
-                    index,
-                    format!("area {} but intervals hold {area}", region.area),
-                );
-            }
-            if region.boundary_trace.iter().any(|&c| c > 7) {
-                return fail(index, "trace code above 7".into());
+                return fail(index, format!("area {} but intervals hold {area}", region.area));
             }
             let positions = region.trace_positions();
-            for o in &region.outsiders {
+            for o in self.outsiders_of(index) {
                 if !in_range(o.region) || o.region as usize == index {
                     return fail(index, format!("outsider {} out of range", o.region));
                 }
-                if o.interface
+                if !o.interface.within(self.interfaces.len()) {
+                    return fail(index, format!("interface span {:?} outside its pool", o.interface));
+                }
+                let off_trace = self
+                    .interface_of(o)
                     .iter()
-                    .any(|s| s.len == 0 || s.start >= positions)
-                {
+                    .any(|s| s.len == 0 || s.start as u64 + s.len as u64 > positions as u64);
+                if off_trace {
                     return fail(index, format!("interface with {} off the trace", o.region));
                 }
             }
-            if region
-                .insiders
-                .iter()
-                .any(|&i| !in_range(i) || i as usize == index)
-            {
+            if self.insiders_of(index).iter().any(|&i| !in_range(i) || i as usize == index) {
                 return fail(index, "insider out of range".into());
             }
-            if region
-                .nearest
-                .iter()
-                .any(|n| !in_range(n.region) || n.region as usize == index)
-            {
+            if self.nearest_of(index).iter().any(|n| !in_range(n.region) || n.region as usize == index) {
                 return fail(index, "nearest out of range".into());
             }
         }

@@ -3,59 +3,9 @@
 use proptest::prelude::*;
 use protocol::*;
 
-fn region(line: u32, column: u32, width: u32, neighbour: Option<u32>) -> Region {
-    Region {
-        region_type: RegionType::Shaded,
-        location: Location { line, column },
-        bottom: line + 1,
-        area: 2 * width,
-        boundary_trace: vec![0, 6, 4, 2],
-        vertical_size: 2,
-        intensity: 101.5,
-        shade_vector: ShadeVector([
-            ShadeEntry {
-                count: 3,
-                intensity: 9.0,
-            },
-            ShadeEntry::default(),
-            ShadeEntry {
-                count: 1,
-                intensity: 30.0,
-            },
-            ShadeEntry::default(),
-        ]),
-        insiders: vec![],
-        outsiders: neighbour
-            .map(|region| Outsider {
-                region,
-                interface: vec![TraceSpan { start: 0, len: 2 }],
-            })
-            .into_iter()
-            .collect(),
-        nearest: neighbour
-            .map(|region| Nearest {
-                region,
-                distance: 3,
-            })
-            .into_iter()
-            .collect(),
-        intervals: vec![
-            Interval {
-                line,
-                start: column,
-                end: column + width - 1,
-            },
-            Interval {
-                line: line + 1,
-                start: column,
-                end: column + width - 1,
-            },
-        ],
-    }
-}
-
+/// A network of `regions` two-line bars, each the outsider and nearest of the next.
 fn network(frame: u64, regions: usize) -> RegionNetwork {
-    RegionNetwork {
+    let mut net = RegionNetwork {
         side: Side::Left,
         frame,
         width: 64,
@@ -63,23 +13,57 @@ fn network(frame: u64, regions: usize) -> RegionNetwork {
         params: ExtractionParams {
             contrast: 8,
             block: 1,
-            window: Some(Window {
-                x: 1,
-                y: 2,
-                width: 64,
-                height: 40,
-            }),
+            window: Some(Window { x: 1, y: 2, width: 64, height: 40 }),
             consume_gradient: 12,
             nearest_reach: 16,
         },
-        regions: (0..regions)
-            .map(|i| {
-                let neighbour = (regions > 1).then_some(((i + 1) % regions) as u32);
-                region(2 * i as u32, 3, 5, neighbour)
-            })
-            .collect(),
+        regions: Vec::new(),
+        trace_codes: Vec::new(),
+        intervals: Vec::new(),
+        insiders: Vec::new(),
+        outsiders: Vec::new(),
+        interfaces: Vec::new(),
+        nearest: Vec::new(),
         intensity_image: None,
+    };
+    let span = |start: usize, len: usize| Span { start: start as u32, len: len as u32 };
+    for i in 0..regions {
+        let (line, column, width) = (2 * i as u32, 3, 5);
+        let neighbour = (regions > 1).then_some(((i + 1) % regions) as u32);
+        let trace = span(net.trace_codes.len(), 4);
+        net.trace_codes.extend_from_slice(&[0, 6, 4, 2]);
+        let intervals = span(net.intervals.len(), 2);
+        net.intervals.push(Interval { line, start: column, end: column + width - 1 });
+        net.intervals.push(Interval { line: line + 1, start: column, end: column + width - 1 });
+        let outsiders = span(net.outsiders.len(), neighbour.is_some() as usize);
+        let nearest = span(net.nearest.len(), neighbour.is_some() as usize);
+        if let Some(region) = neighbour {
+            let interface = span(net.interfaces.len(), 1);
+            net.interfaces.push(TraceSpan { start: 0, len: 2 });
+            net.outsiders.push(Outsider { region, interface });
+            net.nearest.push(Nearest { region, distance: 3 });
+        }
+        net.regions.push(Region {
+            region_type: RegionType::Shaded,
+            location: Location { line, column },
+            bottom: line + 1,
+            area: 2 * width,
+            vertical_size: 2,
+            intensity: 101.5,
+            shade_vector: ShadeVector([
+                ShadeEntry { count: 3, intensity: 9.0 },
+                ShadeEntry::default(),
+                ShadeEntry { count: 1, intensity: 30.0 },
+                ShadeEntry::default(),
+            ]),
+            boundary_trace: trace,
+            intervals,
+            insiders: span(0, 0),
+            outsiders,
+            nearest,
+        });
     }
+    net
 }
 
 #[test]
@@ -154,7 +138,7 @@ fn a_frame_mismatch_and_an_inconsistent_network_are_rejected() {
         DecodeError::FrameMismatch { header: 5, body: 4 }
     );
     let mut net = network(4, 2);
-    net.regions[0].outsiders[0].region = 9;
+    net.outsiders[0].region = 9;
     let bytes = encode_to_vec(&net, 0).unwrap();
     assert!(matches!(
         decode::<RegionNetwork>(&bytes),
