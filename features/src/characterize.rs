@@ -43,7 +43,11 @@ impl Characterization {
     }
 }
 
-pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Grouping) -> Characterization {
+pub fn characterize(
+    image: &GrayImage,
+    arrows: &GradientArrows,
+    grouping: &Grouping,
+) -> Characterization {
     let (w, h) = (grouping.width, grouping.height);
     let labels = &grouping.labels;
     let px = image.as_raw();
@@ -51,7 +55,13 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
     let mut sums = vec![0u64; n];
     let mut area = vec![0u32; n];
     let mut runs = vec![0u32; n];
-    let mut location = vec![Location { line: u32::MAX, column: 0 }; n];
+    let mut location = vec![
+        Location {
+            line: u32::MAX,
+            column: 0
+        };
+        n
+    ];
     let mut bottom = vec![0u32; n];
     // Per region and direction: (count, sum of gradients).
     let mut shade = vec![[(0u32, 0u64); 4]; n];
@@ -67,7 +77,10 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
             }
             let r = label as usize;
             if location[r].line == u32::MAX {
-                location[r] = Location { line: y as u32, column: start as u32 };
+                location[r] = Location {
+                    line: y as u32,
+                    column: start as u32,
+                };
             }
             bottom[r] = y as u32;
             runs[r] += 1;
@@ -81,7 +94,10 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
         }
         let r = labels[i] as usize;
         let (x, y) = (i % w, i / w);
-        for (edge, j, exists) in [(ArrowDirection::East, i + 1, x + 1 < w), (ArrowDirection::South, i + w, y + 1 < h)] {
+        for (edge, j, exists) in [
+            (ArrowDirection::East, i + 1, x + 1 < w),
+            (ArrowDirection::South, i + w, y + 1 < h),
+        ] {
             if !exists || !cell.has_arrow(edge) || labels[j] as usize != r {
                 continue;
             }
@@ -96,10 +112,20 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
     let mut interval_spans = Vec::with_capacity(n);
     let mut total = 0u32;
     for &count in &runs {
-        interval_spans.push(Span { start: total, len: count });
+        interval_spans.push(Span {
+            start: total,
+            len: count,
+        });
         total += count;
     }
-    let mut intervals = vec![Interval { line: 0, start: 0, end: 0 }; total as usize];
+    let mut intervals = vec![
+        Interval {
+            line: 0,
+            start: 0,
+            end: 0
+        };
+        total as usize
+    ];
     let mut cursor: Vec<u32> = interval_spans.iter().map(|s| s.start).collect();
     for y in 0..h {
         let row = &labels[y * w..(y + 1) * w];
@@ -111,7 +137,11 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
                 x += 1;
             }
             let slot = &mut cursor[label as usize];
-            intervals[*slot as usize] = Interval { line: y as u32, start: start as u32, end: (x - 1) as u32 };
+            intervals[*slot as usize] = Interval {
+                line: y as u32,
+                start: start as u32,
+                end: (x - 1) as u32,
+            };
             *slot += 1;
         }
     }
@@ -134,7 +164,10 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
             &mut out.positions,
         );
         let codes = &out.trace_codes[codes_start..];
-        out.trace_spans.push(Span { start: codes_start as u32, len: codes.len() as u32 });
+        out.trace_spans.push(Span {
+            start: codes_start as u32,
+            len: codes.len() as u32,
+        });
         out.position_spans.push(Span {
             start: positions_start as u32,
             len: (out.positions.len() - positions_start) as u32,
@@ -142,7 +175,11 @@ pub fn characterize(image: &GrayImage, arrows: &GradientArrows, grouping: &Group
         let vertical_size = codes.iter().filter(|&&d| d % 4 != 0).count() as u32;
         let shade_vector = ShadeVector(shade[r].map(|(count, sum)| ShadeEntry {
             count,
-            intensity: if count == 0 { 0.0 } else { sum as f32 / count as f32 },
+            intensity: if count == 0 {
+                0.0
+            } else {
+                sum as f32 / count as f32
+            },
         }));
         let region_type = if area[r] == 1 {
             RegionType::Point

@@ -189,20 +189,30 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
 
     // 5. Consumption of weak point regions.
     if params.consume_gradient > 0 {
-        consume(px, code, w, h, params.consume_gradient, &claimed, &mut sets, &mut uniform_root);
+        consume(
+            px,
+            code,
+            w,
+            h,
+            params.consume_gradient,
+            &claimed,
+            &mut sets,
+            &mut uniform_root,
+        );
     }
 
-    // Number regions by LOCATION: the first cell met in raster order.
-    let mut id_of_root = vec![u32::MAX; w * h];
+    // Number regions by LOCATION: a region's root is its first cell in raster order.
+    let roots = sets.roots();
     let mut labels = vec![0u32; w * h];
     let mut uniform = Vec::new();
-    for (i, label) in labels.iter_mut().enumerate() {
-        let root = sets.find(i as u32) as usize;
-        if id_of_root[root] == u32::MAX {
-            id_of_root[root] = uniform.len() as u32;
-            uniform.push(uniform_root[root]);
-        }
-        *label = id_of_root[root];
+    for i in 0..w * h {
+        let root = roots[i] as usize;
+        labels[i] = if root == i {
+            uniform.push(uniform_root[i]);
+            (uniform.len() - 1) as u32
+        } else {
+            labels[root]
+        };
     }
     Grouping {
         width: w,
@@ -247,12 +257,16 @@ fn consume(
     // A dot (arrows on all four edges, all out or all in) is a feature at the resolution, not
     // a trendless gradient: it keeps its identity.
     let mut points: Vec<u32> = (0..(w * h) as u32)
-        .filter(|&i| sets.is_singleton(i) && code[i as usize].0 != 0x55 && code[i as usize].0 != 0xAA)
+        .filter(|&i| {
+            sets.is_singleton(i) && code[i as usize].0 != 0x55 && code[i as usize].0 != 0xAA
+        })
         .collect();
     let limit = consume_gradient as i16;
     let mut joins: Vec<(u32, u32)> = Vec::new();
     for _ in 0..CONSUMPTION_ROUNDS {
         joins.clear();
+        // The joins wait until the scan is over, so one flattening pass serves the whole round.
+        let roots = sets.roots().to_vec();
         for &p in &points {
             let i = p as usize;
             let (x, y) = (i % w, i / w);
@@ -270,8 +284,7 @@ fn consume(
                 if gradient > limit || best.is_some_and(|(g, _)| gradient >= g) {
                     continue;
                 }
-                let root = sets.find(q as u32);
-                if sets.size_of_root(root) >= 2 {
+                if sets.size_of_root(roots[q]) >= 2 {
                     best = Some((gradient, q));
                 }
             }
@@ -283,8 +296,7 @@ fn consume(
             break;
         }
         for &(p, q) in &joins {
-            let target = sets.find(q);
-            let target_uniform = uniform_root[target as usize];
+            let target_uniform = uniform_root[roots[q as usize] as usize];
             if let Some(root) = sets.union(p, q) {
                 uniform_root[root as usize] = target_uniform;
             }

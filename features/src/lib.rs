@@ -85,7 +85,7 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         intensity_image: None,
     };
     let mut outsiders = Vec::new();
-    let mut scratch = Vec::new();
+    let mut scratch = network::OutsiderScratch::new(n);
     for (r, stats) in ch.stats.iter().enumerate() {
         let insiders_start = network.insiders.len();
         outsiders.clear();

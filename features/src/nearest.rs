@@ -70,7 +70,10 @@ pub fn nearest(
         while let Some(&(_, region, distance)) = entries.next_if(|(e, _, _)| *e == r) {
             pool.push(Nearest { region, distance });
         }
-        spans.push(Span { start: start as u32, len: (pool.len() - start) as u32 });
+        spans.push(Span {
+            start: start as u32,
+            len: (pool.len() - start) as u32,
+        });
     }
     (pool, spans)
 }

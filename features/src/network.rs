@@ -25,24 +25,10 @@ impl Adjacency {
     pub fn build(labels: &[u32], w: usize, h: usize, regions: usize) -> Self {
         // Counting pass, filling pass, then sort and deduplicate each region's row in place.
         let mut count = vec![0u32; regions + 1];
-        let each_pair = |mut visit: Box<dyn FnMut(u32, u32) + '_>| {
-            for y in 0..h {
-                let row = y * w;
-                for x in 0..w {
-                    let a = labels[row + x];
-                    if x + 1 < w && labels[row + x + 1] != a {
-                        visit(a, labels[row + x + 1]);
-                    }
-                    if y + 1 < h && labels[row + w + x] != a {
-                        visit(a, labels[row + w + x]);
-                    }
-                }
-            }
-        };
-        each_pair(Box::new(|a, b| {
+        each_pair(labels, w, h, |a, b| {
             count[a as usize] += 1;
             count[b as usize] += 1;
-        }));
+        });
         let mut offsets = Vec::with_capacity(regions + 1);
         let mut total = 0u32;
         for &c in &count[..regions] {
@@ -52,12 +38,12 @@ impl Adjacency {
         offsets.push(total);
         let mut targets = vec![0u32; total as usize];
         let mut cursor = offsets.clone();
-        each_pair(Box::new(|a, b| {
+        each_pair(labels, w, h, |a, b| {
             targets[cursor[a as usize] as usize] = b;
             cursor[a as usize] += 1;
             targets[cursor[b as usize] as usize] = a;
             cursor[b as usize] += 1;
-        }));
+        });
         let mut write = 0usize;
         let mut compact_offsets = Vec::with_capacity(regions + 1);
         for r in 0..regions {
@@ -103,6 +89,26 @@ impl Adjacency {
 
     pub fn is_empty(&self) -> bool {
         self.border.is_empty()
+    }
+}
+
+/// Calls `visit(a, b)` for every pair of 4-adjacent pixels in two different regions.
+fn each_pair(labels: &[u32], w: usize, h: usize, mut visit: impl FnMut(u32, u32)) {
+    for y in 0..h {
+        let row = &labels[y * w..(y + 1) * w];
+        for x in 0..w - 1 {
+            if row[x] != row[x + 1] {
+                visit(row[x], row[x + 1]);
+            }
+        }
+        if y + 1 < h {
+            let below = &labels[(y + 1) * w..(y + 2) * w];
+            for x in 0..w {
+                if row[x] != below[x] {
+                    visit(row[x], below[x]);
+                }
+            }
+        }
     }
 }
 
@@ -184,6 +190,21 @@ pub fn encloses(enclosers: &[Option<u32>], outer: u32, region: u32) -> bool {
 /// Appends to `pool` one [`Outsider`] per region of `outsiders` (ascending), each with the
 /// maximal runs of trace positions whose pixel is 4-adjacent to it (the interface substrings of
 /// II E) appended to `interfaces`. `scratch` is reused between calls.
+pub struct OutsiderScratch {
+    /// Per region: index in the current `outsiders` list plus one, 0 if not an outsider.
+    slot: Vec<u32>,
+    events: Vec<(u32, u32)>,
+}
+
+impl OutsiderScratch {
+    pub fn new(regions: usize) -> Self {
+        OutsiderScratch {
+            slot: vec![0; regions],
+            events: Vec::new(),
+        }
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 pub fn outsiders_into(
     labels: &[u32],
@@ -191,28 +212,43 @@ pub fn outsiders_into(
     h: usize,
     positions: &[(u32, u32)],
     outsiders: &[u32],
-    scratch: &mut Vec<(u32, u32)>,
+    scratch: &mut OutsiderScratch,
     interfaces: &mut Vec<TraceSpan>,
     pool: &mut Vec<Outsider>,
 ) {
-    scratch.clear();
+    for (k, &q) in outsiders.iter().enumerate() {
+        scratch.slot[q as usize] = k as u32 + 1;
+    }
+    let events = &mut scratch.events;
+    events.clear();
     for (i, &(x, y)) in positions.iter().enumerate() {
         let (x, y) = (x as usize, y as usize);
-        let around = [
-            (x > 0).then(|| labels[y * w + x - 1]),
-            (x + 1 < w).then(|| labels[y * w + x + 1]),
-            (y > 0).then(|| labels[(y - 1) * w + x]),
-            (y + 1 < h).then(|| labels[(y + 1) * w + x]),
-        ];
-        for label in around.into_iter().flatten() {
-            if let Ok(k) = outsiders.binary_search(&label) {
-                scratch.push((k as u32, i as u32));
+        let at = y * w + x;
+        let mut visit = |label: u32| {
+            let k = scratch.slot[label as usize];
+            if k != 0 {
+                events.push((k - 1, i as u32));
             }
+        };
+        if x > 0 {
+            visit(labels[at - 1]);
+        }
+        if x + 1 < w {
+            visit(labels[at + 1]);
+        }
+        if y > 0 {
+            visit(labels[at - w]);
+        }
+        if y + 1 < h {
+            visit(labels[at + w]);
         }
     }
-    scratch.sort_unstable();
-    scratch.dedup();
-    let mut events = scratch.iter().peekable();
+    for &q in outsiders {
+        scratch.slot[q as usize] = 0;
+    }
+    events.sort_unstable();
+    events.dedup();
+    let mut events = events.iter().peekable();
     for (k, &region) in outsiders.iter().enumerate() {
         let start = interfaces.len();
         while let Some(&(_, at)) = events.next_if(|(e, _)| *e == k as u32) {
@@ -223,7 +259,10 @@ pub fn outsiders_into(
         }
         pool.push(Outsider {
             region,
-            interface: Span { start: start as u32, len: (interfaces.len() - start) as u32 },
+            interface: Span {
+                start: start as u32,
+                len: (interfaces.len() - start) as u32,
+            },
         });
     }
 }

@@ -21,7 +21,15 @@ pub struct Trace {
 /// Traces the region `label` whose LOCATION is `start` = (x, y).
 pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u32, u32)) -> Trace {
     let mut result = Trace::default();
-    trace_into(labels, width, height, label, start, &mut result.codes, &mut result.positions);
+    trace_into(
+        labels,
+        width,
+        height,
+        label,
+        start,
+        &mut result.codes,
+        &mut result.positions,
+    );
     result
 }
 
@@ -46,7 +54,11 @@ pub fn trace_into(
     let next = |x: i64, y: i64, arrived: u8| -> Option<u8> {
         // Scan clockwise (decreasing Freeman index), starting at the background pixel examined
         // just before the current one was found: 2 past an even move, 3 past an odd one.
-        let first = (if arrived.is_multiple_of(2) { arrived + 2 } else { arrived + 3 }) % 8;
+        let first = (if arrived.is_multiple_of(2) {
+            arrived + 2
+        } else {
+            arrived + 3
+        }) % 8;
         (0..8u8).map(|k| (first + 8 - k) % 8).find(|&d| {
             let (dy, dx) = ChainDirection::ALL[d as usize].delta();
             inside(x + dx as i64, y + dy as i64)
@@ -61,7 +73,8 @@ pub fn trace_into(
     };
     let (mut x, mut y, mut arrived) = (sx, sy, ChainDirection::North as u8);
     loop {
-        let d = next(x, y, arrived).expect("a region of more than one cell has a next boundary pixel");
+        let d =
+            next(x, y, arrived).expect("a region of more than one cell has a next boundary pixel");
         if x == sx && y == sy && codes.len() > codes_start && d == first_move {
             break;
         }

@@ -35,6 +35,15 @@ impl UnionFind {
         x
     }
 
+    /// Every cell's root, by one forward pass (valid because parents precede their children).
+    pub(crate) fn roots(&mut self) -> &[u32] {
+        for i in 0..self.parent.len() {
+            let p = self.parent[i] as usize;
+            self.parent[i] = self.parent[p];
+        }
+        &self.parent
+    }
+
     /// True if `x` is a region of one cell.
     pub(crate) fn is_singleton(&self, x: u32) -> bool {
         self.parent[x as usize] == x && self.size[x as usize] == 1
@@ -85,11 +94,10 @@ impl UnionFind {
         if ra == rb || self.forbidden(ra, rb) {
             return None;
         }
-        let (big, small) = if self.size[ra as usize] >= self.size[rb as usize] {
-            (ra, rb)
-        } else {
-            (rb, ra)
-        };
+        // The root is always the smaller cell index, so a region's root is its first cell in
+        // raster order (its LOCATION) and every cell's parent precedes it: `labels` resolves
+        // all cells in one forward pass. Path halving in `find` keeps the trees shallow.
+        let (big, small) = if ra < rb { (ra, rb) } else { (rb, ra) };
         self.parent[small as usize] = big;
         self.size[big as usize] += self.size[small as usize];
         if self.has_constraints[small as usize] {

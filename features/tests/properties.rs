@@ -218,7 +218,11 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
             .collect();
         prop_assert_eq!(outsiders(r), expected_out);
         prop_assert_eq!(
-            network.insiders_of(r).iter().copied().collect::<BTreeSet<u32>>(),
+            network
+                .insiders_of(r)
+                .iter()
+                .copied()
+                .collect::<BTreeSet<u32>>(),
             expected_in.clone()
         );
         for &q in &expected_in {

@@ -349,7 +349,10 @@ impl RegionNetwork {
             ];
             for (span, pool, name) in spans {
                 if !span.within(pool) {
-                    return fail(index, format!("{name} span {span:?} outside its pool of {pool}"));
+                    return fail(
+                        index,
+                        format!("{name} span {span:?} outside its pool of {pool}"),
+                    );
                 }
             }
             let loc = region.location;
@@ -379,7 +382,10 @@ impl RegionNetwork {
                 area += interval.len() as u64;
             }
             if area != region.area as u64 {
-                return fail(index, format!("area {} but intervals hold {area}", region.area));
+                return fail(
+                    index,
+                    format!("area {} but intervals hold {area}", region.area),
+                );
             }
             let positions = region.trace_positions();
             for o in self.outsiders_of(index) {
@@ -387,7 +393,10 @@ impl RegionNetwork {
                     return fail(index, format!("outsider {} out of range", o.region));
                 }
                 if !o.interface.within(self.interfaces.len()) {
-                    return fail(index, format!("interface span {:?} outside its pool", o.interface));
+                    return fail(
+                        index,
+                        format!("interface span {:?} outside its pool", o.interface),
+                    );
                 }
                 let off_trace = self
                     .interface_of(o)
@@ -397,10 +406,18 @@ impl RegionNetwork {
                     return fail(index, format!("interface with {} off the trace", o.region));
                 }
             }
-            if self.insiders_of(index).iter().any(|&i| !in_range(i) || i as usize == index) {
+            if self
+                .insiders_of(index)
+                .iter()
+                .any(|&i| !in_range(i) || i as usize == index)
+            {
                 return fail(index, "insider out of range".into());
             }
-            if self.nearest_of(index).iter().any(|n| !in_range(n.region) || n.region as usize == index) {
+            if self
+                .nearest_of(index)
+                .iter()
+                .any(|n| !in_range(n.region) || n.region as usize == index)
+            {
                 return fail(index, "nearest out of range".into());
             }
         }

@@ -13,7 +13,12 @@ fn network(frame: u64, regions: usize) -> RegionNetwork {
         params: ExtractionParams {
             contrast: 8,
             block: 1,
-            window: Some(Window { x: 1, y: 2, width: 64, height: 40 }),
+            window: Some(Window {
+                x: 1,
+                y: 2,
+                width: 64,
+                height: 40,
+            }),
             consume_gradient: 12,
             nearest_reach: 16,
         },
@@ -26,22 +31,36 @@ fn network(frame: u64, regions: usize) -> RegionNetwork {
         nearest: Vec::new(),
         intensity_image: None,
     };
-    let span = |start: usize, len: usize| Span { start: start as u32, len: len as u32 };
+    let span = |start: usize, len: usize| Span {
+        start: start as u32,
+        len: len as u32,
+    };
     for i in 0..regions {
         let (line, column, width) = (2 * i as u32, 3, 5);
         let neighbour = (regions > 1).then_some(((i + 1) % regions) as u32);
         let trace = span(net.trace_codes.len(), 4);
         net.trace_codes.extend_from_slice(&[0, 6, 4, 2]);
         let intervals = span(net.intervals.len(), 2);
-        net.intervals.push(Interval { line, start: column, end: column + width - 1 });
-        net.intervals.push(Interval { line: line + 1, start: column, end: column + width - 1 });
+        net.intervals.push(Interval {
+            line,
+            start: column,
+            end: column + width - 1,
+        });
+        net.intervals.push(Interval {
+            line: line + 1,
+            start: column,
+            end: column + width - 1,
+        });
         let outsiders = span(net.outsiders.len(), neighbour.is_some() as usize);
         let nearest = span(net.nearest.len(), neighbour.is_some() as usize);
         if let Some(region) = neighbour {
             let interface = span(net.interfaces.len(), 1);
             net.interfaces.push(TraceSpan { start: 0, len: 2 });
             net.outsiders.push(Outsider { region, interface });
-            net.nearest.push(Nearest { region, distance: 3 });
+            net.nearest.push(Nearest {
+                region,
+                distance: 3,
+            });
         }
         net.regions.push(Region {
             region_type: RegionType::Shaded,
@@ -51,9 +70,15 @@ fn network(frame: u64, regions: usize) -> RegionNetwork {
             vertical_size: 2,
             intensity: 101.5,
             shade_vector: ShadeVector([
-                ShadeEntry { count: 3, intensity: 9.0 },
+                ShadeEntry {
+                    count: 3,
+                    intensity: 9.0,
+                },
                 ShadeEntry::default(),
-                ShadeEntry { count: 1, intensity: 30.0 },
+                ShadeEntry {
+                    count: 1,
+                    intensity: 30.0,
+                },
                 ShadeEntry::default(),
             ]),
             boundary_trace: trace,
