@@ -33,7 +33,8 @@ fn main() {
             &grouping.labels,
             grouping.width,
             grouping.height,
-            grouping.region_count(),
+            &ch.intervals,
+            &ch.interval_spans,
         );
         let t4 = t.elapsed();
         let enc = features::network::enclosers(&adj);

@@ -8,7 +8,7 @@
 
 use crate::arrows::{ArrowCell, GradientArrows};
 use crate::grouping::Grouping;
-use crate::trace::trace_into;
+use crate::trace::Padded;
 use image::GrayImage;
 use protocol::{ArrowDirection, Interval, Location, RegionType, ShadeEntry, ShadeVector, Span};
 
@@ -88,24 +88,27 @@ pub fn characterize(
         }
     }
     // Internal arrows, each once: across the east and the south edge of its cell.
-    for (i, cell) in arrows.cells.iter().enumerate() {
-        if cell.is_arrowless() {
-            continue;
-        }
-        let r = labels[i] as usize;
-        let (x, y) = (i % w, i / w);
-        for (edge, j, exists) in [
-            (ArrowDirection::East, i + 1, x + 1 < w),
-            (ArrowDirection::South, i + w, y + 1 < h),
-        ] {
-            if !exists || !cell.has_arrow(edge) || labels[j] as usize != r {
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let cell = arrows.cells[i];
+            if cell.is_arrowless() {
                 continue;
             }
-            let points_out = cell.0 & ArrowCell::out_bit(edge) != 0;
-            let direction = if points_out { edge } else { edge.opposite() };
-            let entry = &mut shade[r][direction as usize];
-            entry.0 += 1;
-            entry.1 += (px[i] as i64 - px[j] as i64).unsigned_abs();
+            let r = labels[i] as usize;
+            for (edge, j, exists) in [
+                (ArrowDirection::East, i + 1, x + 1 < w),
+                (ArrowDirection::South, i + w, y + 1 < h),
+            ] {
+                if !exists || !cell.has_arrow(edge) || labels[j] as usize != r {
+                    continue;
+                }
+                let points_out = cell.0 & ArrowCell::out_bit(edge) != 0;
+                let direction = if points_out { edge } else { edge.opposite() };
+                let entry = &mut shade[r][direction as usize];
+                entry.0 += 1;
+                entry.1 += (px[i] as i64 - px[j] as i64).unsigned_abs();
+            }
         }
     }
     // Intervals, grouped by region (a counting sort that keeps raster order within a region).
@@ -151,13 +154,11 @@ pub fn characterize(
         interval_spans,
         ..Characterization::default()
     };
+    let padded = Padded::new(labels, w, h);
     for r in 0..n {
         let codes_start = out.trace_codes.len();
         let positions_start = out.positions.len();
-        trace_into(
-            labels,
-            w,
-            h,
+        padded.trace_into(
             r as u32,
             (location[r].column, location[r].line),
             &mut out.trace_codes,

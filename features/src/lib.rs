@@ -57,7 +57,8 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
     let (w, h) = (grouping.width, grouping.height);
     let n = grouping.region_count();
     let ch = characterize::characterize(image, &arrows, &grouping);
-    let adjacency = network::Adjacency::build(&grouping.labels, w, h, n);
+    let adjacency =
+        network::Adjacency::build(&grouping.labels, w, h, &ch.intervals, &ch.interval_spans);
     let enclosers = network::enclosers(&adjacency);
     let (nearest, nearest_spans) = nearest::nearest(
         &grouping.labels,

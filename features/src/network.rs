@@ -12,7 +12,7 @@
 //! holds every region that encloses it. This equals "inside the closed BOUNDARY_TRACE", which
 //! the property tests check.
 
-use protocol::{Outsider, Span, TraceSpan};
+use protocol::{Interval, Outsider, Span, TraceSpan};
 
 /// Adjacency of regions in compressed rows; `border[r]`: region r touches the image border.
 pub struct Adjacency {
@@ -22,57 +22,60 @@ pub struct Adjacency {
 }
 
 impl Adjacency {
-    pub fn build(labels: &[u32], w: usize, h: usize, regions: usize) -> Self {
-        // Counting pass, filling pass, then sort and deduplicate each region's row in place.
-        let mut count = vec![0u32; regions + 1];
-        each_pair(labels, w, h, |a, b| {
-            count[a as usize] += 1;
-            count[b as usize] += 1;
-        });
+    /// Builds the adjacency from each region's line intervals: the cells beside each interval
+    /// and along the lines above and below it, each neighbour taken once per region (a stamp
+    /// per region instead of sorting every contact).
+    pub fn build(
+        labels: &[u32],
+        w: usize,
+        h: usize,
+        intervals: &[Interval],
+        spans: &[Span],
+    ) -> Self {
+        let regions = spans.len();
+        let mut stamp = vec![u32::MAX; regions];
         let mut offsets = Vec::with_capacity(regions + 1);
-        let mut total = 0u32;
-        for &c in &count[..regions] {
-            offsets.push(total);
-            total += c;
-        }
-        offsets.push(total);
-        let mut targets = vec![0u32; total as usize];
-        let mut cursor = offsets.clone();
-        each_pair(labels, w, h, |a, b| {
-            targets[cursor[a as usize] as usize] = b;
-            cursor[a as usize] += 1;
-            targets[cursor[b as usize] as usize] = a;
-            cursor[b as usize] += 1;
-        });
-        let mut write = 0usize;
-        let mut compact_offsets = Vec::with_capacity(regions + 1);
-        for r in 0..regions {
-            let row = &mut targets[offsets[r] as usize..offsets[r + 1] as usize];
-            row.sort_unstable();
-            compact_offsets.push(write as u32);
-            let mut last = u32::MAX;
-            for k in offsets[r] as usize..offsets[r + 1] as usize {
-                let t = targets[k];
-                if t != last {
-                    targets[write] = t;
-                    write += 1;
-                    last = t;
+        let mut targets = Vec::new();
+        let mut border = vec![false; regions];
+        for (r, span) in spans.iter().enumerate() {
+            let start = targets.len();
+            offsets.push(start as u32);
+            let me = r as u32;
+            stamp[r] = me;
+            let mut touch = |q: u32, targets: &mut Vec<u32>| {
+                if stamp[q as usize] != me {
+                    stamp[q as usize] = me;
+                    targets.push(q);
+                }
+            };
+            for iv in &intervals[span.range()] {
+                let (y, a, b) = (iv.line as usize, iv.start as usize, iv.end as usize);
+                let row = y * w;
+                if a > 0 {
+                    touch(labels[row + a - 1], &mut targets);
+                }
+                if b + 1 < w {
+                    touch(labels[row + b + 1], &mut targets);
+                }
+                if y > 0 {
+                    for &q in &labels[row - w + a..=row - w + b] {
+                        touch(q, &mut targets);
+                    }
+                }
+                if y + 1 < h {
+                    for &q in &labels[row + w + a..=row + w + b] {
+                        touch(q, &mut targets);
+                    }
+                }
+                if y == 0 || y + 1 == h || a == 0 || b + 1 == w {
+                    border[r] = true;
                 }
             }
+            targets[start..].sort_unstable();
         }
-        compact_offsets.push(write as u32);
-        targets.truncate(write);
-        let mut border = vec![false; regions];
-        for x in 0..w {
-            border[labels[x] as usize] = true;
-            border[labels[(h - 1) * w + x] as usize] = true;
-        }
-        for y in 0..h {
-            border[labels[y * w] as usize] = true;
-            border[labels[y * w + w - 1] as usize] = true;
-        }
+        offsets.push(targets.len() as u32);
         Adjacency {
-            offsets: compact_offsets,
+            offsets,
             targets,
             border,
         }
@@ -92,72 +95,59 @@ impl Adjacency {
     }
 }
 
-/// Calls `visit(a, b)` for every pair of 4-adjacent pixels in two different regions.
-fn each_pair(labels: &[u32], w: usize, h: usize, mut visit: impl FnMut(u32, u32)) {
-    for y in 0..h {
-        let row = &labels[y * w..(y + 1) * w];
-        for x in 0..w - 1 {
-            if row[x] != row[x + 1] {
-                visit(row[x], row[x + 1]);
-            }
-        }
-        if y + 1 < h {
-            let below = &labels[(y + 1) * w..(y + 2) * w];
-            for x in 0..w {
-                if row[x] != below[x] {
-                    visit(row[x], below[x]);
-                }
-            }
-        }
-    }
-}
-
 /// For every region, its innermost encloser (`None` if nothing encloses it).
 pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
     let n = adjacency.len();
     // Node 0 is the world beyond the border; region r is node r + 1.
-    let neighbours = |v: usize| -> Box<dyn Iterator<Item = usize> + '_> {
+    let border: Vec<usize> = (0..n)
+        .filter(|&r| adjacency.border[r])
+        .map(|r| r + 1)
+        .collect();
+    // The k-th neighbour of node v, if it has one (a region's first is the world, if it
+    // touches the border).
+    let neighbour = |v: usize, k: usize| -> Option<Option<usize>> {
         if v == 0 {
-            Box::new((0..n).filter(|&r| adjacency.border[r]).map(|r| r + 1))
-        } else {
-            let r = v - 1;
-            let world = adjacency.border[r].then_some(0);
-            Box::new(
-                world
-                    .into_iter()
-                    .chain(adjacency.of(r as u32).iter().map(|&q| q as usize + 1)),
-            )
+            return border.get(k).map(|&u| Some(u));
         }
+        let r = v - 1;
+        if k == 0 {
+            return Some(adjacency.border[r].then_some(0));
+        }
+        adjacency
+            .of(r as u32)
+            .get(k - 1)
+            .map(|&q| Some(q as usize + 1))
     };
     const UNSEEN: u32 = u32::MAX;
     let mut disc = vec![UNSEEN; n + 1];
     let mut low = vec![0u32; n + 1];
     let mut parent = vec![usize::MAX; n + 1];
     let mut preorder = Vec::with_capacity(n + 1);
-    let mut stack: Vec<(usize, Box<dyn Iterator<Item = usize> + '_>)> = Vec::new();
+    // (node, index of its next neighbour to visit)
+    let mut stack: Vec<(usize, usize)> = vec![(0, 0)];
     disc[0] = 0;
-    low[0] = 0;
     preorder.push(0);
-    stack.push((0, neighbours(0)));
-    while let Some((v, iter)) = stack.last_mut() {
-        let v = *v;
-        match iter.next() {
-            Some(u) if disc[u] == UNSEEN => {
+    while let Some(&mut (v, ref mut k)) = stack.last_mut() {
+        let next = neighbour(v, *k);
+        *k += 1;
+        match next {
+            Some(None) => {}
+            Some(Some(u)) if disc[u] == UNSEEN => {
                 disc[u] = preorder.len() as u32;
                 low[u] = disc[u];
                 parent[u] = v;
                 preorder.push(u);
-                stack.push((u, neighbours(u)));
+                stack.push((u, 0));
             }
-            Some(u) => {
+            Some(Some(u)) => {
                 if u != parent[v] {
                     low[v] = low[v].min(disc[u]);
                 }
             }
             None => {
                 stack.pop();
-                if let Some((p, _)) = stack.last() {
-                    low[*p] = low[*p].min(low[v]);
+                if let Some(&(p, _)) = stack.last() {
+                    low[p] = low[p].min(low[v]);
                 }
             }
         }
@@ -187,24 +177,26 @@ pub fn encloses(enclosers: &[Option<u32>], outer: u32, region: u32) -> bool {
     false
 }
 
-/// Appends to `pool` one [`Outsider`] per region of `outsiders` (ascending), each with the
-/// maximal runs of trace positions whose pixel is 4-adjacent to it (the interface substrings of
-/// II E) appended to `interfaces`. `scratch` is reused between calls.
+/// Reusable memory of [`outsiders_into`].
 pub struct OutsiderScratch {
     /// Per region: index in the current `outsiders` list plus one, 0 if not an outsider.
     slot: Vec<u32>,
-    events: Vec<(u32, u32)>,
+    /// Per outsider of the current region: its interface spans so far.
+    spans: Vec<Vec<TraceSpan>>,
 }
 
 impl OutsiderScratch {
     pub fn new(regions: usize) -> Self {
         OutsiderScratch {
             slot: vec![0; regions],
-            events: Vec::new(),
+            spans: Vec::new(),
         }
     }
 }
 
+/// Appends to `pool` one [`Outsider`] per region of `outsiders` (ascending), each with the
+/// maximal runs of trace positions whose pixel is 4-adjacent to it (the interface substrings of
+/// II E) appended to `interfaces`, in one walk along the trace.
 #[allow(clippy::too_many_arguments)]
 pub fn outsiders_into(
     labels: &[u32],
@@ -216,18 +208,28 @@ pub fn outsiders_into(
     interfaces: &mut Vec<TraceSpan>,
     pool: &mut Vec<Outsider>,
 ) {
+    if scratch.spans.len() < outsiders.len() {
+        scratch.spans.resize_with(outsiders.len(), Vec::new);
+    }
     for (k, &q) in outsiders.iter().enumerate() {
         scratch.slot[q as usize] = k as u32 + 1;
+        scratch.spans[k].clear();
     }
-    let events = &mut scratch.events;
-    events.clear();
     for (i, &(x, y)) in positions.iter().enumerate() {
         let (x, y) = (x as usize, y as usize);
         let at = y * w + x;
+        let i = i as u32;
         let mut visit = |label: u32| {
             let k = scratch.slot[label as usize];
-            if k != 0 {
-                events.push((k - 1, i as u32));
+            if k == 0 {
+                return;
+            }
+            let spans = &mut scratch.spans[k as usize - 1];
+            match spans.last_mut() {
+                Some(span) if span.start + span.len == i => span.len += 1,
+                // Already counted: this pixel touches the neighbour on two sides.
+                Some(span) if span.start + span.len == i + 1 => {}
+                _ => spans.push(TraceSpan { start: i, len: 1 }),
             }
         };
         if x > 0 {
@@ -243,20 +245,10 @@ pub fn outsiders_into(
             visit(labels[at + w]);
         }
     }
-    for &q in outsiders {
-        scratch.slot[q as usize] = 0;
-    }
-    events.sort_unstable();
-    events.dedup();
-    let mut events = events.iter().peekable();
     for (k, &region) in outsiders.iter().enumerate() {
+        scratch.slot[region as usize] = 0;
         let start = interfaces.len();
-        while let Some(&(_, at)) = events.next_if(|(e, _)| *e == k as u32) {
-            match interfaces[start..].last_mut() {
-                Some(span) if span.start + span.len == at => span.len += 1,
-                _ => interfaces.push(TraceSpan { start: at, len: 1 }),
-            }
-        }
+        interfaces.extend_from_slice(&scratch.spans[k]);
         pool.push(Outsider {
             region,
             interface: Span {

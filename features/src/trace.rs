@@ -20,73 +20,90 @@ pub struct Trace {
 
 /// Traces the region `label` whose LOCATION is `start` = (x, y).
 pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u32, u32)) -> Trace {
+    let padded = Padded::new(labels, width, height);
     let mut result = Trace::default();
-    trace_into(
-        labels,
-        width,
-        height,
-        label,
-        start,
-        &mut result.codes,
-        &mut result.positions,
-    );
+    padded.trace_into(label, start, &mut result.codes, &mut result.positions);
     result
 }
 
-/// [`trace`], appending the codes and positions to shared pools.
-pub fn trace_into(
-    labels: &[u32],
-    width: usize,
-    height: usize,
-    label: u32,
-    start: (u32, u32),
-    codes: &mut Vec<u8>,
-    positions: &mut Vec<(u32, u32)>,
-) {
-    let inside = |x: i64, y: i64| {
-        x >= 0
-            && y >= 0
-            && (x as usize) < width
-            && (y as usize) < height
-            && labels[y as usize * width + x as usize] == label
-    };
-    let (sx, sy) = (start.0 as i64, start.1 as i64);
-    let next = |x: i64, y: i64, arrived: u8| -> Option<u8> {
-        // Scan clockwise (decreasing Freeman index), starting at the background pixel examined
-        // just before the current one was found: 2 past an even move, 3 past an odd one.
-        let first = (if arrived.is_multiple_of(2) {
-            arrived + 2
-        } else {
-            arrived + 3
-        }) % 8;
-        (0..8u8).map(|k| (first + 8 - k) % 8).find(|&d| {
-            let (dy, dx) = ChainDirection::ALL[d as usize].delta();
-            inside(x + dx as i64, y + dy as i64)
-        })
-    };
-    let codes_start = codes.len();
-    positions.push(start);
-    // At LOCATION the west, north-west, north and north-east cells are outside: scan as if
-    // LOCATION had been entered by a move north.
-    let Some(first_move) = next(sx, sy, ChainDirection::North as u8) else {
-        return;
-    };
-    let (mut x, mut y, mut arrived) = (sx, sy, ChainDirection::North as u8);
-    loop {
-        let d =
-            next(x, y, arrived).expect("a region of more than one cell has a next boundary pixel");
-        if x == sx && y == sy && codes.len() > codes_start && d == first_move {
-            break;
+/// The labels with a one-cell frame of "no region" around them, so that the 8-neighbour scan
+/// of tracing needs no bounds checks.
+pub struct Padded {
+    cells: Vec<u32>,
+    stride: usize,
+    /// Offset of the neighbour in each Freeman direction.
+    step: [isize; 8],
+}
+
+impl Padded {
+    pub fn new(labels: &[u32], width: usize, height: usize) -> Self {
+        let stride = width + 2;
+        let mut cells = vec![u32::MAX; stride * (height + 2)];
+        for y in 0..height {
+            cells[(y + 1) * stride + 1..(y + 1) * stride + 1 + width]
+                .copy_from_slice(&labels[y * width..(y + 1) * width]);
         }
-        let (dy, dx) = ChainDirection::ALL[d as usize].delta();
-        x += dx as i64;
-        y += dy as i64;
-        arrived = d;
-        codes.push(d);
-        positions.push((x as u32, y as u32));
+        let step = ChainDirection::ALL.map(|d| {
+            let (dy, dx) = d.delta();
+            dy as isize * stride as isize + dx as isize
+        });
+        Padded {
+            cells,
+            stride,
+            step,
+        }
     }
-    // The last position is LOCATION again; positions hold each pixel of the loop once.
-    positions.pop();
+
+    /// [`trace`], appending the codes and positions to shared pools.
+    pub fn trace_into(
+        &self,
+        label: u32,
+        start: (u32, u32),
+        codes: &mut Vec<u8>,
+        positions: &mut Vec<(u32, u32)>,
+    ) {
+        let stride = self.stride;
+        let index = |(x, y): (u32, u32)| (y as usize + 1) * stride + x as usize + 1;
+        let next = |at: usize, arrived: u8| -> Option<u8> {
+            // Scan clockwise (decreasing Freeman index), starting at the background pixel
+            // examined just before the current one was found: 2 past an even move, 3 past an
+            // odd one.
+            let first = (if arrived.is_multiple_of(2) {
+                arrived + 2
+            } else {
+                arrived + 3
+            }) % 8;
+            (0..8u8)
+                .map(|k| (first + 8 - k) % 8)
+                .find(|&d| self.cells[(at as isize + self.step[d as usize]) as usize] == label)
+        };
+        let codes_start = codes.len();
+        positions.push(start);
+        let origin = index(start);
+        // At LOCATION the west, north-west, north and north-east cells are outside: scan as if
+        // LOCATION had been entered by a move north.
+        let Some(first_move) = next(origin, ChainDirection::North as u8) else {
+            return;
+        };
+        let (mut at, mut arrived) = (origin, ChainDirection::North as u8);
+        let (mut x, mut y) = (start.0 as i64, start.1 as i64);
+        loop {
+            let d = next(at, arrived)
+                .expect("a region of more than one cell has a next boundary pixel");
+            if at == origin && codes.len() > codes_start && d == first_move {
+                break;
+            }
+            let (dy, dx) = ChainDirection::ALL[d as usize].delta();
+            x += dx as i64;
+            y += dy as i64;
+            at = (at as isize + self.step[d as usize]) as usize;
+            arrived = d;
+            codes.push(d);
+            positions.push((x as u32, y as u32));
+        }
+        // The last position is LOCATION again; positions hold each pixel of the loop once.
+        positions.pop();
+    }
 }
 
 #[cfg(test)]

@@ -3,6 +3,30 @@
 //! diagonal rule uses it so that regions never intersect (see `grouping`).
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A multiplicative hash for cell indices: deterministic and far cheaper than SipHash, which
+/// guards against adversarial keys that cell indices cannot be.
+#[derive(Default)]
+struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    fn write_u32(&mut self, value: u32) {
+        self.0 = (value as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+type CellMap<V> = HashMap<u32, V, BuildHasherDefault<CellHasher>>;
 
 pub(crate) struct UnionFind {
     parent: Vec<u32>,
@@ -10,7 +34,7 @@ pub(crate) struct UnionFind {
     /// The constraints, as pairs of cells.
     constraints: Vec<(u32, u32)>,
     /// For each root that has any, the indices of its constraints.
-    constrained: HashMap<u32, Vec<u32>>,
+    constrained: CellMap<Vec<u32>>,
     /// Per root: does `constrained` hold a list for it? (The fast path of every union.)
     has_constraints: Vec<bool>,
 }
@@ -21,7 +45,7 @@ impl UnionFind {
             parent: (0..n as u32).collect(),
             size: vec![1; n],
             constraints: Vec::new(),
-            constrained: HashMap::new(),
+            constrained: CellMap::default(),
             has_constraints: vec![false; n],
         }
     }
@@ -102,7 +126,14 @@ impl UnionFind {
         self.size[big as usize] += self.size[small as usize];
         if self.has_constraints[small as usize] {
             if let Some(moved) = self.constrained.remove(&small) {
-                self.constrained.entry(big).or_default().extend(moved);
+                // Append the shorter list to the longer, whichever root keeps it.
+                let mut kept = self.constrained.remove(&big).unwrap_or_default();
+                let mut moved = moved;
+                if kept.len() < moved.len() {
+                    std::mem::swap(&mut kept, &mut moved);
+                }
+                kept.extend(moved);
+                self.constrained.insert(big, kept);
                 self.has_constraints[big as usize] = true;
             }
         }
