@@ -12,7 +12,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 /// Images with structure at several scales: blocks of a few levels, plus noise and a ramp.
 fn images() -> impl Strategy<Value = GrayImage> {
-    (3usize..22, 3usize..22, 1usize..4, 0u8..24, 0u8..3)
+    (3usize..30, 3usize..30, 1usize..4, 0u8..24, 0u8..3)
         .prop_flat_map(|(w, h, scale, noise, ramp)| {
             let cells = w.div_ceil(scale) * h.div_ceil(scale);
             (
@@ -306,7 +306,7 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 600, ..ProptestConfig::default() })]
 
     #[test]
     fn chapter_ii_invariants_hold(image in images(), params in params()) {
