@@ -7,9 +7,15 @@
 //! Readings chosen where the text is silent or its figures are missing:
 //! - H, the match's height, counts lines: (BOTTOM_L max BOTTOM_R) − (TOP_L min TOP_R) + 1, so a
 //!   one-line match has H = 1 (the printed formula would give 0).
-//! - A line is the span from its west-most to its east-most part pixel; gaps between parts on
-//!   a line are exclusively virtual ("virtually spliced", exception 3). Appendix 3's
-//!   distribution of several intervals per line is not yet built.
+//! - Several intervals on a line (Appendix 3): the parts' intervals (touching ones merged) are
+//!   distributed in west-to-east order into groups, each one interval of one image against
+//!   one or more consecutive intervals of the other; a gap inside a group is exclusively virtual
+//!   (spliced, exception 3), a gap between groups is not (the hole of a region with insiders).
+//!   The distribution chosen is the least doubtful locally counting only exclusively virtual
+//!   area (the thesis's implementation), found by dynamic programming; a line's geometric
+//!   doubt is the mean over its groups (refinement 1: each interval's share is normalised by
+//!   the number of intervals). Lines with more than `MAX_DISTRIBUTION` interval pairs are
+//!   taken as one group.
 //! - Widening (exception 2): an edge pair whose disparity is negative, or above the maximum
 //!   disparity, is brought into range by moving the edge of one image outward, never inward:
 //!   the virtual image is never smaller than the actual one.
@@ -19,7 +25,7 @@
 //!   takes what the geometric doubt left of the line's 10/H, and P is the mean over lines of
 //!   the fraction still left (III D, page 55).
 //! - TOTAL_AREA is the sum of the left and right parts' areas, so ARROWS_PER_PIXEL ≤ 2. Arrows
-//!   "conjured up" along the interface of touching parts are not added yet.
+//!   "conjured up" along the interface of touching parts take the parts' mean intensities.
 //! - The neighbour on a side of a line is the region of the pixel just beyond the line's
 //!   west-most (east-most) part pixel; beyond the image border there is none, and that side is
 //!   never cohesive. The "virtual disparity" of an occluded line is the match's minimum
@@ -63,6 +69,19 @@ impl Context for NoContext {
 pub struct EvaluatorParams {
     /// The largest disparity fusible (the range of convergence).
     pub max_disparity: u32,
+    /// How INT_DIF compares intensities: line by line over the fusible groups (the thesis's
+    /// recommendation, "the best way"), or area to area (its implementation).
+    pub intensity: IntensityComparison,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IntensityComparison {
+    /// Mean intensity of each fusible group of each line, left against right, averaged with
+    /// each line's weight: a difference in a small part of a large match is not diluted.
+    #[default]
+    LineByLine,
+    /// The parts' average intensities, area to area.
+    AreaToArea,
 }
 
 /// The parts of a hypothetical match: region identifiers of the left and right networks.
@@ -107,13 +126,15 @@ pub struct OcclusionExcuse {
     pub doubt_factor: f64,
 }
 
-/// The fused boundary points of one line: (column left, column right) of the west and the east
-/// boundary, where that boundary is fusible.
+/// One fused boundary point: the same boundary seen at `column_left` in the left image and
+/// `column_right` in the right, on `line` (disparity = column_left − column_right).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct FusedLine {
+pub struct FusedPoint {
     pub line: u32,
-    pub west: Option<(u32, u32)>,
-    pub east: Option<(u32, u32)>,
+    pub column_left: u32,
+    pub column_right: u32,
+    /// An east boundary (else a west one).
+    pub east: bool,
 }
 
 /// What the evaluator returns for a possible match within its bounds.
@@ -126,44 +147,71 @@ pub struct Evaluation {
     pub minimum_disparity: u32,
     pub neighbor_pairs: Vec<NeighborPair>,
     pub occlusion_excuses: Vec<OcclusionExcuse>,
-    pub lines: Vec<FusedLine>,
+    /// Fused boundary points, by line then west to east.
+    pub points: Vec<FusedPoint>,
     /// H, in lines.
     pub height: u32,
 }
 
-/// A line's actual span in one image: west-most and east-most part pixels, and how many
-/// pixels of the parts lie between them.
+/// Above this many (left × right) intervals on one line, the line is taken as one group.
+pub const MAX_DISTRIBUTION: usize = 256;
+
+/// A run of part pixels in one image: west-most and east-most pixel, and how many part pixels
+/// lie between them.
 #[derive(Debug, Clone, Copy)]
 struct Span {
     west: i64,
     east: i64,
     covered: i64,
+    /// Sum of the covered pixels' intensities (each pixel at its region's mean intensity).
+    light: f64,
 }
 
-fn line_span(view: &View, parts: &[u32], line: u32) -> Option<Span> {
-    let mut span: Option<Span> = None;
-    for &r in parts {
-        for iv in view.intervals_on(r, line) {
-            let (w, e) = (iv.start as i64, iv.end as i64);
-            let s = span.get_or_insert(Span {
-                west: w,
-                east: e,
-                covered: 0,
-            });
-            s.west = s.west.min(w);
-            s.east = s.east.max(e);
-            s.covered += e - w + 1;
+impl Span {
+    fn join(spans: &[Span]) -> Span {
+        Span {
+            west: spans[0].west,
+            east: spans[spans.len() - 1].east,
+            covered: spans.iter().map(|s| s.covered).sum(),
+            light: spans.iter().map(|s| s.light).sum(),
         }
     }
-    span
 }
 
-/// The geometry of one line of the match.
+/// The parts' intervals on `line`, west to east, touching ones merged.
+fn line_spans(view: &View, parts: &[u32], line: u32) -> Vec<Span> {
+    let mut spans: Vec<Span> = parts
+        .iter()
+        .flat_map(|&r| {
+            let light = view.region(r).intensity as f64;
+            view.intervals_on(r, line).iter().map(move |iv| Span {
+                west: iv.start as i64,
+                east: iv.end as i64,
+                covered: iv.len() as i64,
+                light: light * iv.len() as f64,
+            })
+        })
+        .collect();
+    spans.sort_by_key(|s| s.west);
+    let mut merged: Vec<Span> = Vec::with_capacity(spans.len());
+    for s in spans {
+        match merged.last_mut() {
+            Some(m) if m.east + 1 == s.west => {
+                m.east = s.east;
+                m.covered += s.covered;
+                m.light += s.light;
+            }
+            _ => merged.push(s),
+        }
+    }
+    merged
+}
+
+/// One group of a line's distribution: a left span against a right span.
 #[derive(Debug, Clone, Copy)]
-struct Line {
-    y: u32,
-    left: Option<Span>,
-    right: Option<Span>,
+struct Group {
+    left: Span,
+    right: Span,
     /// Disparity of the west / east boundary where fusible.
     west: Option<i64>,
     east: Option<i64>,
@@ -171,34 +219,20 @@ struct Line {
     virtual_width: (i64, i64),
     occluded: (i64, i64),
     possible: bool,
-    /// Doubt of this line so far (geometric, then smoothness), within 10/H.
-    doubt: f64,
+    /// Share of the group that must be occluded, W_O/W_V of both images, at most 1.
+    share: f64,
 }
 
-fn geometry(y: u32, left: Option<Span>, right: Option<Span>, max_d: i64, per_line: f64) -> Line {
-    let mut line = Line {
-        y,
-        left,
-        right,
-        west: None,
-        east: None,
-        virtual_width: (0, 0),
-        occluded: (0, 0),
-        possible: false,
-        doubt: per_line,
-    };
-    let (Some(l), Some(r)) = (left, right) else {
-        // Exclusively virtual in at least one image: the whole line must be occluded.
-        return line;
-    };
+fn group(l: Span, r: Span, max_d: i64) -> Group {
     let (mut vlw, mut vle, mut vrw, mut vre) = (l.west, l.east, r.west, r.east);
+    let (mut west, mut east) = (None, None);
     let dw = l.west - r.west;
     if dw < 0 {
         vrw = l.west;
     } else if dw > max_d {
         vlw = r.west + max_d;
     } else {
-        line.west = Some(dw);
+        west = Some(dw);
     }
     let de = l.east - r.east;
     if de < 0 {
@@ -206,15 +240,136 @@ fn geometry(y: u32, left: Option<Span>, right: Option<Span>, max_d: i64, per_lin
     } else if de > max_d {
         vre = l.east - max_d;
     } else {
-        line.east = Some(de);
+        east = Some(de);
     }
     let (wl, wr) = (vle - vlw + 1, vre - vrw + 1);
-    line.virtual_width = (wl, wr);
-    line.occluded = (wl - l.covered, wr - r.covered);
-    line.possible = l.east >= r.west && l.west - r.east <= max_d;
-    let share = line.occluded.0 as f64 / wl as f64 + line.occluded.1 as f64 / wr as f64;
-    line.doubt = per_line * share.min(1.0);
-    line
+    let occluded = (wl - l.covered, wr - r.covered);
+    let possible = l.east >= r.west && l.west - r.east <= max_d;
+    let share = if possible {
+        (occluded.0 as f64 / wl as f64 + occluded.1 as f64 / wr as f64).min(1.0)
+    } else {
+        1.0
+    };
+    Group {
+        left: l,
+        right: r,
+        west,
+        east,
+        virtual_width: (wl, wr),
+        occluded,
+        possible,
+        share,
+    }
+}
+
+/// Appendix 3: the distribution of a line's intervals into groups, in west-to-east order, of
+/// least total exclusively virtual share (ties: fewer groups).
+fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Vec<Group> {
+    let (n, m) = (left.len(), right.len());
+    if n == 1 && m == 1 || n * m > MAX_DISTRIBUTION {
+        return vec![group(Span::join(left), Span::join(right), max_d)];
+    }
+    // best[i][j]: (cost, groups, next step) from intervals (i, j) to the end.
+    let mut best = vec![vec![(f64::INFINITY, usize::MAX, (0usize, 0usize)); m + 1]; n + 1];
+    best[n][m] = (0.0, 0, (0, 0));
+    for i in (0..n).rev() {
+        for j in (0..m).rev() {
+            let mut steps: Vec<(usize, usize)> = (1..=n - i).map(|a| (a, 1)).collect();
+            steps.extend((2..=m - j).map(|b| (1, b)));
+            for (a, b) in steps {
+                let (rest, count, _) = best[i + a][j + b];
+                if !rest.is_finite() {
+                    continue;
+                }
+                let g = group(
+                    Span::join(&left[i..i + a]),
+                    Span::join(&right[j..j + b]),
+                    max_d,
+                );
+                let candidate = (g.share + rest, count + 1);
+                let current = (best[i][j].0, best[i][j].1);
+                if candidate.0 < current.0 - 1e-12
+                    || (candidate.0 <= current.0 + 1e-12 && candidate.1 < current.1)
+                {
+                    best[i][j] = (candidate.0, candidate.1, (a, b));
+                }
+            }
+        }
+    }
+    let mut groups = Vec::new();
+    let (mut i, mut j) = (0, 0);
+    while i < n || j < m {
+        let (a, b) = best[i][j].2;
+        groups.push(group(
+            Span::join(&left[i..i + a]),
+            Span::join(&right[j..j + b]),
+            max_d,
+        ));
+        i += a;
+        j += b;
+    }
+    groups
+}
+
+/// The geometry of one line of the match.
+#[derive(Debug, Clone)]
+struct Line {
+    y: u32,
+    /// Present in the left / right image.
+    in_left: Option<Span>,
+    in_right: Option<Span>,
+    groups: Vec<Group>,
+    /// Doubt of this line so far (geometric, then smoothness), within 10/H.
+    doubt: f64,
+}
+
+impl Line {
+    fn possible(&self) -> bool {
+        self.groups.iter().any(|g| g.possible)
+    }
+
+    fn west(&self) -> Option<i64> {
+        self.groups.first().and_then(|g| g.west)
+    }
+
+    fn east(&self) -> Option<i64> {
+        self.groups.last().and_then(|g| g.east)
+    }
+}
+
+fn geometry(
+    left: &View,
+    right: &View,
+    hypothesis: Hypothesis,
+    y: u32,
+    max_d: i64,
+    per_line: f64,
+) -> Line {
+    let (ls, rs) = (
+        line_spans(left, hypothesis.left, y),
+        line_spans(right, hypothesis.right, y),
+    );
+    let in_left = (!ls.is_empty()).then(|| Span::join(&ls));
+    let in_right = (!rs.is_empty()).then(|| Span::join(&rs));
+    if ls.is_empty() || rs.is_empty() {
+        // Exclusively virtual in at least one image: the whole line must be occluded.
+        return Line {
+            y,
+            in_left,
+            in_right,
+            groups: Vec::new(),
+            doubt: per_line,
+        };
+    }
+    let groups = distribute(&ls, &rs, max_d);
+    let doubt = per_line * groups.iter().map(|g| g.share).sum::<f64>() / groups.len() as f64;
+    Line {
+        y,
+        in_left,
+        in_right,
+        groups,
+        doubt,
+    }
 }
 
 /// Evaluates the hypothetical match `hypothesis` in `context`; `None` if it is impossible or
@@ -254,37 +409,31 @@ pub fn evaluate(
     let mut lines = Vec::with_capacity(height as usize);
     let mut geometric = 0.0;
     for y in top..=bottom {
-        let line = geometry(
-            y,
-            line_span(left, hypothesis.left, y),
-            line_span(right, hypothesis.right, y),
-            max_d,
-            per_line,
-        );
+        let line = geometry(left, right, hypothesis, y, max_d, per_line);
         geometric += line.doubt;
         if geometric > bounds.local {
             return None;
         }
         lines.push(line);
     }
-    if !lines.iter().any(|l| l.possible) {
+    if !lines.iter().any(Line::possible) {
         return None;
     }
     let minimum_disparity = lines
         .iter()
-        .flat_map(|l| [l.west, l.east])
+        .flat_map(|l| l.groups.iter().flat_map(|g| [g.west, g.east]))
         .flatten()
         .min()
         .or_else(|| {
             lines
                 .iter()
-                .filter(|l| l.possible)
-                .map(|l| (l.left.unwrap().west - l.right.unwrap().east).max(0))
+                .flat_map(|l| l.groups.iter().filter(|g| g.possible))
+                .map(|g| (g.left.west - g.right.east).max(0))
                 .min()
         })
         .expect("a possible line") as u32;
 
-    // Disparity smoothness along the vertical boundaries.
+    // Disparity smoothness along the outer vertical boundaries.
     for i in 1..lines.len().saturating_sub(1) {
         let trend = |side: fn(&Line) -> Option<i64>| -> f64 {
             match (side(&lines[i - 1]), side(&lines[i]), side(&lines[i + 1])) {
@@ -292,13 +441,15 @@ pub fn evaluate(
                 _ => 0.0,
             }
         };
-        let dif = trend(|l| l.west) + trend(|l| l.east);
+        let dif = trend(Line::west) + trend(Line::east);
         if dif == 0.0 {
             continue;
         }
         let line = &mut lines[i];
-        let (wl, wr) = line.virtual_width;
-        let (fl, fr) = (wl - line.occluded.0, wr - line.occluded.1);
+        let wl: i64 = line.groups.iter().map(|g| g.virtual_width.0).sum();
+        let wr: i64 = line.groups.iter().map(|g| g.virtual_width.1).sum();
+        let fl = wl - line.groups.iter().map(|g| g.occluded.0).sum::<i64>();
+        let fr = wr - line.groups.iter().map(|g| g.occluded.1).sum::<i64>();
         let rough = per_line
             * ((dif / 2.0).min(fl as f64) / wl as f64 + (dif / 2.0).min(fr as f64) / wr as f64);
         line.doubt = (line.doubt + rough).min(per_line);
@@ -320,6 +471,7 @@ pub fn evaluate(
                 shade[k].1 += entry.count as f64 * entry.intensity as f64;
             }
         }
+        conjure_interface_arrows(view, parts, &mut shade);
         (area, intensity / area, shade)
     };
     let (al, il, sl) = composite(left, hypothesis.left);
@@ -327,7 +479,29 @@ pub fn evaluate(
     let total_area = al + ar;
     let shade_dif: f64 = (0..4).map(|k| (sl[k].1 - sr[k].1).abs()).sum::<f64>() * MAX_DOUBT
         / (4.0 * total_area * 255.0);
-    let int_dif = (il - ir).abs() * MAX_DOUBT / 255.0;
+    let int_dif = match params.intensity {
+        IntensityComparison::AreaToArea => (il - ir).abs() * MAX_DOUBT / 255.0,
+        IntensityComparison::LineByLine => {
+            // Each line with fusible groups weighs equally; within a line, each group.
+            let per_line: Vec<f64> = lines
+                .iter()
+                .filter(|l| l.groups.iter().any(|g| g.possible))
+                .map(|l| {
+                    let groups: Vec<&Group> = l.groups.iter().filter(|g| g.possible).collect();
+                    groups
+                        .iter()
+                        .map(|g| {
+                            (g.left.light / g.left.covered as f64
+                                - g.right.light / g.right.covered as f64)
+                                .abs()
+                        })
+                        .sum::<f64>()
+                        / groups.len() as f64
+                })
+                .collect();
+            per_line.iter().sum::<f64>() / per_line.len() as f64 * MAX_DOUBT / 255.0
+        }
+    };
     let arrows_per_pixel: f64 = (0..4).map(|k| sl[k].0 + sr[k].0).sum::<f64>() / total_area;
     let intensity_doubt =
         (shade_dif + int_dif * (1.0 - arrows_per_pixel / 4.0)).clamp(0.0, MAX_DOUBT);
@@ -337,28 +511,16 @@ pub fn evaluate(
     }
 
     // The context: neighbour pairs on fusible sides, occlusion excuses elsewhere.
-    let half = 1.0 / (2.0 * height as f64);
-    let mut pairs: Vec<(Option<u32>, Option<u32>)> = Vec::new();
-    let mut pair_factors: Vec<f64> = Vec::new();
-    let mut excuses: Vec<(Side, Vec<u32>)> = Vec::new();
-    let mut excuse_factors: Vec<f64> = Vec::new();
-    let mut add_pair =
-        |pair: (Option<u32>, Option<u32>), factor: f64| match pairs.iter().position(|p| *p == pair)
-        {
-            Some(k) => pair_factors[k] += factor,
-            None => {
-                pairs.push(pair);
-                pair_factors.push(factor);
-            }
-        };
-    let mut add_excuse =
-        |excuse: (Side, Vec<u32>), factor: f64| match excuses.iter().position(|e| *e == excuse) {
-            Some(k) => excuse_factors[k] += factor,
-            None => {
-                excuses.push(excuse);
-                excuse_factors.push(factor);
-            }
-        };
+    // (left neighbour, right neighbour) with its doubt factor.
+    type Pair = (Option<u32>, Option<u32>);
+    let mut pairs: Vec<(Pair, f64)> = Vec::new();
+    let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
+    fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) {
+        match list.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, f)) => *f += factor,
+            None => list.push((key, factor)),
+        }
+    }
     let occluders = |view: &View, parts: &[u32], y: u32, from: i64, to: i64| -> Vec<u32> {
         let mut found: Vec<u32> = (from.max(0)..=to.min(view.width() as i64 - 1))
             .filter_map(|x| view.region_at(y as i64, x))
@@ -369,90 +531,101 @@ pub fn evaluate(
         found
     };
     let d = minimum_disparity as i64;
-    let mut fused = Vec::new();
+    let whole = 1.0 / height as f64;
+    let mut points = Vec::new();
     for line in &lines {
         let y = line.y;
-        match (line.left, line.right) {
-            (Some(l), Some(r)) => {
-                if line.west.is_some() {
-                    add_pair(
-                        (
-                            left.region_at(y as i64, l.west - 1),
-                            right.region_at(y as i64, r.west - 1),
-                        ),
-                        half,
-                    );
-                } else if l.west < r.west {
-                    add_excuse(
-                        (
-                            Side::Right,
-                            occluders(right, hypothesis.right, y, l.west, r.west - 1),
-                        ),
-                        half,
-                    );
-                } else {
-                    add_excuse(
-                        (
-                            Side::Left,
-                            occluders(left, hypothesis.left, y, r.west + max_d, l.west - 1),
-                        ),
-                        half,
-                    );
-                }
-                if line.east.is_some() {
-                    add_pair(
-                        (
-                            left.region_at(y as i64, l.east + 1),
-                            right.region_at(y as i64, r.east + 1),
-                        ),
-                        half,
-                    );
-                } else if l.east < r.east {
-                    add_excuse(
-                        (
-                            Side::Left,
-                            occluders(left, hypothesis.left, y, l.east + 1, r.east),
-                        ),
-                        half,
-                    );
-                } else {
-                    add_excuse(
-                        (
-                            Side::Right,
-                            occluders(right, hypothesis.right, y, r.east + 1, l.east - max_d),
-                        ),
-                        half,
-                    );
-                }
-                let point = |dsp: Option<i64>, xl: i64| dsp.map(|dd| (xl as u32, (xl - dd) as u32));
-                if line.west.is_some() || line.east.is_some() {
-                    fused.push(FusedLine {
-                        line: y,
-                        west: point(line.west, l.west),
-                        east: point(line.east, l.east),
-                    });
-                }
-            }
-            (Some(l), None) => add_excuse(
-                (
+        let yi = y as i64;
+        if line.groups.is_empty() {
+            let excuse = match (line.in_left, line.in_right) {
+                (Some(l), None) => (
                     Side::Right,
                     occluders(right, hypothesis.right, y, l.west - d, l.east - d),
                 ),
-                2.0 * half,
-            ),
-            (None, Some(r)) => add_excuse(
-                (
+                (None, Some(r)) => (
                     Side::Left,
                     occluders(left, hypothesis.left, y, r.west + d, r.east + d),
                 ),
-                2.0 * half,
-            ),
-            (None, None) => add_excuse((Side::Left, Vec::new()), 2.0 * half),
+                _ => (Side::Left, Vec::new()),
+            };
+            add(&mut excuses, excuse, whole);
+            continue;
+        }
+        let half = whole / (2.0 * line.groups.len() as f64);
+        for g in &line.groups {
+            let (l, r) = (g.left, g.right);
+            if let Some(dw) = g.west {
+                add(
+                    &mut pairs,
+                    (
+                        left.region_at(yi, l.west - 1),
+                        right.region_at(yi, r.west - 1),
+                    ),
+                    half,
+                );
+                points.push(FusedPoint {
+                    line: y,
+                    column_left: l.west as u32,
+                    column_right: (l.west - dw) as u32,
+                    east: false,
+                });
+            } else if l.west < r.west {
+                add(
+                    &mut excuses,
+                    (
+                        Side::Right,
+                        occluders(right, hypothesis.right, y, l.west, r.west - 1),
+                    ),
+                    half,
+                );
+            } else {
+                add(
+                    &mut excuses,
+                    (
+                        Side::Left,
+                        occluders(left, hypothesis.left, y, r.west + max_d, l.west - 1),
+                    ),
+                    half,
+                );
+            }
+            if let Some(de) = g.east {
+                add(
+                    &mut pairs,
+                    (
+                        left.region_at(yi, l.east + 1),
+                        right.region_at(yi, r.east + 1),
+                    ),
+                    half,
+                );
+                points.push(FusedPoint {
+                    line: y,
+                    column_left: l.east as u32,
+                    column_right: (l.east - de) as u32,
+                    east: true,
+                });
+            } else if l.east < r.east {
+                add(
+                    &mut excuses,
+                    (
+                        Side::Left,
+                        occluders(left, hypothesis.left, y, l.east + 1, r.east),
+                    ),
+                    half,
+                );
+            } else {
+                add(
+                    &mut excuses,
+                    (
+                        Side::Right,
+                        occluders(right, hypothesis.right, y, r.east + 1, l.east - max_d),
+                    ),
+                    half,
+                );
+            }
         }
     }
     let neighbor_pairs: Vec<NeighborPair> = pairs
         .into_iter()
-        .zip(pair_factors)
         .map(|((left, right), doubt_factor)| NeighborPair {
             left,
             right,
@@ -461,7 +634,6 @@ pub fn evaluate(
         .collect();
     let occlusion_excuses: Vec<OcclusionExcuse> = excuses
         .into_iter()
-        .zip(excuse_factors)
         .map(|((side, occluders), doubt_factor)| OcclusionExcuse {
             side,
             occluders,
@@ -485,9 +657,65 @@ pub fn evaluate(
         minimum_disparity,
         neighbor_pairs,
         occlusion_excuses,
-        lines: fused,
+        points,
         height,
     })
+}
+
+/// III D: "When the match consists of multiple features from an image and they are touching
+/// neighbors, arrows are conjured up along their interface and added to the composite shade
+/// vector." Each pixel edge between two touching parts whose mean intensities differ by more
+/// than the network's CONTRAST gets an arrow from the brighter part to the darker, of that
+/// difference's intensity; `shade[direction]` is (count, sum of intensities).
+fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64); 4]) {
+    use protocol::ArrowDirection::{East, North, South, West};
+    let contrast = view.network.params.contrast as f64;
+    for (k, &p) in parts.iter().enumerate() {
+        for &q in &parts[k + 1..] {
+            let (ip, iq) = (
+                view.region(p).intensity as f64,
+                view.region(q).intensity as f64,
+            );
+            let difference = (ip - iq).abs();
+            if difference <= contrast {
+                continue;
+            }
+            let (rp, rq) = (view.region(p), view.region(q));
+            let (top, bottom) = (
+                rp.location.line.max(rq.location.line).saturating_sub(1),
+                rp.bottom.min(rq.bottom) + 1,
+            );
+            let mut add = |direction: protocol::ArrowDirection, count: f64| {
+                shade[direction as usize].0 += count;
+                shade[direction as usize].1 += count * difference;
+            };
+            for y in top..=bottom {
+                let (lp, lq) = (view.intervals_on(p, y), view.intervals_on(q, y));
+                // Side by side on one line: one vertical pixel edge each.
+                for a in lp {
+                    for b in lq {
+                        if a.end + 1 == b.start || b.end + 1 == a.start {
+                            let p_west = a.end < b.start;
+                            // The arrow points from the brighter part to the darker one.
+                            add(if (ip > iq) == p_west { East } else { West }, 1.0);
+                        }
+                    }
+                }
+                // One above the other: one horizontal pixel edge per column shared.
+                for (upper, lower, upper_is_p) in [(p, q, true), (q, p, false)] {
+                    for a in view.intervals_on(upper, y) {
+                        for b in view.intervals_on(lower, y + 1) {
+                            let shared = a.end.min(b.end) as i64 - a.start.max(b.start) as i64 + 1;
+                            if shared > 0 {
+                                let upper_brighter = (ip > iq) == upper_is_p;
+                                add(if upper_brighter { South } else { North }, shared as f64);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Contextual doubt (III D) of a match with these neighbour pairs and excuses, in the current

@@ -2,15 +2,21 @@
 //! a super-network of stereo regions. No I/O, no IPC; it knows the networks only through
 //! `protocol` (it never imports `features`).
 //!
-//! Built so far: [`view`] (an image of the pair as EYES scans it, line by line) and
-//! [`evaluate`] (III D, the match evaluator: local and contextual doubt). The control
-//! structure of III E (unfused list, active list, growth, unsettling) is the next piece.
+//! Modules: [`view`] (an image of the pair as EYES scans it, line by line), [`evaluate`] (III D,
+//! the match evaluator), [`steregion`] (STEREGION, NEEDS), [`state`] (the super-network, the
+//! clock *now*), [`unfused`] (the unfused list) and [`control`] (III E: find, unsettle, grow).
 
+pub mod control;
 pub mod evaluate;
+pub mod state;
+pub mod steregion;
+pub mod unfused;
 pub mod view;
 
+pub use control::{fuse, Fusion, FusionError, FusionParams, FusionStats};
 pub use evaluate::{
-    contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedLine,
-    Hypothesis, MatchId, NeighborPair, OcclusionExcuse, MAX_DOUBT,
+    contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedPoint,
+    Hypothesis, IntensityComparison, MatchId, NeighborPair, OcclusionExcuse, MAX_DOUBT,
 };
+pub use steregion::{Needs, Steregion};
 pub use view::View;

@@ -2,95 +2,10 @@
 
 use eyes::evaluate::NoContext;
 use eyes::{evaluate, Bounds, Context, EvaluatorParams, Hypothesis, MatchId, View, MAX_DOUBT};
+mod common;
+use common::network;
 use protocol::*;
 use std::collections::HashMap;
-
-/// A network from a picture: each character is a region (numbered by first appearance, as
-/// L_EYE numbers them), of intensity `intensity(char)`, with no arrows.
-fn network(
-    side: Side,
-    rows: &[&str],
-    intensity: impl Fn(char) -> f32,
-) -> (RegionNetwork, HashMap<char, u32>) {
-    let (w, h) = (rows[0].len() as u32, rows.len() as u32);
-    let mut ids: HashMap<char, u32> = HashMap::new();
-    let mut order = Vec::new();
-    let mut runs: Vec<Vec<Interval>> = Vec::new();
-    for (y, row) in rows.iter().enumerate() {
-        let chars: Vec<char> = row.chars().collect();
-        let mut x = 0;
-        while x < chars.len() {
-            let c = chars[x];
-            let start = x;
-            while x < chars.len() && chars[x] == c {
-                x += 1;
-            }
-            let id = *ids.entry(c).or_insert_with(|| {
-                order.push(c);
-                runs.push(Vec::new());
-                (order.len() - 1) as u32
-            });
-            runs[id as usize].push(Interval {
-                line: y as u32,
-                start: start as u32,
-                end: (x - 1) as u32,
-            });
-        }
-    }
-    let mut net = RegionNetwork {
-        side,
-        frame: 0,
-        width: w,
-        height: h,
-        params: ExtractionParams {
-            contrast: 8,
-            block: 1,
-            window: None,
-            consume_gradient: 16,
-            nearest_reach: 16,
-        },
-        regions: Vec::new(),
-        trace_codes: Vec::new(),
-        intervals: Vec::new(),
-        insiders: Vec::new(),
-        outsiders: Vec::new(),
-        interfaces: Vec::new(),
-        nearest: Vec::new(),
-        intensity_image: None,
-    };
-    for (id, c) in order.iter().enumerate() {
-        let list = &runs[id];
-        let start = net.intervals.len() as u32;
-        net.intervals.extend_from_slice(list);
-        let area: u32 = list.iter().map(|iv| iv.len()).sum();
-        net.regions.push(Region {
-            region_type: if area == 1 {
-                RegionType::Point
-            } else {
-                RegionType::Uniform
-            },
-            location: Location {
-                line: list[0].line,
-                column: list[0].start,
-            },
-            bottom: list.last().unwrap().line,
-            area,
-            vertical_size: 0,
-            intensity: intensity(*c),
-            shade_vector: ShadeVector::default(),
-            boundary_trace: Span::default(),
-            intervals: Span {
-                start,
-                len: list.len() as u32,
-            },
-            insiders: Span::default(),
-            outsiders: Span::default(),
-            nearest: Span { start: 0, len: 0 },
-        });
-    }
-    net.check().expect("a consistent hand-built network");
-    (net, ids)
-}
 
 fn grey(c: char) -> f32 {
     match c {
@@ -101,7 +16,10 @@ fn grey(c: char) -> f32 {
     }
 }
 
-const PARAMS: EvaluatorParams = EvaluatorParams { max_disparity: 6 };
+const PARAMS: EvaluatorParams = EvaluatorParams {
+    max_disparity: 6,
+    intensity: eyes::IntensityComparison::LineByLine,
+};
 
 /// A context in which some regions are bound to matches.
 struct Fixed {
@@ -165,9 +83,10 @@ fn an_identical_shifted_feature_has_no_local_doubt_and_a_skeptical_context() {
     assert!(close(e.local_doubt, 0.0), "{e:?}");
     assert_eq!(e.minimum_disparity, 2);
     assert_eq!(e.height, 3);
-    assert_eq!(e.lines.len(), 3);
-    assert_eq!(e.lines[0].west, Some((4, 2)));
-    assert_eq!(e.lines[0].east, Some((6, 4)));
+    assert_eq!(e.points.len(), 6, "a west and an east point on each line");
+    let point = |p: &eyes::FusedPoint| (p.line, p.column_left, p.column_right, p.east);
+    assert_eq!(point(&e.points[0]), (1, 4, 2, false));
+    assert_eq!(point(&e.points[1]), (1, 6, 4, true));
     // The ground faces the match on both sides of every line, in both images: one pair,
     // the whole boundary. Nothing is matched: the context is as bad as can be.
     assert_eq!(e.neighbor_pairs.len(), 1);
@@ -264,8 +183,11 @@ fn edges_out_of_range_are_widened_and_need_an_excuse() {
         close(excuse.doubt_factor, 0.5),
         "the west side of every line"
     );
-    assert_eq!(e.lines[0].west, None);
-    assert_eq!(e.lines[0].east, Some((5, 5)));
+    assert_eq!(e.points.len(), 3, "only the east boundaries are fusible");
+    assert!(e
+        .points
+        .iter()
+        .all(|p| p.east && p.column_left == 5 && p.column_right == 5));
 }
 
 #[test]

@@ -1,0 +1,874 @@
+//! Thesis III E: the fusion process control structure — find new match, unsettle the context
+//! of a change, grow active matches — until it halts.
+//!
+//! Readings and simplifications, stated so they can be held against the text:
+//! - Opposing regions are found directly by line number (the "distributed" lookup the thesis
+//!   recommends): the label map of the other image is read on each line of R_u, over the
+//!   columns fusible with R_u's extent.
+//! - An unfused region is reconsidered in full whenever it, the region it waits for, or any of
+//!   its opposing regions was touched since its `last_time`; otherwise it is skipped.
+//! - An expansion replaces a match by a new one (a fresh identifier), so that every change is a
+//!   make or a break of the super-network and the history stays deterministic.
+//! - The common condition for breaking a match is checked with the after-change total doubts of
+//!   every match touching the changed ones; a neighbour's local doubt never changes, so among
+//!   the improved matches only the new (or expanded) one counts.
+//! - Ambiguity: best total doubts within `TIE` of each other are equal.
+//! - Deviation: when the match finder adds an unfused region to an existing match (its third
+//!   kind of possible match), the expansion's local doubt may not rise, although the thesis
+//!   allows it. With skeptical contextual doubt, absorbing a neighbour trades a little
+//!   intensity doubt for a lot of cohesion, and the features beside a sheet were absorbed into
+//!   it (the numbered-features test). Expanding by a non-neighbour (fragmentation) stays allowed.
+//! - Refinement: a match out of west-to-east order with an existing match on some line (west
+//!   of it in one image, east of it in the other) must break that match to be made (III C:
+//!   fusing disordered features defines illusionary surfaces).
+
+use crate::evaluate::{
+    contextual_doubt, evaluate, Bounds, Context, EvaluatorParams, Hypothesis, MatchId,
+};
+use crate::state::{side_index, SuperNetwork};
+use crate::steregion::{Needs, Steregion};
+use crate::unfused::{RegionRef, UnfusedList};
+use crate::view::View;
+use protocol::Side;
+use std::collections::BTreeSet;
+
+/// Two total doubts closer than this are equal (the match is ambiguous).
+pub const TIE: f64 = 1e-9;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FusionParams {
+    pub max_disparity: u32,
+    pub intensity: crate::evaluate::IntensityComparison,
+    /// Seed of the random choice made when every unfused region is postponed.
+    pub seed: u64,
+}
+
+/// Counts of what the process did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FusionStats {
+    pub evaluations: u64,
+    pub made: u64,
+    pub broken: u64,
+    pub grown: u64,
+    pub random_choices: u64,
+    pub passes: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FusionError {
+    #[error("fusion made {changes} changes without halting (limit {limit}): the breakable condition was violated")]
+    NoProgress { changes: u64, limit: u64 },
+}
+
+/// The result of fusing one stereo pair.
+pub struct Fusion {
+    pub steregions: Vec<Steregion>,
+    pub unfused_left: Vec<u32>,
+    pub unfused_right: Vec<u32>,
+    pub stats: FusionStats,
+}
+
+/// SplitMix64: the seeded generator behind the random choice (deterministic for a seed).
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+}
+
+/// A candidate change found for an unfused region.
+#[derive(Debug, Clone)]
+struct Candidate {
+    left: Vec<u32>,
+    right: Vec<u32>,
+    evaluation: crate::evaluate::Evaluation,
+    /// The matches this change breaks (the match stolen from or expanded).
+    breaks: Vec<MatchId>,
+    /// For a 1-to-1 match with another unfused region: that region.
+    partner: Option<RegionRef>,
+}
+
+/// The context as it would be after breaking `removed` and making a match of `parts`.
+struct Hypothetical<'a> {
+    base: &'a SuperNetwork,
+    removed: &'a [MatchId],
+    left: &'a [u32],
+    right: &'a [u32],
+    local: f64,
+    minimum_disparity: u32,
+}
+
+const NEW: MatchId = MatchId(u32::MAX);
+
+impl Context for Hypothetical<'_> {
+    fn match_of(&self, side: Side, region: u32) -> Option<MatchId> {
+        let parts = if side == Side::Left {
+            self.left
+        } else {
+            self.right
+        };
+        if parts.contains(&region) {
+            return Some(NEW);
+        }
+        self.base
+            .match_of(side, region)
+            .filter(|m| !self.removed.contains(m))
+    }
+    fn local_doubt(&self, m: MatchId) -> f64 {
+        if m == NEW {
+            self.local
+        } else {
+            self.base.local_doubt(m)
+        }
+    }
+    fn minimum_disparity(&self, m: MatchId) -> u32 {
+        if m == NEW {
+            self.minimum_disparity
+        } else {
+            self.base.minimum_disparity(m)
+        }
+    }
+}
+
+pub struct Fuser<'a> {
+    left: &'a View<'a>,
+    right: &'a View<'a>,
+    params: FusionParams,
+    net: SuperNetwork,
+    unfused: UnfusedList,
+    /// ACTIVE STEREGIONS, ordered by total doubt (bits of a non-negative f64 order like it).
+    active: BTreeSet<(u64, MatchId)>,
+    rng: SplitMix64,
+    stats: FusionStats,
+}
+
+impl<'a> Fuser<'a> {
+    pub fn new(left: &'a View<'a>, right: &'a View<'a>, params: FusionParams) -> Self {
+        Fuser {
+            left,
+            right,
+            params,
+            net: SuperNetwork::new(left.network.regions.len(), right.network.regions.len()),
+            unfused: UnfusedList::new(left, right),
+            active: BTreeSet::new(),
+            rng: SplitMix64(params.seed),
+            stats: FusionStats::default(),
+        }
+    }
+
+    fn view(&self, side: Side) -> &'a View<'a> {
+        if side == Side::Left {
+            self.left
+        } else {
+            self.right
+        }
+    }
+
+    fn evaluator(&self) -> EvaluatorParams {
+        EvaluatorParams {
+            max_disparity: self.params.max_disparity,
+            intensity: self.params.intensity,
+        }
+    }
+
+    fn eval(
+        &mut self,
+        left: &[u32],
+        right: &[u32],
+        bounds: Bounds,
+    ) -> Option<crate::evaluate::Evaluation> {
+        self.stats.evaluations += 1;
+        evaluate(
+            self.left,
+            self.right,
+            Hypothesis { left, right },
+            self.evaluator(),
+            &self.net,
+            bounds,
+        )
+    }
+
+    /// Runs the process until it halts.
+    pub fn run(mut self) -> Result<Fusion, FusionError> {
+        let regions = (self.left.network.regions.len() + self.right.network.regions.len()) as u64;
+        let limit = 64 * regions + 1024;
+        loop {
+            self.stats.passes += 1;
+            let changed = self.find_pass();
+            if !changed && !self.random_choice() {
+                break;
+            }
+            let changes = self.stats.made + self.stats.broken;
+            if changes > limit {
+                return Err(FusionError::NoProgress { changes, limit });
+            }
+        }
+        let unfused = |side: usize| -> Vec<u32> {
+            (0..self.net.bound[side].len() as u32)
+                .filter(|&r| self.net.bound[side][r as usize].is_none())
+                .collect()
+        };
+        let (unfused_left, unfused_right) = (unfused(0), unfused(1));
+        Ok(Fusion {
+            steregions: self
+                .net
+                .steregions
+                .into_iter()
+                .filter(|s| s.alive)
+                .collect(),
+            unfused_left,
+            unfused_right,
+            stats: self.stats,
+        })
+    }
+
+    /// The regions of the opposing image that pass the fusability test with `r`, ordered by
+    /// fusable height over virtual height (best first), with that ratio.
+    fn opposing(&self, r: RegionRef) -> Vec<(u32, f64)> {
+        let own = self.view(r.side);
+        let other = self.view(if r.side == Side::Left {
+            Side::Right
+        } else {
+            Side::Left
+        });
+        let region = own.region(r.region);
+        let intervals = own.network.intervals_of(r.region as usize);
+        let c0 = intervals.iter().map(|iv| iv.start).min().unwrap_or(0) as i64;
+        let c1 = intervals.iter().map(|iv| iv.end).max().unwrap_or(0) as i64;
+        let d = self.params.max_disparity as i64;
+        // Left x matches right x − δ, δ ∈ [0, D].
+        let (from, to) = if r.side == Side::Left {
+            (c0 - d, c1)
+        } else {
+            (c0, c1 + d)
+        };
+        let mut found = Vec::new();
+        for y in region.location.line..=region.bottom {
+            let mut last = u32::MAX;
+            for x in from.max(0)..=to.min(other.width() as i64 - 1) {
+                let q = other.region_at(y as i64, x).expect("inside");
+                if q != last {
+                    found.push(q);
+                    last = q;
+                }
+            }
+        }
+        found.sort_unstable();
+        found.dedup();
+        let mut ranked: Vec<(u32, f64)> = found
+            .into_iter()
+            .map(|q| {
+                let o = other.region(q);
+                let fusable = region.bottom.min(o.bottom) as f64
+                    - region.location.line.max(o.location.line) as f64
+                    + 1.0;
+                let virtual_height = region.bottom.max(o.bottom) as f64
+                    - region.location.line.min(o.location.line) as f64
+                    + 1.0;
+                (q, fusable / virtual_height)
+            })
+            .collect();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        ranked
+    }
+
+    /// The matches touching `m`'s parts (one neighbour-distance), ascending.
+    fn neighbour_matches(&self, left: &[u32], right: &[u32]) -> Vec<MatchId> {
+        let mut found = BTreeSet::new();
+        for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
+            let net = self.view(side).network;
+            for &p in parts {
+                let near = net
+                    .outsiders_of(p as usize)
+                    .iter()
+                    .map(|o| o.region)
+                    .chain(net.insiders_of(p as usize).iter().copied())
+                    .chain(net.nearest_of(p as usize).iter().map(|n| n.region));
+                for q in near {
+                    if let Some(m) = self.net.bound[side_index(side)][q as usize] {
+                        found.insert(m);
+                    }
+                }
+            }
+        }
+        found.into_iter().collect()
+    }
+
+    /// The common condition for breaking a match (III E): for the dual change "break `breaks`,
+    /// make a match of `left`/`right` with `evaluation`", the new match's after-change total
+    /// doubt must be below the before-change doubt of every match broken and of every match
+    /// that the change worsens.
+    fn breakable(
+        &self,
+        left: &[u32],
+        right: &[u32],
+        evaluation: &crate::evaluate::Evaluation,
+        breaks: &[MatchId],
+    ) -> bool {
+        let after = Hypothetical {
+            base: &self.net,
+            removed: breaks,
+            left,
+            right,
+            local: evaluation.local_doubt,
+            minimum_disparity: evaluation.minimum_disparity,
+        };
+        let new_total = evaluation.local_doubt
+            + contextual_doubt(
+                &evaluation.neighbor_pairs,
+                &evaluation.occlusion_excuses,
+                evaluation.minimum_disparity,
+                &after,
+            );
+        if breaks
+            .iter()
+            .any(|&b| new_total >= self.net.get(b).total_doubt - TIE)
+        {
+            return false;
+        }
+        let mut affected: BTreeSet<MatchId> = BTreeSet::new();
+        affected.extend(self.neighbour_matches(left, right));
+        for &b in breaks {
+            let s = self.net.get(b);
+            affected.extend(self.neighbour_matches(&s.left_parts, &s.right_parts));
+        }
+        for m in affected {
+            if breaks.contains(&m) {
+                continue;
+            }
+            let s = self.net.get(m);
+            let total_after = s.local_doubt
+                + contextual_doubt(
+                    &s.neighbor_pairs,
+                    &s.occlusion_excuses,
+                    s.minimum_disparity,
+                    &after,
+                );
+            if total_after > s.total_doubt + TIE && new_total >= s.total_doubt - TIE {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The alive matches (other than `exclude`) with which a match of these fused lines would
+    /// be out of west-to-east order on some line: west of one in the left image and east of
+    /// it in the right. Fusing disordered features defines illusionary surfaces (III C, the
+    /// numbered features behind a sheet), so such a match must break them to be made.
+    fn disordered_with(
+        &self,
+        evaluation: &crate::evaluate::Evaluation,
+        exclude: &[MatchId],
+    ) -> Vec<MatchId> {
+        let (Some(first), Some(last)) = (evaluation.points.first(), evaluation.points.last())
+        else {
+            return Vec::new();
+        };
+        let mut found = Vec::new();
+        for m in self.net.alive() {
+            if exclude.contains(&m) {
+                continue;
+            }
+            let points = &self.net.get(m).points;
+            let overlap = points.first().is_some_and(|p| p.line <= last.line)
+                && points.last().is_some_and(|p| p.line >= first.line);
+            if !overlap {
+                continue;
+            }
+            // Compare the west-most fused point of each line both have.
+            let crosses = evaluation.points.iter().filter(|c| !c.east).any(|c| {
+                let k = points.partition_point(|p| p.line < c.line);
+                match points.get(k).filter(|p| p.line == c.line) {
+                    Some(n) => {
+                        (c.column_left < n.column_left && c.column_right > n.column_right)
+                            || (c.column_left > n.column_left && c.column_right < n.column_right)
+                    }
+                    None => false,
+                }
+            });
+            if crosses {
+                found.push(m);
+            }
+        }
+        found
+    }
+
+    /// Whether anything relevant to `r` changed since its last attempt.
+    fn worth_reconsidering(&self, r: RegionRef, opposing: &[(u32, f64)]) -> bool {
+        let entry = self.unfused.entry(r);
+        let touched = |x: RegionRef| self.net.touched_time[side_index(x.side)][x.region as usize];
+        if entry.last_time == 0 || touched(r) > entry.last_time {
+            return true;
+        }
+        if entry
+            .waiting_for
+            .is_some_and(|w| touched(w) > entry.last_time)
+        {
+            return true;
+        }
+        let other = if r.side == Side::Left {
+            Side::Right
+        } else {
+            Side::Left
+        };
+        opposing.iter().any(|&(q, _)| {
+            touched(RegionRef {
+                side: other,
+                region: q,
+            }) > entry.last_time
+        })
+    }
+
+    /// Evaluates every possible match of the unfused region `r`; returns the best candidates
+    /// (several when ambiguous).
+    fn best_for(&mut self, r: RegionRef, opposing: &[(u32, f64)]) -> Vec<Candidate> {
+        let other = if r.side == Side::Left {
+            Side::Right
+        } else {
+            Side::Left
+        };
+        let mut best: Vec<Candidate> = Vec::new();
+        let mut best_total = f64::INFINITY;
+        for &(q, ratio) in opposing {
+            // Lines of the virtual height outside the fusable height are exclusively virtual:
+            // local doubt at least 10 (1 − ratio). Past that, nothing better can follow.
+            if best_total < crate::MAX_DOUBT * (1.0 - ratio) - TIE {
+                break;
+            }
+            let bounds = Bounds {
+                local: f64::INFINITY,
+                total: best_total + TIE,
+            };
+            let pair = |a: u32, b: u32| {
+                if r.side == Side::Left {
+                    (vec![a], vec![b])
+                } else {
+                    (vec![b], vec![a])
+                }
+            };
+            let mut consider = |fuser: &mut Self,
+                                left: Vec<u32>,
+                                right: Vec<u32>,
+                                mut breaks: Vec<MatchId>,
+                                mut partner: Option<RegionRef>,
+                                local_ceiling: f64| {
+                let bounds = Bounds {
+                    local: local_ceiling,
+                    ..bounds
+                };
+                let Some(evaluation) = fuser.eval(&left, &right, bounds) else {
+                    return;
+                };
+                let disordered = fuser.disordered_with(&evaluation, &breaks);
+                if !disordered.is_empty() {
+                    breaks.extend(disordered);
+                    partner = None;
+                }
+                if !breaks.is_empty() && !fuser.breakable(&left, &right, &evaluation, &breaks) {
+                    return;
+                }
+                let total = evaluation.total_doubt;
+                if total < best_total - TIE {
+                    best_total = total;
+                    best.clear();
+                }
+                if total <= best_total + TIE {
+                    best.push(Candidate {
+                        left,
+                        right,
+                        evaluation,
+                        breaks,
+                        partner,
+                    });
+                }
+            };
+            let (left, right) = pair(r.region, q);
+            match self.net.bound[side_index(other)][q as usize] {
+                None => consider(
+                    self,
+                    left,
+                    right,
+                    Vec::new(),
+                    Some(RegionRef {
+                        side: other,
+                        region: q,
+                    }),
+                    f64::INFINITY,
+                ),
+                Some(m) => {
+                    // R_u with a matched region, breaking its match; and R_u expanding that match.
+                    consider(self, left, right, vec![m], None, f64::INFINITY);
+                    let s = self.net.get(m);
+                    let ceiling = s.local_doubt + TIE;
+                    let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
+                    let own = if r.side == Side::Left {
+                        &mut left
+                    } else {
+                        &mut right
+                    };
+                    own.push(r.region);
+                    own.sort_unstable();
+                    consider(self, left, right, vec![m], None, ceiling);
+                }
+            }
+        }
+        best
+    }
+
+    /// One scan of the unfused list from its front; true if it changed the super-network.
+    fn find_pass(&mut self) -> bool {
+        for k in 0..self.unfused.entries.len() {
+            let r = self.unfused.entries[k].region;
+            if self.net.bound[side_index(r.side)][r.region as usize].is_some() {
+                continue;
+            }
+            let opposing = self.opposing(r);
+            if !self.worth_reconsidering(r, &opposing) {
+                continue;
+            }
+            let best = self.best_for(r, &opposing);
+            let now = self.net.now.max(1);
+            let entry = self.unfused.entry_mut(r);
+            entry.last_time = now;
+            match best.len() {
+                0 => {
+                    entry.waiting_for = None;
+                }
+                1 => {
+                    let candidate = best.into_iter().next().expect("one");
+                    if let Some(partner) = candidate.partner {
+                        let waited = self.unfused.entry(partner).waiting_for == Some(r)
+                            && self.unfused.entry(partner).unique;
+                        if !waited {
+                            let entry = self.unfused.entry_mut(r);
+                            entry.waiting_for = Some(partner);
+                            entry.unique = true;
+                            continue;
+                        }
+                    }
+                    self.apply(candidate);
+                    return true;
+                }
+                _ => {
+                    // Ambiguous: postponed, waiting for one of the equally good partners.
+                    entry.waiting_for = best.iter().find_map(|c| c.partner);
+                    entry.unique = false;
+                }
+            }
+        }
+        false
+    }
+
+    /// When every unfused region is postponed: match one, chosen at random among those that
+    /// have a possible match. False if none has.
+    fn random_choice(&mut self) -> bool {
+        let waiting: Vec<RegionRef> = self
+            .unfused
+            .entries
+            .iter()
+            .filter(|e| {
+                e.waiting_for.is_some()
+                    && self.net.bound[side_index(e.region.side)][e.region.region as usize].is_none()
+            })
+            .map(|e| e.region)
+            .collect();
+        if waiting.is_empty() {
+            return false;
+        }
+        let r = waiting[(self.rng.next() % waiting.len() as u64) as usize];
+        let opposing = self.opposing(r);
+        let best = self.best_for(r, &opposing);
+        let Some(candidate) = best.into_iter().next() else {
+            self.unfused.entry_mut(r).waiting_for = None;
+            return true;
+        };
+        self.stats.random_choices += 1;
+        self.apply(candidate);
+        true
+    }
+
+    /// Makes a change (breaking what it breaks), unsettles its context and grows.
+    fn apply(&mut self, candidate: Candidate) {
+        for &b in &candidate.breaks {
+            self.break_and_unsettle(b);
+        }
+        let steregion = Steregion::new(candidate.left, candidate.right, candidate.evaluation);
+        let m = self.net.make(steregion);
+        self.stats.made += 1;
+        self.net.refresh_total(m);
+        self.unsettle(m, true);
+        self.grow();
+    }
+
+    fn break_and_unsettle(&mut self, m: MatchId) {
+        if !self.net.get(m).alive {
+            return;
+        }
+        let (left, right) = {
+            let s = self.net.get(m);
+            (s.left_parts.clone(), s.right_parts.clone())
+        };
+        self.net.break_match(m);
+        self.active.retain(|&(_, a)| a != m);
+        self.stats.broken += 1;
+        self.unsettle_parts(&left, &right);
+    }
+
+    fn activate(&mut self, m: MatchId) {
+        let s = self.net.get(m);
+        if s.alive && s.needs != Needs::Needless {
+            let total = s.total_doubt;
+            self.active.retain(|&(_, a)| a != m);
+            self.active.insert((total.to_bits(), m));
+        }
+    }
+
+    /// Unsettles the context of a change to the matches of these parts: the direct neighbour
+    /// matches are re-evaluated, every needy match within two neighbour-distances is activated
+    /// and every region there is touched with `now`.
+    fn unsettle_parts(&mut self, left: &[u32], right: &[u32]) -> Vec<MatchId> {
+        self.net.now += 1;
+        let now = self.net.now;
+        let mut first: [BTreeSet<u32>; 2] = [BTreeSet::new(), BTreeSet::new()];
+        let mut second: [BTreeSet<u32>; 2] = [BTreeSet::new(), BTreeSet::new()];
+        for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
+            let net = self.view(side).network;
+            let s = side_index(side);
+            for &p in parts {
+                first[s].insert(p);
+                for q in neighbours(net, p) {
+                    first[s].insert(q);
+                }
+            }
+            for &q in first[s].clone().iter() {
+                for q2 in neighbours(net, q) {
+                    second[s].insert(q2);
+                }
+            }
+        }
+        let mut direct = BTreeSet::new();
+        let mut indirect = BTreeSet::new();
+        for s in 0..2 {
+            for &q in &first[s] {
+                self.net.touched_time[s][q as usize] = now;
+                if let Some(m) = self.net.bound[s][q as usize] {
+                    direct.insert(m);
+                }
+            }
+            for &q in &second[s] {
+                self.net.touched_time[s][q as usize] = now;
+                if let Some(m) = self.net.bound[s][q as usize] {
+                    indirect.insert(m);
+                }
+            }
+        }
+        for &m in &direct {
+            self.net.refresh_total(m);
+        }
+        for &m in direct.iter().chain(indirect.iter()) {
+            self.activate(m);
+        }
+        direct.into_iter().collect()
+    }
+
+    /// Unsettles the context of a new or expanded match `m`, breaking the neighbours that
+    /// conflict with it when the breakable condition allows.
+    fn unsettle(&mut self, m: MatchId, check_conflicts: bool) {
+        let (left, right) = {
+            let s = self.net.get(m);
+            (s.left_parts.clone(), s.right_parts.clone())
+        };
+        let direct = self.unsettle_parts(&left, &right);
+        self.activate(m);
+        if !check_conflicts {
+            return;
+        }
+        for n in direct {
+            if n == m || !self.net.get(n).alive || !self.net.get(m).alive || !self.conflicts(m, n) {
+                continue;
+            }
+            let s = self.net.get(m).clone();
+            let evaluation = crate::evaluate::Evaluation {
+                local_doubt: s.local_doubt,
+                contextual_doubt: s.total_doubt - s.local_doubt,
+                total_doubt: s.total_doubt,
+                minimum_disparity: s.minimum_disparity,
+                neighbor_pairs: s.neighbor_pairs.clone(),
+                occlusion_excuses: s.occlusion_excuses.clone(),
+                points: Vec::new(),
+                height: 0,
+            };
+            // The dual change "break n" with m already made: m is the improved match.
+            let (l, r) = (s.left_parts.clone(), s.right_parts.clone());
+            let removed = [n, m];
+            let after = Hypothetical {
+                base: &self.net,
+                removed: &removed,
+                left: &l,
+                right: &r,
+                local: evaluation.local_doubt,
+                minimum_disparity: evaluation.minimum_disparity,
+            };
+            let m_after = evaluation.local_doubt
+                + contextual_doubt(
+                    &evaluation.neighbor_pairs,
+                    &evaluation.occlusion_excuses,
+                    evaluation.minimum_disparity,
+                    &after,
+                );
+            if m_after < self.net.get(n).total_doubt - TIE {
+                self.break_and_unsettle(n);
+                self.net.refresh_total(m);
+            }
+        }
+    }
+
+    /// M_c conflicts with its neighbour M_n when M_n satisfies none of M_c's occlusion
+    /// excuses and there is no cohesion along their interface.
+    fn conflicts(&self, c: MatchId, n: MatchId) -> bool {
+        let sc = self.net.get(c);
+        let sn = self.net.get(n);
+        let of_n = |side: Side, region: Option<u32>| {
+            region.is_some_and(|q| self.net.match_of(side, q) == Some(n))
+        };
+        let mut interface = false;
+        for pair in &sc.neighbor_pairs {
+            let (l, r) = (of_n(Side::Left, pair.left), of_n(Side::Right, pair.right));
+            if l && r {
+                return false;
+            }
+            interface |= l || r;
+        }
+        let excuses = sc.occlusion_excuses.iter().any(|e| {
+            sn.minimum_disparity >= sc.minimum_disparity
+                && e.occluders
+                    .iter()
+                    .any(|&q| self.net.match_of(e.side, q) == Some(n))
+        });
+        interface && !excuses
+    }
+
+    /// Grow active matches (III E), best first, until the active list is empty.
+    fn grow(&mut self) {
+        while let Some(&(bits, m)) = self.active.iter().next() {
+            self.active.remove(&(bits, m));
+            if !self.net.get(m).alive {
+                continue;
+            }
+            if let Some(grown) = self.try_grow(m) {
+                self.unsettle(grown, true);
+            }
+        }
+    }
+
+    /// Tries to expand `m` with one exterior, non-enclosing neighbour; returns the new match.
+    fn try_grow(&mut self, m: MatchId) -> Option<MatchId> {
+        let s = self.net.get(m).clone();
+        let mut best: Option<Candidate> = None;
+        let mut local_improves = false;
+        let mut total_bound = if s.needs == Needs::Exists {
+            s.total_doubt
+        } else {
+            f64::INFINITY
+        };
+        for side in [Side::Left, Side::Right] {
+            let parts = if side == Side::Left {
+                &s.left_parts
+            } else {
+                &s.right_parts
+            };
+            let net = self.view(side).network;
+            let mut candidates = BTreeSet::new();
+            for &p in parts {
+                for o in net.outsiders_of(p as usize) {
+                    // Exterior and non-enclosing: an outsider that does not enclose the part.
+                    if !net.insiders_of(o.region as usize).contains(&p)
+                        && !parts.contains(&o.region)
+                    {
+                        candidates.insert(o.region);
+                    }
+                }
+            }
+            for q in candidates {
+                let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
+                let own = if side == Side::Left {
+                    &mut left
+                } else {
+                    &mut right
+                };
+                own.push(q);
+                own.sort_unstable();
+                let bounds = Bounds {
+                    local: s.local_doubt - TIE,
+                    total: total_bound,
+                };
+                let Some(evaluation) = self.eval(&left, &right, bounds) else {
+                    continue;
+                };
+                local_improves = true;
+                if evaluation.total_doubt >= s.total_doubt - TIE {
+                    continue;
+                }
+                let mut breaks = vec![m];
+                if let Some(other) = self.net.bound[side_index(side)][q as usize] {
+                    breaks.push(other);
+                }
+                breaks.extend(self.disordered_with(&evaluation, &breaks));
+                if breaks.len() > 1 && !self.breakable(&left, &right, &evaluation, &breaks) {
+                    continue;
+                }
+                total_bound = evaluation.total_doubt;
+                best = Some(Candidate {
+                    left,
+                    right,
+                    evaluation,
+                    breaks,
+                    partner: None,
+                });
+            }
+        }
+        let Some(candidate) = best else {
+            self.net.get_mut(m).needs = if local_improves {
+                Needs::Exists
+            } else {
+                Needs::Needless
+            };
+            return None;
+        };
+        for &b in &candidate.breaks {
+            if b != m {
+                self.break_and_unsettle(b);
+            }
+        }
+        self.net.break_match(m);
+        self.stats.broken += 1;
+        let grown = self.net.make(Steregion::new(
+            candidate.left,
+            candidate.right,
+            candidate.evaluation,
+        ));
+        self.stats.made += 1;
+        self.stats.grown += 1;
+        self.net.refresh_total(grown);
+        Some(grown)
+    }
+}
+
+/// A region's neighbours in its network: outsiders, insiders and *nearest*.
+fn neighbours(net: &protocol::RegionNetwork, r: u32) -> impl Iterator<Item = u32> + '_ {
+    net.outsiders_of(r as usize)
+        .iter()
+        .map(|o| o.region)
+        .chain(net.insiders_of(r as usize).iter().copied())
+        .chain(net.nearest_of(r as usize).iter().map(|n| n.region))
+}
+
+/// Fuses a stereo pair of networks.
+pub fn fuse(left: &View, right: &View, params: FusionParams) -> Result<Fusion, FusionError> {
+    Fuser::new(left, right, params).run()
+}

@@ -1,0 +1,116 @@
+//! Thesis III E, "Global data structures": the super-network of steregions that connects the
+//! two spatial networks, the REGION fields EYES adds (STEREGION, TOUCHED_TIME) and the clock
+//! *now*.
+
+use crate::evaluate::{contextual_doubt, Context, MatchId};
+use crate::steregion::Steregion;
+use protocol::Side;
+
+/// Index 0 is the left image, 1 the right.
+pub(crate) fn side_index(side: Side) -> usize {
+    match side {
+        Side::Left => 0,
+        Side::Right => 1,
+    }
+}
+
+pub struct SuperNetwork {
+    pub steregions: Vec<Steregion>,
+    /// Per image and region: the match it is bound to (the REGION's <STEREGION> field).
+    pub bound: [Vec<Option<MatchId>>; 2],
+    /// Per image and region: TOUCHED_TIME.
+    pub touched_time: [Vec<u64>; 2],
+    /// The clock of fusion progress.
+    pub now: u64,
+}
+
+impl SuperNetwork {
+    pub fn new(left_regions: usize, right_regions: usize) -> Self {
+        SuperNetwork {
+            steregions: Vec::new(),
+            bound: [vec![None; left_regions], vec![None; right_regions]],
+            touched_time: [vec![0; left_regions], vec![0; right_regions]],
+            now: 0,
+        }
+    }
+
+    pub fn get(&self, m: MatchId) -> &Steregion {
+        &self.steregions[m.0 as usize]
+    }
+
+    pub fn get_mut(&mut self, m: MatchId) -> &mut Steregion {
+        &mut self.steregions[m.0 as usize]
+    }
+
+    /// Records a new match and binds its parts to it.
+    pub fn make(&mut self, steregion: Steregion) -> MatchId {
+        let m = MatchId(self.steregions.len() as u32);
+        for &r in &steregion.left_parts {
+            debug_assert!(
+                self.bound[0][r as usize].is_none(),
+                "left {r} is bound twice"
+            );
+            self.bound[0][r as usize] = Some(m);
+        }
+        for &r in &steregion.right_parts {
+            debug_assert!(
+                self.bound[1][r as usize].is_none(),
+                "right {r} is bound twice"
+            );
+            self.bound[1][r as usize] = Some(m);
+        }
+        self.steregions.push(steregion);
+        self.now += 1;
+        m
+    }
+
+    /// Breaks a match, unbinding its parts.
+    pub fn break_match(&mut self, m: MatchId) {
+        let s = &mut self.steregions[m.0 as usize];
+        debug_assert!(s.alive, "match {m:?} broken twice");
+        s.alive = false;
+        for &r in &s.left_parts {
+            self.bound[0][r as usize] = None;
+        }
+        for &r in &s.right_parts {
+            self.bound[1][r as usize] = None;
+        }
+        self.now += 1;
+    }
+
+    /// The matches alive now.
+    pub fn alive(&self) -> impl Iterator<Item = MatchId> + '_ {
+        self.steregions
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.alive)
+            .map(|(k, _)| MatchId(k as u32))
+    }
+
+    /// Re-evaluates the contextual doubt of `m` in the current context.
+    pub fn refresh_total(&mut self, m: MatchId) {
+        let s = self.get(m);
+        let contextual = contextual_doubt(
+            &s.neighbor_pairs,
+            &s.occlusion_excuses,
+            s.minimum_disparity,
+            self,
+        );
+        let s = self.get_mut(m);
+        s.total_doubt = s.local_doubt + contextual;
+    }
+}
+
+impl Context for SuperNetwork {
+    fn match_of(&self, side: Side, region: u32) -> Option<MatchId> {
+        self.bound[side_index(side)][region as usize]
+    }
+
+    fn local_doubt(&self, m: MatchId) -> f64 {
+        self.get(m).local_doubt
+    }
+
+    fn minimum_disparity(&self, m: MatchId) -> u32 {
+        self.get(m).minimum_disparity
+    }
+}

@@ -1,0 +1,95 @@
+//! Thesis III E: the unfused list — every region of both images, ordered by the stereo
+//! information it can give: height (tallest first), then area (largest first), then location
+//! (top-down, left-to-right; left image first on a tie). Each entry remembers `last_time`, the
+//! time of the last attempt to match it, and `waiting_for` (with `unique`), the region whose
+//! decision it awaits.
+
+use crate::view::View;
+use protocol::Side;
+
+/// A region of one image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct RegionRef {
+    pub side: Side,
+    pub region: u32,
+}
+
+impl PartialOrd for SideKey {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Orders Left before Right without making `Side` itself ordered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct SideKey(Side);
+
+impl Ord for SideKey {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        let rank = |s: Side| matches!(s, Side::Right) as u8;
+        rank(self.0).cmp(&rank(other.0))
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Entry {
+    pub region: RegionRef,
+    pub last_time: u64,
+    pub waiting_for: Option<RegionRef>,
+    /// Whether `waiting_for` is a uniquely best match (true) or one of several equal ones.
+    pub unique: bool,
+}
+
+pub struct UnfusedList {
+    pub entries: Vec<Entry>,
+    /// Per image and region: its position in `entries`.
+    position: [Vec<usize>; 2],
+}
+
+impl UnfusedList {
+    pub fn new(left: &View, right: &View) -> Self {
+        let mut entries: Vec<Entry> = [(Side::Left, left), (Side::Right, right)]
+            .iter()
+            .flat_map(|&(side, view)| {
+                (0..view.network.regions.len() as u32).map(move |region| Entry {
+                    region: RegionRef { side, region },
+                    last_time: 0,
+                    waiting_for: None,
+                    unique: false,
+                })
+            })
+            .collect();
+        let key = |e: &Entry| {
+            let view = if e.region.side == Side::Left {
+                left
+            } else {
+                right
+            };
+            let r = view.region(e.region.region);
+            (
+                std::cmp::Reverse(r.height()),
+                std::cmp::Reverse(r.area),
+                r.location,
+                SideKey(e.region.side),
+            )
+        };
+        entries.sort_by_key(key);
+        let mut position = [
+            vec![0; left.network.regions.len()],
+            vec![0; right.network.regions.len()],
+        ];
+        for (k, e) in entries.iter().enumerate() {
+            position[crate::state::side_index(e.region.side)][e.region.region as usize] = k;
+        }
+        UnfusedList { entries, position }
+    }
+
+    pub fn entry(&self, region: RegionRef) -> &Entry {
+        &self.entries[self.position[crate::state::side_index(region.side)][region.region as usize]]
+    }
+
+    pub fn entry_mut(&mut self, region: RegionRef) -> &mut Entry {
+        &mut self.entries
+            [self.position[crate::state::side_index(region.side)][region.region as usize]]
+    }
+}
