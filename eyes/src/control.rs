@@ -143,21 +143,78 @@ pub struct Fuser<'a> {
     unfused: UnfusedList,
     /// ACTIVE STEREGIONS, ordered by total doubt (bits of a non-negative f64 order like it).
     active: BTreeSet<(u64, MatchId)>,
+    /// Per match: its key in `active`, if there.
+    active_key: Vec<Option<u64>>,
+    /// Per image and region: the opposing regions that pass the fusability test, best first
+    /// (geometry only, so computed once).
+    opposing: [Vec<Vec<(u32, f64)>>; 2],
+    /// Positions in the unfused list of the regions touched since their last attempt (or never
+    /// attempted): the ones the match finder must reconsider, front first.
+    dirty: BTreeSet<usize>,
+    /// Per line: the alive matches with fused points on it (for the disorder check).
+    line_matches: Vec<Vec<MatchId>>,
     rng: SplitMix64,
     stats: FusionStats,
 }
 
 impl<'a> Fuser<'a> {
     pub fn new(left: &'a View<'a>, right: &'a View<'a>, params: FusionParams) -> Self {
-        Fuser {
+        let unfused = UnfusedList::new(left, right);
+        let dirty = (0..unfused.entries.len()).collect();
+        let mut fuser = Fuser {
             left,
             right,
             params,
             net: SuperNetwork::new(left.network.regions.len(), right.network.regions.len()),
-            unfused: UnfusedList::new(left, right),
+            unfused,
             active: BTreeSet::new(),
+            active_key: Vec::new(),
+            opposing: [Vec::new(), Vec::new()],
+            dirty,
+            line_matches: vec![Vec::new(); left.height() as usize],
             rng: SplitMix64(params.seed),
             stats: FusionStats::default(),
+        };
+        for side in [Side::Left, Side::Right] {
+            let count = fuser.view(side).network.regions.len() as u32;
+            let lists = (0..count)
+                .map(|region| fuser.find_opposing(RegionRef { side, region }))
+                .collect();
+            fuser.opposing[side_index(side)] = lists;
+        }
+        fuser
+    }
+
+    /// Marks `region` touched: it and every region that counts it among its opposing regions
+    /// must be reconsidered by the match finder.
+    fn touch(&mut self, side: Side, region: u32) {
+        let other = if side == Side::Left {
+            Side::Right
+        } else {
+            Side::Left
+        };
+        self.dirty
+            .insert(self.unfused.position(RegionRef { side, region }));
+        for k in 0..self.opposing[side_index(side)][region as usize].len() {
+            let q = self.opposing[side_index(side)][region as usize][k].0;
+            self.dirty.insert(self.unfused.position(RegionRef {
+                side: other,
+                region: q,
+            }));
+        }
+    }
+
+    /// Records `m` (just made) in the per-line index.
+    fn index_lines(&mut self, m: MatchId, add: bool) {
+        let mut lines: Vec<u32> = self.net.get(m).points.iter().map(|p| p.line).collect();
+        lines.dedup();
+        for y in lines {
+            let list = &mut self.line_matches[y as usize];
+            if add {
+                list.push(m);
+            } else {
+                list.retain(|&a| a != m);
+            }
         }
     }
 
@@ -229,7 +286,7 @@ impl<'a> Fuser<'a> {
 
     /// The regions of the opposing image that pass the fusability test with `r`, ordered by
     /// fusable height over virtual height (best first), with that ratio.
-    fn opposing(&self, r: RegionRef) -> Vec<(u32, f64)> {
+    fn find_opposing(&self, r: RegionRef) -> Vec<(u32, f64)> {
         let own = self.view(r.side);
         let other = self.view(if r.side == Side::Left {
             Side::Right
@@ -310,9 +367,23 @@ impl<'a> Fuser<'a> {
         evaluation: &crate::evaluate::Evaluation,
         breaks: &[MatchId],
     ) -> bool {
+        self.breakable_as(left, right, evaluation, breaks, None)
+    }
+
+    /// [`Self::breakable`] where the new match already exists as `made` (a conflict found
+    /// while unsettling it): it stands for the new match and is not among the affected.
+    fn breakable_as(
+        &self,
+        left: &[u32],
+        right: &[u32],
+        evaluation: &crate::evaluate::Evaluation,
+        breaks: &[MatchId],
+        made: Option<MatchId>,
+    ) -> bool {
+        let removed: Vec<MatchId> = breaks.iter().copied().chain(made).collect();
         let after = Hypothetical {
             base: &self.net,
-            removed: breaks,
+            removed: &removed,
             left,
             right,
             local: evaluation.local_doubt,
@@ -338,7 +409,7 @@ impl<'a> Fuser<'a> {
             affected.extend(self.neighbour_matches(&s.left_parts, &s.right_parts));
         }
         for m in affected {
-            if breaks.contains(&m) {
+            if removed.contains(&m) {
                 continue;
             }
             let s = self.net.get(m);
@@ -369,8 +440,15 @@ impl<'a> Fuser<'a> {
         else {
             return Vec::new();
         };
+        let mut near: Vec<MatchId> = evaluation
+            .points
+            .iter()
+            .flat_map(|p| self.line_matches[p.line as usize].iter().copied())
+            .collect();
+        near.sort_unstable();
+        near.dedup();
         let mut found = Vec::new();
-        for m in self.net.alive() {
+        for m in near {
             if exclude.contains(&m) {
                 continue;
             }
@@ -396,32 +474,6 @@ impl<'a> Fuser<'a> {
             }
         }
         found
-    }
-
-    /// Whether anything relevant to `r` changed since its last attempt.
-    fn worth_reconsidering(&self, r: RegionRef, opposing: &[(u32, f64)]) -> bool {
-        let entry = self.unfused.entry(r);
-        let touched = |x: RegionRef| self.net.touched_time[side_index(x.side)][x.region as usize];
-        if entry.last_time == 0 || touched(r) > entry.last_time {
-            return true;
-        }
-        if entry
-            .waiting_for
-            .is_some_and(|w| touched(w) > entry.last_time)
-        {
-            return true;
-        }
-        let other = if r.side == Side::Left {
-            Side::Right
-        } else {
-            Side::Left
-        };
-        opposing.iter().any(|&(q, _)| {
-            touched(RegionRef {
-                side: other,
-                region: q,
-            }) > entry.last_time
-        })
     }
 
     /// Evaluates every possible match of the unfused region `r`; returns the best candidates
@@ -520,18 +572,18 @@ impl<'a> Fuser<'a> {
         best
     }
 
-    /// One scan of the unfused list from its front; true if it changed the super-network.
+    /// One scan of the unfused list from its front, over the regions touched since their last
+    /// attempt; true if it changed the super-network.
     fn find_pass(&mut self) -> bool {
-        for k in 0..self.unfused.entries.len() {
+        while let Some(k) = self.dirty.pop_first() {
             let r = self.unfused.entries[k].region;
             if self.net.bound[side_index(r.side)][r.region as usize].is_some() {
                 continue;
             }
-            let opposing = self.opposing(r);
-            if !self.worth_reconsidering(r, &opposing) {
-                continue;
-            }
+            let opposing =
+                std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
             let best = self.best_for(r, &opposing);
+            self.opposing[side_index(r.side)][r.region as usize] = opposing;
             let now = self.net.now.max(1);
             let entry = self.unfused.entry_mut(r);
             entry.last_time = now;
@@ -581,8 +633,9 @@ impl<'a> Fuser<'a> {
             return false;
         }
         let r = waiting[(self.rng.next() % waiting.len() as u64) as usize];
-        let opposing = self.opposing(r);
+        let opposing = std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
         let best = self.best_for(r, &opposing);
+        self.opposing[side_index(r.side)][r.region as usize] = opposing;
         let Some(candidate) = best.into_iter().next() else {
             self.unfused.entry_mut(r).waiting_for = None;
             return true;
@@ -599,6 +652,7 @@ impl<'a> Fuser<'a> {
         }
         let steregion = Steregion::new(candidate.left, candidate.right, candidate.evaluation);
         let m = self.net.make(steregion);
+        self.index_lines(m, true);
         self.stats.made += 1;
         self.net.refresh_total(m);
         self.unsettle(m, true);
@@ -614,7 +668,8 @@ impl<'a> Fuser<'a> {
             (s.left_parts.clone(), s.right_parts.clone())
         };
         self.net.break_match(m);
-        self.active.retain(|&(_, a)| a != m);
+        self.deactivate(m);
+        self.index_lines(m, false);
         self.stats.broken += 1;
         self.unsettle_parts(&left, &right);
     }
@@ -622,9 +677,19 @@ impl<'a> Fuser<'a> {
     fn activate(&mut self, m: MatchId) {
         let s = self.net.get(m);
         if s.alive && s.needs != Needs::Needless {
-            let total = s.total_doubt;
-            self.active.retain(|&(_, a)| a != m);
-            self.active.insert((total.to_bits(), m));
+            let key = s.total_doubt.to_bits();
+            self.deactivate(m);
+            self.active.insert((key, m));
+            self.active_key[m.0 as usize] = Some(key);
+        }
+    }
+
+    fn deactivate(&mut self, m: MatchId) {
+        if self.active_key.len() <= m.0 as usize {
+            self.active_key.resize(m.0 as usize + 1, None);
+        }
+        if let Some(key) = self.active_key[m.0 as usize].take() {
+            self.active.remove(&(key, m));
         }
     }
 
@@ -653,15 +718,17 @@ impl<'a> Fuser<'a> {
         }
         let mut direct = BTreeSet::new();
         let mut indirect = BTreeSet::new();
-        for s in 0..2 {
+        for (s, side) in [(0, Side::Left), (1, Side::Right)] {
             for &q in &first[s] {
                 self.net.touched_time[s][q as usize] = now;
+                self.touch(side, q);
                 if let Some(m) = self.net.bound[s][q as usize] {
                     direct.insert(m);
                 }
             }
             for &q in &second[s] {
                 self.net.touched_time[s][q as usize] = now;
+                self.touch(side, q);
                 if let Some(m) = self.net.bound[s][q as usize] {
                     indirect.insert(m);
                 }
@@ -703,25 +770,9 @@ impl<'a> Fuser<'a> {
                 points: Vec::new(),
                 height: 0,
             };
-            // The dual change "break n" with m already made: m is the improved match.
+            // The dual change "make m, break n", with m already made: m is the improved match.
             let (l, r) = (s.left_parts.clone(), s.right_parts.clone());
-            let removed = [n, m];
-            let after = Hypothetical {
-                base: &self.net,
-                removed: &removed,
-                left: &l,
-                right: &r,
-                local: evaluation.local_doubt,
-                minimum_disparity: evaluation.minimum_disparity,
-            };
-            let m_after = evaluation.local_doubt
-                + contextual_doubt(
-                    &evaluation.neighbor_pairs,
-                    &evaluation.occlusion_excuses,
-                    evaluation.minimum_disparity,
-                    &after,
-                );
-            if m_after < self.net.get(n).total_doubt - TIE {
+            if self.breakable_as(&l, &r, &evaluation, &[n], Some(m)) {
                 self.break_and_unsettle(n);
                 self.net.refresh_total(m);
             }
@@ -755,8 +806,8 @@ impl<'a> Fuser<'a> {
 
     /// Grow active matches (III E), best first, until the active list is empty.
     fn grow(&mut self) {
-        while let Some(&(bits, m)) = self.active.iter().next() {
-            self.active.remove(&(bits, m));
+        while let Some((_, m)) = self.active.pop_first() {
+            self.active_key[m.0 as usize] = None;
             if !self.net.get(m).alive {
                 continue;
             }

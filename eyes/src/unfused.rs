@@ -84,6 +84,11 @@ impl UnfusedList {
         UnfusedList { entries, position }
     }
 
+    /// The position of `region` in the list.
+    pub fn position(&self, region: RegionRef) -> usize {
+        self.position[crate::state::side_index(region.side)][region.region as usize]
+    }
+
     pub fn entry(&self, region: RegionRef) -> &Entry {
         &self.entries[self.position[crate::state::side_index(region.side)][region.region as usize]]
     }

@@ -1,0 +1,114 @@
+//! Fuses a stereo pair with the libraries (no IPC) and scores it against ground truth:
+//! the share of ground-truth pixels whose region was matched, and the share of fused boundary
+//! points within 1 px of the ground truth (issue 3).
+//!
+//! `cargo run --release -p tests --example fuse_pair -- LEFT RIGHT GT [SCALE] [MAX_DISPARITY] [BLOCK]`
+//! (Middlebury 2003: GT = disp2.png, SCALE = 4).
+
+use eyes::{fuse, FusionParams, IntensityComparison, View};
+use features::input::{load, InputOptions};
+use protocol::Side;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let block: u32 = args.get(5).map_or(1, |s| s.parse().unwrap());
+    let open = |p: &str| {
+        load(
+            std::io::BufReader::new(std::fs::File::open(p).unwrap()),
+            InputOptions {
+                window: None,
+                block,
+            },
+        )
+        .unwrap()
+    };
+    let (left, right) = (open(&args[0]), open(&args[1]));
+    let gt = image::open(&args[2]).unwrap().into_luma8();
+    let gt = features::input::prepare(
+        &gt,
+        InputOptions {
+            window: None,
+            block,
+        },
+    )
+    .unwrap();
+    // Block averaging divides disparities by the block factor too.
+    let scale: f32 = args.get(3).map_or(4.0, |s| s.parse().unwrap()) * block as f32;
+    let max_disparity: u32 = args.get(4).map_or(left.width() / 4, |s| s.parse().unwrap());
+    let params = features::default_params();
+    let t = Instant::now();
+    let ln = features::extract(&left, Side::Left, 0, &params).network;
+    let rn = features::extract(&right, Side::Right, 0, &params).network;
+    let extract_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (lv, rv) = (View::new(&ln), View::new(&rn));
+    let t = Instant::now();
+    let fusion = fuse(
+        &lv,
+        &rv,
+        FusionParams {
+            max_disparity,
+            seed: 1,
+            intensity: IntensityComparison::LineByLine,
+        },
+    )
+    .unwrap();
+    let fuse_ms = t.elapsed().as_secs_f64() * 1e3;
+    let w = left.width() as usize;
+    let mut matched = vec![false; ln.regions.len()];
+    for s in &fusion.steregions {
+        for &p in &s.left_parts {
+            matched[p as usize] = true;
+        }
+    }
+    let (mut gt_pixels, mut gt_matched) = (0u64, 0u64);
+    for (r, &m) in matched.iter().enumerate() {
+        for iv in ln.intervals_of(r) {
+            for x in iv.start..=iv.end {
+                if gt.get_pixel(x, iv.line)[0] > 0 {
+                    gt_pixels += 1;
+                    gt_matched += m as u64;
+                }
+            }
+        }
+    }
+    let (mut points, mut good, mut with_gt) = (0u64, 0u64, 0u64);
+    for s in &fusion.steregions {
+        for p in &s.points {
+            points += 1;
+            let g = gt.get_pixel(p.column_left, p.line)[0];
+            if g == 0 {
+                continue;
+            }
+            with_gt += 1;
+            let d = p.column_left as f32 - p.column_right as f32;
+            if (d - g as f32 / scale).abs() <= 1.0 {
+                good += 1;
+            }
+        }
+    }
+    let _ = w;
+    let mut sizes: Vec<usize> = fusion
+        .steregions
+        .iter()
+        .map(|s| s.left_parts.len() + s.right_parts.len())
+        .collect();
+    sizes.sort_unstable();
+    println!(
+        "parts per steregion: median {}, max {}",
+        sizes.get(sizes.len() / 2).unwrap_or(&0),
+        sizes.last().unwrap_or(&0)
+    );
+    println!(
+        "regions {} + {}, steregions {}, extract {extract_ms:.1} ms, fuse {fuse_ms:.0} ms, {:?}",
+        ln.regions.len(),
+        rn.regions.len(),
+        fusion.steregions.len(),
+        fusion.stats
+    );
+    println!(
+        "ground-truth pixels whose region was matched: {:.1} %; fused boundary points within 1 px: {:.1} % of {with_gt} with ground truth ({points} points)",
+        100.0 * gt_matched as f64 / gt_pixels as f64,
+        100.0 * good as f64 / with_gt.max(1) as f64
+    );
+}
