@@ -1,4 +1,7 @@
-//! Helpers for the integration tests: finding the workspace's binaries and data.
+//! Helpers for the integration tests: finding the workspace's binaries and data, and synthetic
+//! scenes with exact ground truth.
+
+pub mod rds;
 
 use std::path::PathBuf;
 
