@@ -126,16 +126,8 @@ pub struct OcclusionExcuse {
     pub doubt_factor: f64,
 }
 
-/// One fused boundary point: the same boundary seen at `column_left` in the left image and
-/// `column_right` in the right, on `line` (disparity = column_left − column_right).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct FusedPoint {
-    pub line: u32,
-    pub column_left: u32,
-    pub column_right: u32,
-    /// An east boundary (else a west one).
-    pub east: bool,
-}
+/// One fused boundary point (the wire type: EYES's points go to 3-BUILD as they are).
+pub use protocol::FusedPoint;
 
 /// What the evaluator returns for a possible match within its bounds.
 #[derive(Debug, Clone, PartialEq)]

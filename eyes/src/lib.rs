@@ -8,6 +8,8 @@
 
 pub mod control;
 pub mod evaluate;
+mod message;
+pub mod pairing;
 pub mod state;
 pub mod steregion;
 pub mod unfused;

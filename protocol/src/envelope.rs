@@ -33,12 +33,14 @@ pub const MAX_BODY_LEN: usize = 256 << 20;
 #[repr(u16)]
 pub enum MessageKind {
     RegionNetwork = 1,
+    Fusion = 2,
 }
 
 impl MessageKind {
     fn from_u16(value: u16) -> Option<Self> {
         match value {
             1 => Some(Self::RegionNetwork),
+            2 => Some(Self::Fusion),
             _ => None,
         }
     }

@@ -14,6 +14,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::waitset::WaitSetRunResult;
 
 /// Frames a publisher keeps for subscribers that start (or restart) late.
 pub const HISTORY: usize = 8;
@@ -155,4 +156,27 @@ impl Subscriber {
         let bytes = sample.payload();
         Ok(Some(decode::<M>(bytes).map(|(h, m)| (h, m, bytes.len()))))
     }
+}
+
+/// Waits until one of `subscribers` is notified or `timeout` passes. False when the process
+/// was asked to stop (SIGINT, SIGTERM).
+pub fn wait_for_any(
+    subscribers: &[&Subscriber],
+    timeout: core::time::Duration,
+) -> Result<bool, IpcError> {
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(iox)?;
+    let mut guards = Vec::with_capacity(subscribers.len());
+    for s in subscribers {
+        guards.push(waitset.attach_notification(&s.listener).map_err(iox)?);
+    }
+    let result = waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+        .map_err(iox)?;
+    drop(guards);
+    Ok(!matches!(
+        result,
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+    ))
 }

@@ -6,6 +6,7 @@
 
 mod codec;
 mod envelope;
+mod fusion;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 mod network;
@@ -15,6 +16,7 @@ pub use envelope::{
     decode, decode_header, encode_into, encode_to_vec, encoded_len, DecodeError, EncodeError,
     Header, Message, MessageKind, HEADER_LEN, MAGIC, MAX_BODY_LEN, PROTOCOL_VERSION,
 };
+pub use fusion::{FusedPoint, Fusion, SteregionRecord};
 pub use network::{
     ArrowDirection, ChainDirection, ExtractionParams, Interval, InvalidNetwork, Location, Nearest,
     Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, Span, TraceSpan,

@@ -199,7 +199,7 @@ impl Span {
         self.start as usize..self.start as usize + self.len as usize
     }
 
-    fn within(self, pool: usize) -> bool {
+    pub fn within(self, pool: usize) -> bool {
         self.start as u64 + self.len as u64 <= pool as u64
     }
 }

@@ -1,0 +1,141 @@
+//! EYES (thesis I D, chapter III): subscribes to both eyes' networks, pairs them by frame,
+//! fuses each pair and publishes the `Fusion` on `stereopsis/fusion`.
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use eyes::pairing::{Pairer, Pairing};
+use eyes::{fuse, FusionParams, IntensityComparison, View};
+use protocol::{ipc, services, RegionNetwork, Side};
+use std::time::{Duration, Instant};
+
+/// Fuse the left and right region networks of each frame (thesis chapter III).
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// Largest disparity fused [default: a quarter of the image width].
+    #[arg(long)]
+    max_disparity: Option<u32>,
+    /// Compare intensities area to area (the thesis's implementation) instead of line by line.
+    #[arg(long)]
+    area_to_area: bool,
+    /// Seed of the random choice made when every unfused region is postponed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Frames a network may wait for its partner before it is dropped.
+    #[arg(long, default_value_t = 4)]
+    pairing_capacity: usize,
+    /// Stop after fusing this many frames (default: run until SIGINT or SIGTERM).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Prefix of the service names, to run pipelines side by side.
+    #[arg(long, default_value = "")]
+    prefix: String,
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(&Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("eyes: error: {error:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
+    let node = ipc::node("eyes").context("starting iceoryx2")?;
+    let subscribe = |side| {
+        let name = services::network(&args.prefix, side);
+        ipc::Subscriber::new(&node, &name).with_context(|| format!("subscribing to {name}"))
+    };
+    let (left, right) = (subscribe(Side::Left)?, subscribe(Side::Right)?);
+    let publisher = ipc::Publisher::new(&node, &services::fusion(&args.prefix))
+        .context("opening the fusion service")?;
+    let mut pairer = Pairer::new(args.pairing_capacity);
+    let mut fused = 0u64;
+    while ipc::wait_for_any(&[&left, &right], Duration::from_millis(200))? {
+        for subscriber in [&left, &right] {
+            while let Some(received) = subscriber.receive::<RegionNetwork>()? {
+                let network = match received {
+                    Ok((_, network, _)) => network,
+                    Err(error) => {
+                        tracing::warn!(%error, "malformed network skipped");
+                        continue;
+                    }
+                };
+                for event in pairer.offer(network) {
+                    match event {
+                        Pairing::Dropped {
+                            frame,
+                            side,
+                            reason,
+                        } => tracing::warn!(frame, ?side, reason, "network dropped"),
+                        Pairing::Paired { frame, left, right } => {
+                            publish_fusion(args, &publisher, frame, &left, &right)?;
+                            fused += 1;
+                        }
+                    }
+                }
+            }
+        }
+        if args.frames.is_some_and(|n| fused >= n) {
+            // Serve the last frames to a late subscriber before leaving.
+            std::thread::sleep(Duration::from_millis(300));
+            publisher.update_connections()?;
+            break;
+        }
+    }
+    Ok(())
+}
+
+fn publish_fusion(
+    args: &Args,
+    publisher: &ipc::Publisher,
+    frame: u64,
+    left: &RegionNetwork,
+    right: &RegionNetwork,
+) -> Result<()> {
+    let _span = tracing::info_span!("fuse", frame).entered();
+    let max_disparity = args.max_disparity.unwrap_or(left.width / 4);
+    let intensity = if args.area_to_area {
+        IntensityComparison::AreaToArea
+    } else {
+        IntensityComparison::LineByLine
+    };
+    let start = Instant::now();
+    let (lv, rv) = (View::new(left), View::new(right));
+    let fusion = fuse(
+        &lv,
+        &rv,
+        FusionParams {
+            max_disparity,
+            seed: args.seed,
+            intensity,
+        },
+    )
+    .context("fusing")?;
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    let message = fusion.to_message(frame, left.width, left.height, max_disparity);
+    let bytes = publisher
+        .publish(&message, 0)
+        .context("publishing the fusion")?;
+    let s = fusion.stats;
+    tracing::info!(
+        frame,
+        steregions = fusion.steregions.len(),
+        evaluations = s.evaluations,
+        made = s.made,
+        broken = s.broken,
+        grown = s.grown,
+        fuse_ms = format!("{ms:.1}"),
+        bytes,
+        "fused"
+    );
+    Ok(())
+}

@@ -1,0 +1,100 @@
+//! The super-network of steregions (thesis III D, III E) that EYES passes to 3-BUILD: for every
+//! steregion its parts, doubts, minimum disparity and fused boundary points, line by line, so
+//! that 3-BUILD needs no network again. Lists are spans of shared pools, as in `RegionNetwork`.
+
+use crate::network::Span;
+use serde::{Deserialize, Serialize};
+
+/// One fused boundary point: the same boundary at `column_left` in the left image and
+/// `column_right` in the right, on `line`; disparity = column_left − column_right ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FusedPoint {
+    pub line: u32,
+    pub column_left: u32,
+    pub column_right: u32,
+    /// An east boundary of the match (else a west one).
+    pub east: bool,
+}
+
+/// STEREGION, as sent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SteregionRecord {
+    /// Spans of [`Fusion::parts`]: left regions, then right regions.
+    pub left_parts: Span,
+    pub right_parts: Span,
+    pub local_doubt: f32,
+    pub total_doubt: f32,
+    pub minimum_disparity: u32,
+    /// Span of [`Fusion::points`], by line then west to east.
+    pub points: Span,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Fusion {
+    pub frame: u64,
+    /// The size of the left image (the reference of the disparities).
+    pub width: u32,
+    pub height: u32,
+    pub max_disparity: u32,
+    pub steregions: Vec<SteregionRecord>,
+    pub parts: Vec<u32>,
+    pub points: Vec<FusedPoint>,
+    /// Regions left unmatched.
+    pub unfused_left: Vec<u32>,
+    pub unfused_right: Vec<u32>,
+}
+
+impl Fusion {
+    pub fn left_parts_of(&self, s: usize) -> &[u32] {
+        &self.parts[self.steregions[s].left_parts.range()]
+    }
+
+    pub fn right_parts_of(&self, s: usize) -> &[u32] {
+        &self.parts[self.steregions[s].right_parts.range()]
+    }
+
+    pub fn points_of(&self, s: usize) -> &[FusedPoint] {
+        &self.points[self.steregions[s].points.range()]
+    }
+
+    /// Every span inside its pool, every point inside the image with a disparity in range.
+    pub fn check(&self) -> Result<(), String> {
+        for (k, s) in self.steregions.iter().enumerate() {
+            for (span, pool, name) in [
+                (s.left_parts, self.parts.len(), "left parts"),
+                (s.right_parts, self.parts.len(), "right parts"),
+                (s.points, self.points.len(), "points"),
+            ] {
+                if span.start as u64 + span.len as u64 > pool as u64 {
+                    return Err(format!(
+                        "steregion {k}: {name} span {span:?} outside its pool of {pool}"
+                    ));
+                }
+            }
+        }
+        for p in &self.points {
+            let ok = p.line < self.height
+                && p.column_left < self.width
+                && p.column_right <= p.column_left
+                && p.column_left - p.column_right <= self.max_disparity;
+            if !ok {
+                return Err(format!(
+                    "fused point {p:?} outside the image or the disparity range"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl crate::Message for Fusion {
+    const KIND: crate::MessageKind = crate::MessageKind::Fusion;
+
+    fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.check()
+    }
+}
