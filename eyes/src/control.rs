@@ -47,6 +47,8 @@ pub struct FusionParams {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FusionStats {
     pub evaluations: u64,
+    /// Of which by the match grower.
+    pub growth_evaluations: u64,
     pub made: u64,
     pub broken: u64,
     pub grown: u64,
@@ -478,7 +480,16 @@ impl<'a> Fuser<'a> {
 
     /// Evaluates every possible match of the unfused region `r`; returns the best candidates
     /// (several when ambiguous).
-    fn best_for(&mut self, r: RegionRef, opposing: &[(u32, f64)]) -> Vec<Candidate> {
+    fn best_for(
+        &mut self,
+        r: RegionRef,
+        opposing: &[(u32, f64)],
+        only_changed: bool,
+    ) -> Vec<Candidate> {
+        // III E, time: unless R_u itself (or what it waits for) was touched since its last
+        // attempt, only the opposing regions touched since, and its last best, can have changed
+        // their evaluation; the others were no better then and are the same now.
+        let entry = *self.unfused.entry(r);
         let other = if r.side == Side::Left {
             Side::Right
         } else {
@@ -491,6 +502,12 @@ impl<'a> Fuser<'a> {
             // local doubt at least 10 (1 − ratio). Past that, nothing better can follow.
             if best_total < crate::MAX_DOUBT * (1.0 - ratio) - TIE {
                 break;
+            }
+            let changed = self.net.touched_time[side_index(other)][q as usize] > entry.last_time
+                || entry.best == Some(q)
+                || entry.waiting_for.is_some_and(|w| w.region == q);
+            if only_changed && !changed {
+                continue;
             }
             let bounds = Bounds {
                 local: f64::INFINITY,
@@ -582,11 +599,27 @@ impl<'a> Fuser<'a> {
             }
             let opposing =
                 std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
-            let best = self.best_for(r, &opposing);
+            let entry = *self.unfused.entry(r);
+            let touched =
+                |x: RegionRef| self.net.touched_time[side_index(x.side)][x.region as usize];
+            let full = entry.last_time == 0
+                || touched(r) > entry.last_time
+                || entry
+                    .waiting_for
+                    .is_some_and(|w| touched(w) > entry.last_time);
+            let best = self.best_for(r, &opposing, !full);
             self.opposing[side_index(r.side)][r.region as usize] = opposing;
             let now = self.net.now.max(1);
             let entry = self.unfused.entry_mut(r);
             entry.last_time = now;
+            entry.best = best.first().map(|c| {
+                let parts = if r.side == Side::Left {
+                    &c.right
+                } else {
+                    &c.left
+                };
+                parts[0]
+            });
             match best.len() {
                 0 => {
                     entry.waiting_for = None;
@@ -634,7 +667,7 @@ impl<'a> Fuser<'a> {
         }
         let r = waiting[(self.rng.next() % waiting.len() as u64) as usize];
         let opposing = std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
-        let best = self.best_for(r, &opposing);
+        let best = self.best_for(r, &opposing, false);
         self.opposing[side_index(r.side)][r.region as usize] = opposing;
         let Some(candidate) = best.into_iter().next() else {
             self.unfused.entry_mut(r).waiting_for = None;
@@ -858,6 +891,7 @@ impl<'a> Fuser<'a> {
                     local: s.local_doubt - TIE,
                     total: total_bound,
                 };
+                self.stats.growth_evaluations += 1;
                 let Some(evaluation) = self.eval(&left, &right, bounds) else {
                     continue;
                 };

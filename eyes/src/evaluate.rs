@@ -662,8 +662,18 @@ pub fn evaluate(
 fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64); 4]) {
     use protocol::ArrowDirection::{East, North, South, West};
     let contrast = view.network.params.contrast as f64;
+    let net = view.network;
+    let touching = |p: u32, q: u32| {
+        net.outsiders_of(p as usize)
+            .binary_search_by_key(&q, |o| o.region)
+            .is_ok()
+            || net.insiders_of(p as usize).binary_search(&q).is_ok()
+    };
     for (k, &p) in parts.iter().enumerate() {
         for &q in &parts[k + 1..] {
+            if !touching(p, q) {
+                continue;
+            }
             let (ip, iq) = (
                 view.region(p).intensity as f64,
                 view.region(q).intensity as f64,

@@ -38,6 +38,9 @@ pub struct Entry {
     pub waiting_for: Option<RegionRef>,
     /// Whether `waiting_for` is a uniquely best match (true) or one of several equal ones.
     pub unique: bool,
+    /// The opposing region of the best possible match found at the last attempt, if any: with
+    /// `last_time`, it lets the next attempt re-evaluate only what changed since (III E).
+    pub best: Option<u32>,
 }
 
 pub struct UnfusedList {
@@ -56,6 +59,7 @@ impl UnfusedList {
                     last_time: 0,
                     waiting_for: None,
                     unique: false,
+                    best: None,
                 })
             })
             .collect();
