@@ -41,6 +41,9 @@ pub struct FusionParams {
     pub intensity: crate::evaluate::IntensityComparison,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
+    /// Stop after this many changes (makes and breaks) and return the fusion so far: the
+    /// thesis watched the plotter draw matches one by one; this is how a run is watched.
+    pub stop_after: Option<u64>,
 }
 
 /// Counts of what the process did.
@@ -265,6 +268,9 @@ impl<'a> Fuser<'a> {
             let changes = self.stats.made + self.stats.broken;
             if changes > limit {
                 return Err(FusionError::NoProgress { changes, limit });
+            }
+            if self.params.stop_after.is_some_and(|n| changes >= n) {
+                break;
             }
         }
         let unfused = |side: usize| -> Vec<u32> {

@@ -10,6 +10,7 @@ pub mod control;
 pub mod evaluate;
 mod message;
 pub mod pairing;
+pub mod plot;
 pub mod state;
 pub mod steregion;
 pub mod unfused;

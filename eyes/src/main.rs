@@ -27,6 +27,15 @@ struct Args {
     /// Stop after fusing this many frames (default: run until SIGINT or SIGTERM).
     #[arg(long)]
     frames: Option<u64>,
+    /// Write the thesis's fusion plot of each frame into this directory.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<std::path::PathBuf>,
+    /// Also plot the fusion as it stood after these numbers of changes, e.g. 10,50,200.
+    #[arg(long, value_delimiter = ',')]
+    plot_steps: Vec<u64>,
+    /// Screen pixels per image pixel in the plots.
+    #[arg(long, default_value_t = 4)]
+    plot_scale: u32,
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
@@ -117,6 +126,7 @@ fn publish_fusion(
             max_disparity,
             seed: args.seed,
             intensity,
+            stop_after: None,
         },
     )
     .context("fusing")?;
@@ -125,6 +135,38 @@ fn publish_fusion(
     let bytes = publisher
         .publish(&message, 0)
         .context("publishing the fusion")?;
+    if let Some(dir) = &args.plots {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+        let mut steps: Vec<Option<u64>> = args.plot_steps.iter().map(|&n| Some(n)).collect();
+        steps.push(None);
+        for step in steps {
+            let name = match step {
+                Some(n) => format!("fusion_{frame}_step{n}.png"),
+                None => format!("fusion_{frame}.png"),
+            };
+            let picture = match step {
+                None => eyes::plot::fusion_picture(&lv, &rv, &fusion, args.plot_scale),
+                Some(n) => {
+                    let params = FusionParams {
+                        max_disparity,
+                        seed: args.seed,
+                        intensity,
+                        stop_after: Some(n),
+                    };
+                    let partial = fuse(&lv, &rv, params).context("fusing")?;
+                    eyes::plot::fusion_picture(&lv, &rv, &partial, args.plot_scale)
+                }
+            };
+            let target = dir.join(&name);
+            let temporary = dir.join(format!(".{name}.partial"));
+            picture
+                .save_with_format(&temporary, image::ImageFormat::Png)
+                .with_context(|| format!("{}: cannot write", temporary.display()))?;
+            std::fs::rename(&temporary, &target)
+                .with_context(|| format!("{}: cannot write", target.display()))?;
+        }
+    }
     let s = fusion.stats;
     tracing::info!(
         frame,

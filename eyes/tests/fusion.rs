@@ -21,6 +21,7 @@ const PARAMS: FusionParams = FusionParams {
     max_disparity: 6,
     seed: 1,
     intensity: eyes::IntensityComparison::LineByLine,
+    stop_after: None,
 };
 
 /// The left part of every steregion matched with this right part, by character.
@@ -148,6 +149,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         max_disparity: 16,
         seed: 3,
         intensity: eyes::IntensityComparison::LineByLine,
+        stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();
     let pairs = partners(&li, &ri, &fusion);
@@ -174,4 +176,47 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
     };
     assert_eq!(disparity('0'), 7);
     assert_eq!(disparity('S'), 13);
+}
+
+#[test]
+fn the_fusion_plot_links_matched_features() {
+    let left = [
+        "..............",
+        "..aaa...bbb...",
+        "..aaa...bbb...",
+        "..aaa...bbb...",
+        "..............",
+    ];
+    let right = [
+        "..............",
+        ".aaa...bbb....",
+        ".aaa...bbb....",
+        ".aaa...bbb....",
+        "..............",
+    ];
+    let (l, _) = network(Side::Left, &left, grey);
+    let (r, _) = network(Side::Right, &right, grey);
+    let (lv, rv) = (View::new(&l), View::new(&r));
+    let fusion = fuse(&lv, &rv, PARAMS).unwrap();
+    let picture = eyes::plot::fusion_picture(&lv, &rv, &fusion, 4);
+    assert_eq!(picture.dimensions(), (14 * 4 * 2 + 8, 5 * 4));
+    let coloured = picture
+        .pixels()
+        .filter(|p| !(p[0] == p[1] && p[1] == p[2]))
+        .count();
+    assert!(
+        coloured > 50,
+        "the links are drawn in colour: {coloured} pixels"
+    );
+    // Watching a run: after one change only one match is drawn.
+    let first = fuse(
+        &lv,
+        &rv,
+        FusionParams {
+            stop_after: Some(1),
+            ..PARAMS
+        },
+    )
+    .unwrap();
+    assert_eq!(first.steregions.len(), 1);
 }

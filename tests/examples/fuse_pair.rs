@@ -50,6 +50,7 @@ fn main() {
             max_disparity,
             seed: 1,
             intensity: IntensityComparison::LineByLine,
+            stop_after: None,
         },
     )
     .unwrap();

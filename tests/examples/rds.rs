@@ -22,6 +22,7 @@ fn main() {
             max_disparity: 10,
             seed: 1,
             intensity: IntensityComparison::LineByLine,
+            stop_after: None,
         },
     )
     .unwrap();

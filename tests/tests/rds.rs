@@ -21,6 +21,7 @@ fn random_dot_stereograms_are_fused() {
                 max_disparity: 10,
                 seed: 1,
                 intensity: IntensityComparison::LineByLine,
+                stop_after: None,
             },
         )
         .expect("fusion halts");
