@@ -100,27 +100,14 @@ mod tests {
     use super::*;
 
     fn net(side: Side, frame: u64) -> RegionNetwork {
-        RegionNetwork {
-            side,
-            frame,
-            width: 2,
-            height: 2,
-            params: protocol::ExtractionParams {
-                contrast: 8,
-                block: 1,
-                window: None,
-                consume_gradient: 16,
-                nearest_reach: 16,
-            },
-            regions: Vec::new(),
-            trace_codes: Vec::new(),
-            intervals: Vec::new(),
-            insiders: Vec::new(),
-            outsiders: Vec::new(),
-            interfaces: Vec::new(),
-            nearest: Vec::new(),
-            intensity_image: None,
-        }
+        let params = protocol::ExtractionParams {
+            contrast: 8,
+            block: 1,
+            window: None,
+            consume_gradient: 16,
+            nearest_reach: 16,
+        };
+        RegionNetwork::empty(side, frame, 2, 2, params)
     }
 
     #[test]

@@ -71,19 +71,8 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         params.nearest_reach,
     );
     let mut network = RegionNetwork {
-        side,
-        frame,
-        width: w as u32,
-        height: h as u32,
-        params: *params,
-        regions: Vec::with_capacity(n),
-        trace_codes: Vec::new(),
-        intervals: Vec::new(),
-        insiders: Vec::new(),
-        outsiders: Vec::new(),
-        interfaces: Vec::new(),
         nearest,
-        intensity_image: None,
+        ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
     let mut outsiders = Vec::new();
     let mut scratch = network::OutsiderScratch::new(n);

@@ -294,6 +294,31 @@ pub struct InvalidNetwork {
 }
 
 impl RegionNetwork {
+    /// A network with no regions yet, whose pools are filled in region order.
+    pub fn empty(
+        side: Side,
+        frame: u64,
+        width: u32,
+        height: u32,
+        params: ExtractionParams,
+    ) -> Self {
+        RegionNetwork {
+            side,
+            frame,
+            width,
+            height,
+            params,
+            regions: Vec::new(),
+            trace_codes: Vec::new(),
+            intervals: Vec::new(),
+            insiders: Vec::new(),
+            outsiders: Vec::new(),
+            interfaces: Vec::new(),
+            nearest: Vec::new(),
+            intensity_image: None,
+        }
+    }
+
     /// BOUNDARY_TRACE of region `r`.
     pub fn trace_of(&self, r: usize) -> &[u8] {
         &self.trace_codes[self.regions[r].boundary_trace.range()]

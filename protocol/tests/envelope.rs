@@ -5,32 +5,19 @@ use protocol::*;
 
 /// A network of `regions` two-line bars, each the outsider and nearest of the next.
 fn network(frame: u64, regions: usize) -> RegionNetwork {
-    let mut net = RegionNetwork {
-        side: Side::Left,
-        frame,
-        width: 64,
-        height: 2 * regions as u32 + 2,
-        params: ExtractionParams {
-            contrast: 8,
-            block: 1,
-            window: Some(Window {
-                x: 1,
-                y: 2,
-                width: 64,
-                height: 40,
-            }),
-            consume_gradient: 12,
-            nearest_reach: 16,
-        },
-        regions: Vec::new(),
-        trace_codes: Vec::new(),
-        intervals: Vec::new(),
-        insiders: Vec::new(),
-        outsiders: Vec::new(),
-        interfaces: Vec::new(),
-        nearest: Vec::new(),
-        intensity_image: None,
+    let params = ExtractionParams {
+        contrast: 8,
+        block: 1,
+        window: Some(Window {
+            x: 1,
+            y: 2,
+            width: 64,
+            height: 40,
+        }),
+        consume_gradient: 12,
+        nearest_reach: 16,
     };
+    let mut net = RegionNetwork::empty(Side::Left, frame, 64, 2 * regions as u32 + 2, params);
     let span = |start: usize, len: usize| Span {
         start: start as u32,
         len: len as u32,

@@ -37,27 +37,14 @@ pub fn network(
             });
         }
     }
-    let mut net = RegionNetwork {
-        side,
-        frame: 0,
-        width: w,
-        height: h,
-        params: ExtractionParams {
-            contrast: 8,
-            block: 1,
-            window: None,
-            consume_gradient: 16,
-            nearest_reach: 16,
-        },
-        regions: Vec::new(),
-        trace_codes: Vec::new(),
-        intervals: Vec::new(),
-        insiders: Vec::new(),
-        outsiders: Vec::new(),
-        interfaces: Vec::new(),
-        nearest: Vec::new(),
-        intensity_image: None,
+    let params = ExtractionParams {
+        contrast: 8,
+        block: 1,
+        window: None,
+        consume_gradient: 16,
+        nearest_reach: 16,
     };
+    let mut net = RegionNetwork::empty(side, 0, w, h, params);
     for (id, c) in order.iter().enumerate() {
         let list = &runs[id];
         let start = net.intervals.len() as u32;
