@@ -43,6 +43,28 @@ impl Characterization {
     }
 }
 
+/// The runs of equal labels, line by line: (line, first column, last column, label).
+fn runs(
+    labels: &[u32],
+    w: usize,
+    h: usize,
+) -> impl Iterator<Item = (usize, usize, usize, u32)> + '_ {
+    (0..h).flat_map(move |y| {
+        let row = &labels[y * w..(y + 1) * w];
+        let mut x = 0;
+        std::iter::from_fn(move || {
+            if x >= w {
+                return None;
+            }
+            let (start, label) = (x, row[x]);
+            while x < w && row[x] == label {
+                x += 1;
+            }
+            Some((y, start, x - 1, label))
+        })
+    })
+}
+
 pub fn characterize(
     image: &GrayImage,
     arrows: &GradientArrows,
@@ -54,7 +76,7 @@ pub fn characterize(
     let n = grouping.region_count();
     let mut sums = vec![0u64; n];
     let mut area = vec![0u32; n];
-    let mut runs = vec![0u32; n];
+    let mut runs_per_region = vec![0u32; n];
     let mut location = vec![
         Location {
             line: u32::MAX,
@@ -65,27 +87,21 @@ pub fn characterize(
     let mut bottom = vec![0u32; n];
     // Per region and direction: (count, sum of gradients).
     let mut shade = vec![[(0u32, 0u64); 4]; n];
-    for y in 0..h {
-        let row = &labels[y * w..(y + 1) * w];
-        let mut x = 0;
-        while x < w {
-            let label = row[x];
-            let start = x;
-            while x < w && row[x] == label {
-                sums[label as usize] += px[y * w + x] as u64;
-                x += 1;
-            }
-            let r = label as usize;
-            if location[r].line == u32::MAX {
-                location[r] = Location {
-                    line: y as u32,
-                    column: start as u32,
-                };
-            }
-            bottom[r] = y as u32;
-            runs[r] += 1;
-            area[r] += (x - start) as u32;
+    for (y, start, end, label) in runs(labels, w, h) {
+        let r = label as usize;
+        sums[r] += px[y * w + start..=y * w + end]
+            .iter()
+            .map(|&v| v as u64)
+            .sum::<u64>();
+        if location[r].line == u32::MAX {
+            location[r] = Location {
+                line: y as u32,
+                column: start as u32,
+            };
         }
+        bottom[r] = y as u32;
+        runs_per_region[r] += 1;
+        area[r] += (end - start + 1) as u32;
     }
     // Internal arrows, each once: across the east and the south edge of its cell.
     for y in 0..h {
@@ -114,7 +130,7 @@ pub fn characterize(
     // Intervals, grouped by region (a counting sort that keeps raster order within a region).
     let mut interval_spans = Vec::with_capacity(n);
     let mut total = 0u32;
-    for &count in &runs {
+    for &count in &runs_per_region {
         interval_spans.push(Span {
             start: total,
             len: count,
@@ -130,23 +146,14 @@ pub fn characterize(
         total as usize
     ];
     let mut cursor: Vec<u32> = interval_spans.iter().map(|s| s.start).collect();
-    for y in 0..h {
-        let row = &labels[y * w..(y + 1) * w];
-        let mut x = 0;
-        while x < w {
-            let label = row[x];
-            let start = x;
-            while x < w && row[x] == label {
-                x += 1;
-            }
-            let slot = &mut cursor[label as usize];
-            intervals[*slot as usize] = Interval {
-                line: y as u32,
-                start: start as u32,
-                end: (x - 1) as u32,
-            };
-            *slot += 1;
-        }
+    for (y, start, end, label) in runs(labels, w, h) {
+        let slot = &mut cursor[label as usize];
+        intervals[*slot as usize] = Interval {
+            line: y as u32,
+            start: start as u32,
+            end: end as u32,
+        };
+        *slot += 1;
     }
     let mut out = Characterization {
         stats: Vec::with_capacity(n),
