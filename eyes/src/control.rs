@@ -279,6 +279,16 @@ impl<'a> Fuser<'a> {
                 .collect()
         };
         let (unfused_left, unfused_right) = (unfused(0), unfused(1));
+        let s = self.stats;
+        tracing::debug!(
+            evaluations = s.evaluations,
+            growth_evaluations = s.growth_evaluations,
+            made = s.made,
+            broken = s.broken,
+            grown = s.grown,
+            random_choices = s.random_choices,
+            "fusion halted"
+        );
         Ok(Fusion {
             steregions: self
                 .net
@@ -598,6 +608,7 @@ impl<'a> Fuser<'a> {
     /// One scan of the unfused list from its front, over the regions touched since their last
     /// attempt; true if it changed the super-network.
     fn find_pass(&mut self) -> bool {
+        let _span = tracing::trace_span!("find").entered();
         while let Some(k) = self.dirty.pop_first() {
             let r = self.unfused.entries[k].region;
             if self.net.bound[side_index(r.side)][r.region as usize].is_some() {
@@ -736,6 +747,7 @@ impl<'a> Fuser<'a> {
     /// matches are re-evaluated, every needy match within two neighbour-distances is activated
     /// and every region there is touched with `now`.
     fn unsettle_parts(&mut self, left: &[u32], right: &[u32]) -> Vec<MatchId> {
+        let _span = tracing::trace_span!("unsettle").entered();
         self.net.now += 1;
         let now = self.net.now;
         let mut first: [BTreeSet<u32>; 2] = [BTreeSet::new(), BTreeSet::new()];
@@ -845,6 +857,7 @@ impl<'a> Fuser<'a> {
 
     /// Grow active matches (III E), best first, until the active list is empty.
     fn grow(&mut self) {
+        let _span = tracing::trace_span!("grow").entered();
         while let Some((_, m)) = self.active.pop_first() {
             self.active_key[m.0 as usize] = None;
             if !self.net.get(m).alive {
