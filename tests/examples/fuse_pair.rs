@@ -2,7 +2,8 @@
 //! the share of ground-truth pixels whose region was matched, and the share of fused boundary
 //! points within 1 px of the ground truth (issue 3).
 //!
-//! `cargo run --release -p tests --example fuse_pair -- LEFT RIGHT GT [SCALE] [MAX_DISPARITY] [BLOCK]`
+//! `cargo run --release -p tests --example fuse_pair -- LEFT RIGHT GT [SCALE] [MAX_DISPARITY] [BLOCK] [area]`
+//! (`area`: compare intensities area to area instead of line by line).
 //! (Middlebury 2003: GT = disp2.png, SCALE = 4).
 
 use eyes::{fuse, FusionParams, IntensityComparison, View};
@@ -49,7 +50,11 @@ fn main() {
         FusionParams {
             max_disparity,
             seed: 1,
-            intensity: IntensityComparison::LineByLine,
+            intensity: if args.get(6).is_some_and(|a| a == "area") {
+                IntensityComparison::AreaToArea
+            } else {
+                IntensityComparison::LineByLine
+            },
             stop_after: None,
         },
     )
