@@ -78,15 +78,6 @@ impl SuperNetwork {
         self.now += 1;
     }
 
-    /// The matches alive now.
-    pub fn alive(&self) -> impl Iterator<Item = MatchId> + '_ {
-        self.steregions
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.alive)
-            .map(|(k, _)| MatchId(k as u32))
-    }
-
     /// Re-evaluates the contextual doubt of `m` in the current context.
     pub fn refresh_total(&mut self, m: MatchId) {
         let s = self.get(m);

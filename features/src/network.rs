@@ -165,18 +165,6 @@ pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
     encloser
 }
 
-/// True if `outer` encloses `region` (somewhere up its encloser chain).
-pub fn encloses(enclosers: &[Option<u32>], outer: u32, region: u32) -> bool {
-    let mut current = enclosers[region as usize];
-    while let Some(e) = current {
-        if e == outer {
-            return true;
-        }
-        current = enclosers[e as usize];
-    }
-    false
-}
-
 /// Reusable memory of [`outsiders_into`].
 pub struct OutsiderScratch {
     /// Per region: index in the current `outsiders` list plus one, 0 if not an outsider.
