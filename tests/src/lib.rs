@@ -5,20 +5,32 @@ pub mod rds;
 
 use std::path::PathBuf;
 
-/// The path of a workspace binary built beside the running test (cargo builds every binary of
-/// the packages under test before running their tests).
+/// The path of a workspace binary built beside the running test. `cargo test --workspace`
+/// builds another package's binaries only in test mode, so each binary is built here (once per
+/// test process, with the same profile, by the cargo that runs the tests): it is never missing
+/// and never stale.
 pub fn binary(name: &str) -> PathBuf {
+    static BUILT: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
     let mut dir = std::env::current_exe().expect("test executable path");
     dir.pop(); // the test executable
     if dir.ends_with("deps") {
         dir.pop();
     }
+    let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
+    if !built.iter().any(|b| b == name) {
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let mut build = std::process::Command::new(cargo);
+        // Each stage binary lives in the package of its own name.
+        build.args(["build", "--quiet", "-p", name, "--bin", name]);
+        if dir.ends_with("release") {
+            build.arg("--release");
+        }
+        let status = build.status().expect("running cargo build");
+        assert!(status.success(), "cargo build -p {name} failed");
+        built.push(name.to_string());
+    }
     let path = dir.join(name);
-    assert!(
-        path.exists(),
-        "{} is not built: run `cargo build --workspace` first",
-        path.display()
-    );
+    assert!(path.exists(), "{} was not built", path.display());
     path
 }
 
