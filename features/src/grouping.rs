@@ -262,11 +262,13 @@ fn consume(
         })
         .collect();
     let limit = consume_gradient as i16;
-    let mut joins: Vec<(u32, u32)> = Vec::new();
+    // (point, neighbour cell, the neighbour's root when the round began)
+    let mut joins: Vec<(u32, u32, u32)> = Vec::new();
     for _ in 0..CONSUMPTION_ROUNDS {
         joins.clear();
         // The joins wait until the scan is over, so one flattening pass serves the whole round.
-        let roots = sets.roots().to_vec();
+        sets.flatten();
+        let roots = sets.parents();
         for &p in &points {
             let i = p as usize;
             let (x, y) = (i % w, i / w);
@@ -289,14 +291,14 @@ fn consume(
                 }
             }
             if let Some((_, q)) = best {
-                joins.push((p, q as u32));
+                joins.push((p, q as u32, roots[q]));
             }
         }
         if joins.is_empty() {
             break;
         }
-        for &(p, q) in &joins {
-            let target_uniform = uniform_root[roots[q as usize] as usize];
+        for &(p, q, target) in &joins {
+            let target_uniform = uniform_root[target as usize];
             if let Some(root) = sets.union(p, q) {
                 uniform_root[root as usize] = target_uniform;
             }

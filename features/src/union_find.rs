@@ -61,10 +61,20 @@ impl UnionFind {
 
     /// Every cell's root, by one forward pass (valid because parents precede their children).
     pub(crate) fn roots(&mut self) -> &[u32] {
+        self.flatten();
+        &self.parent
+    }
+
+    /// Points every cell straight at its root (one forward pass: parents precede children).
+    pub(crate) fn flatten(&mut self) {
         for i in 0..self.parent.len() {
             let p = self.parent[i] as usize;
             self.parent[i] = self.parent[p];
         }
+    }
+
+    /// Every cell's parent: its root, right after [`Self::flatten`].
+    pub(crate) fn parents(&self) -> &[u32] {
         &self.parent
     }
 
