@@ -47,22 +47,25 @@ fn partners(
     out
 }
 
+/// Two distinct features over a ground, at disparity 1.
+const TWO_FEATURES_LEFT: [&str; 5] = [
+    "..............",
+    "..aaa...bbb...",
+    "..aaa...bbb...",
+    "..aaa...bbb...",
+    "..............",
+];
+const TWO_FEATURES_RIGHT: [&str; 5] = [
+    "..............",
+    ".aaa...bbb....",
+    ".aaa...bbb....",
+    ".aaa...bbb....",
+    "..............",
+];
+
 #[test]
 fn distinct_features_fuse_with_their_counterparts() {
-    let left = [
-        "..............",
-        "..aaa...bbb...",
-        "..aaa...bbb...",
-        "..aaa...bbb...",
-        "..............",
-    ];
-    let right = [
-        "..............",
-        ".aaa...bbb....",
-        ".aaa...bbb....",
-        ".aaa...bbb....",
-        "..............",
-    ];
+    let (left, right) = (TWO_FEATURES_LEFT, TWO_FEATURES_RIGHT);
     let (l, li) = network(Side::Left, &left, grey);
     let (r, ri) = network(Side::Right, &right, grey);
     let fusion = fuse(&View::new(&l), &View::new(&r), PARAMS).unwrap();
@@ -180,20 +183,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
 
 #[test]
 fn the_fusion_plot_links_matched_features() {
-    let left = [
-        "..............",
-        "..aaa...bbb...",
-        "..aaa...bbb...",
-        "..aaa...bbb...",
-        "..............",
-    ];
-    let right = [
-        "..............",
-        ".aaa...bbb....",
-        ".aaa...bbb....",
-        ".aaa...bbb....",
-        "..............",
-    ];
+    let (left, right) = (TWO_FEATURES_LEFT, TWO_FEATURES_RIGHT);
     let (l, _) = network(Side::Left, &left, grey);
     let (r, _) = network(Side::Right, &right, grey);
     let (lv, rv) = (View::new(&l), View::new(&r));

@@ -48,3 +48,22 @@ pub fn scratch(test: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("scratch directory");
     dir
 }
+
+/// The next message of `subscriber`, waiting up to `seconds`; panics (failing the test) when none
+/// comes or it is malformed.
+pub fn receive_within<M: protocol::Message>(
+    subscriber: &protocol::ipc::Subscriber,
+    seconds: u64,
+) -> (protocol::Header, M, usize) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(seconds);
+    loop {
+        if let Some(message) = subscriber.receive::<M>().expect("receiving") {
+            return message.expect("a well-formed message");
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "nothing received within {seconds} s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

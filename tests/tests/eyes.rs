@@ -3,7 +3,7 @@
 use protocol::{ipc, services, RegionNetwork, Side};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use tests::{binary, data, scratch};
+use tests::{binary, data, receive_within, scratch};
 
 #[test]
 fn l_eye_publishes_its_network_over_shared_memory() {
@@ -27,15 +27,8 @@ fn l_eye_publishes_its_network_over_shared_memory() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let (header, network, bytes) = receive_within::<RegionNetwork>(&subscriber, 30);
     let deadline = Instant::now() + Duration::from_secs(30);
-    let received = loop {
-        if let Some(message) = subscriber.receive::<RegionNetwork>().unwrap() {
-            break message.expect("a well-formed network");
-        }
-        assert!(Instant::now() < deadline, "no network received");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let (header, network, bytes) = received;
     assert_eq!(header.frame, 0);
     assert_eq!((network.width, network.height), (120, 90));
     assert_eq!(network.side, Side::Left);

@@ -2,8 +2,7 @@
 
 use protocol::{ipc, services, Fusion};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
-use tests::{binary, data};
+use tests::{binary, data, receive_within};
 
 #[test]
 fn the_eyes_fuse_what_l_eye_and_r_eye_publish() {
@@ -34,15 +33,7 @@ fn the_eyes_fuse_what_l_eye_and_r_eye_publish() {
         .unwrap();
     let mut left = eye("l_eye", "middlebury2003/teddy/im2.png");
     let mut right = eye("r_eye", "middlebury2003/teddy/im6.png");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let received = loop {
-        if let Some(message) = fusion.receive::<Fusion>().unwrap() {
-            break message.expect("a well-formed fusion");
-        }
-        assert!(Instant::now() < deadline, "no fusion received");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let (header, message, _) = received;
+    let (header, message, _) = receive_within::<Fusion>(&fusion, 60);
     assert_eq!(header.frame, 0);
     assert_eq!((message.width, message.height), (64, 48));
     assert!(!message.steregions.is_empty());
