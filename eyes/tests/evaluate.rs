@@ -39,6 +39,11 @@ impl Context for Fixed {
     }
 }
 
+/// The evaluation of a match with nothing else matched and no bounds.
+fn alone(left: &View, right: &View, parts: Hypothesis) -> Option<eyes::Evaluation> {
+    evaluate(left, right, parts, PARAMS, &NoContext, Bounds::NONE)
+}
+
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() < 1e-9
 }
@@ -68,16 +73,13 @@ fn an_identical_shifted_feature_has_no_local_doubt_and_a_skeptical_context() {
         grey,
     );
     let (lv, rv) = (View::new(&l), View::new(&r));
-    let e = evaluate(
+    let e = alone(
         &lv,
         &rv,
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'X']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .expect("possible");
     assert!(close(e.local_doubt, 0.0), "{e:?}");
@@ -107,16 +109,13 @@ fn a_line_missing_in_one_image_must_be_occluded() {
         &["..........", "..XXX.....", "..XXX.....", "..XXX....."],
         grey,
     );
-    let e = evaluate(
+    let e = alone(
         &View::new(&l),
         &View::new(&r),
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'X']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .unwrap();
     // H = 4: the first line is exclusively virtual in the right image, 10/H of doubt.
@@ -144,15 +143,7 @@ fn edges_out_of_range_are_widened_and_need_an_excuse() {
         left: &[li[&'X']],
         right: &[ri[&'X']],
     };
-    let e = evaluate(
-        &View::new(&l),
-        &View::new(&r),
-        parts,
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
-    )
-    .unwrap();
+    let e = alone(&View::new(&l), &View::new(&r), parts).unwrap();
     assert!(close(e.local_doubt, 0.0), "exact shapes: {}", e.local_doubt);
     // A right X that begins east of the left one: disparity −1 on the west, impossible for a
     // surface seen by both cameras, so the right line is widened west to meet the left one.
@@ -165,15 +156,7 @@ fn edges_out_of_range_are_widened_and_need_an_excuse() {
         left: &[li[&'X']],
         right: &[ri2[&'X']],
     };
-    let e = evaluate(
-        &View::new(&l),
-        &View::new(&r2),
-        parts,
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
-    )
-    .unwrap();
+    let e = alone(&View::new(&l), &View::new(&r2), parts).unwrap();
     // One exclusively virtual pixel of three in every right line: 1/3 of each line's 10/H.
     assert!(close(e.local_doubt, 10.0 / 3.0), "{}", e.local_doubt);
     let excuse = &e.occlusion_excuses[0];
@@ -195,16 +178,13 @@ fn a_match_against_the_geometry_is_impossible() {
     // In the right image the feature is east of where it is in the left: negative disparity.
     let (l, li) = network(Side::Left, &["XXX.......", "XXX......."], grey);
     let (r, ri) = network(Side::Right, &["......XXX.", "......XXX."], grey);
-    let none = evaluate(
+    let none = alone(
         &View::new(&l),
         &View::new(&r),
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'X']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     );
     assert!(none.is_none());
 }
@@ -213,16 +193,13 @@ fn a_match_against_the_geometry_is_impossible() {
 fn intensity_differences_are_doubtful() {
     let (l, li) = network(Side::Left, &["..XX..", "..XX.."], grey);
     let (r, ri) = network(Side::Right, &[".YY...", ".YY..."], grey);
-    let e = evaluate(
+    let e = alone(
         &View::new(&l),
         &View::new(&r),
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'Y']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .unwrap();
     // No arrows: INT_DIF alone, |60 − 120| · 10 / 255.
@@ -293,7 +270,7 @@ fn cohesive_neighbours_lower_contextual_doubt() {
         left: &[li[&'B']],
         right: &[ri[&'B']],
     };
-    let alone = evaluate(&lv, &rv, b, PARAMS, &NoContext, Bounds::NONE).unwrap();
+    let alone = alone(&lv, &rv, b).unwrap();
     assert!(close(alone.contextual_doubt, MAX_DOUBT));
     let m = MatchId(0);
     let context = Fixed {
@@ -329,7 +306,7 @@ fn a_closer_occluder_excuses_a_missing_line() {
         left: &[li[&'X']],
         right: &[ri[&'X']],
     };
-    let unexcused = evaluate(&lv, &rv, x, PARAMS, &NoContext, Bounds::NONE).unwrap();
+    let unexcused = alone(&lv, &rv, x).unwrap();
     let m = MatchId(7);
     let near = Fixed {
         bound: [((false, ri[&'S']), m)].into_iter().collect(),
@@ -388,28 +365,22 @@ fn a_rough_disparity_is_more_doubtful_than_a_smooth_one() {
         grey,
     );
     let lv = View::new(&l);
-    let a = evaluate(
+    let a = alone(
         &lv,
         &View::new(&smooth),
         Hypothesis {
             left: &[li[&'X']],
             right: &[si[&'X']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .unwrap();
-    let b = evaluate(
+    let b = alone(
         &lv,
         &View::new(&rough),
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'X']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .unwrap();
     assert!(close(a.local_doubt, 0.0));
@@ -429,28 +400,22 @@ fn a_one_to_two_match_splices_the_gap() {
     });
     let lv = View::new(&l);
     let rv = View::new(&r);
-    let whole = evaluate(
+    let whole = alone(
         &lv,
         &rv,
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'X']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .unwrap();
-    let with_y = evaluate(
+    let with_y = alone(
         &lv,
         &rv,
         Hypothesis {
             left: &[li[&'X']],
             right: &[ri[&'X'], ri[&'Y']],
         },
-        PARAMS,
-        &NoContext,
-        Bounds::NONE,
     )
     .unwrap();
     // The gap in line 0 is virtually spliced (1 pixel of 5); adding Y closes line 1's gap.

@@ -65,7 +65,7 @@ impl Fusion {
                 (s.right_parts, self.parts.len(), "right parts"),
                 (s.points, self.points.len(), "points"),
             ] {
-                if span.start as u64 + span.len as u64 > pool as u64 {
+                if !span.within(pool) {
                     return Err(format!(
                         "steregion {k}: {name} span {span:?} outside its pool of {pool}"
                     ));
