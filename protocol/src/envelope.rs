@@ -34,6 +34,7 @@ pub const MAX_BODY_LEN: usize = 256 << 20;
 pub enum MessageKind {
     RegionNetwork = 1,
     Fusion = 2,
+    Mesh = 3,
 }
 
 impl MessageKind {
@@ -41,6 +42,7 @@ impl MessageKind {
         match value {
             1 => Some(Self::RegionNetwork),
             2 => Some(Self::Fusion),
+            3 => Some(Self::Mesh),
             _ => None,
         }
     }

@@ -9,6 +9,7 @@ mod envelope;
 mod fusion;
 #[cfg(feature = "ipc")]
 pub mod ipc;
+mod mesh;
 mod network;
 pub mod services;
 
@@ -17,6 +18,7 @@ pub use envelope::{
     Header, Message, MessageKind, HEADER_LEN, MAGIC, MAX_BODY_LEN, PROTOCOL_VERSION,
 };
 pub use fusion::{FusedPoint, Fusion, SteregionRecord};
+pub use mesh::Mesh;
 pub use network::{
     ArrowDirection, ChainDirection, ExtractionParams, Interval, InvalidNetwork, Location, Nearest,
     Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, Span, TraceSpan,
