@@ -5,12 +5,16 @@
 //! The library is pure: it reads a `protocol::Fusion` and writes bytes or images; files and
 //! IPC belong to the `build3d` binary.
 
+pub mod disparity;
+pub mod export;
 pub mod model;
 pub mod order;
 pub mod outline;
 pub mod polygons;
+pub mod raster;
 pub mod rig;
 pub mod scope;
+pub mod views;
 
 pub use model::{build, BuildParams, BuildStats, Model};
 pub use order::OrderRule;

@@ -3,7 +3,7 @@
 
 use crate::order::{impose_order, OrderRule};
 use crate::outline::{ladders, rungs_of, StereoVertex};
-use crate::polygons::{cover, Polygon};
+use crate::polygons::{cover, Covering, Polygon};
 use crate::rig::Camera;
 use crate::scope::{surface_scope, ScopeParams, ScopeStats};
 use nalgebra::Point3;
@@ -15,6 +15,8 @@ pub struct BuildParams {
     pub scope: ScopeParams,
     /// The "point is in current plane" tolerance, pixels of disparity.
     pub plane_tolerance_px: f64,
+    /// See [`crate::polygons::Covering::gradient_limit`].
+    pub gradient_limit: Option<f64>,
 }
 
 impl Default for BuildParams {
@@ -23,6 +25,7 @@ impl Default for BuildParams {
             order: OrderRule::default(),
             scope: ScopeParams::default(),
             plane_tolerance_px: 1.0,
+            gradient_limit: Some(1.0),
         }
     }
 }
@@ -69,12 +72,16 @@ pub fn build(fusion: &Fusion, camera: &Camera, params: &BuildParams) -> Model {
     let (rungs, stereo, scope) = surface_scope(&rungs, &stereo, &size, &params.scope);
     let ladders = ladders(&rungs);
     let (mut polygons, mut edges) = (Vec::new(), Vec::new());
+    let covering = Covering {
+        tolerance_px: params.plane_tolerance_px,
+        gradient_limit: params.gradient_limit,
+    };
     for ladder in &ladders {
         cover(
             ladder,
             &rungs,
             &stereo,
-            params.plane_tolerance_px,
+            &covering,
             &mut polygons,
             &mut edges,
         );

@@ -77,9 +77,83 @@ impl Plane {
     }
 }
 
+/// How a ladder is covered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Covering {
+    /// The "point is in current plane" tolerance, pixels of disparity.
+    pub tolerance_px: f64,
+    /// The disparity gradient limit (disparity change per pixel of image distance) beyond
+    /// which two points of an outline are not taken to be one surface; `None`: the thesis's
+    /// covering, which spans every jump.
+    pub gradient_limit: Option<f64>,
+}
+
 /// Covers one ladder (rung indices, top to bottom) with planar polygons. A ladder of a single
 /// rung has no area: it comes back as an edge (or nothing, for a single point).
+///
+/// Refinement (not in the thesis): with a gradient limit, a ladder is first cut where its
+/// outline jumps in depth — between consecutive rungs whose ends change disparity faster than
+/// the limit allows over their distance in the image, and around a rung whose two ends do —
+/// so that no polygon hangs a curtain across a depth discontinuity: a region's boundary that
+/// was fused at two depths (half on a near surface, half on a far one) is not one surface.
+/// The limit is Pollard, Mayhew and Frisby's disparity gradient limit (about 1 for surfaces
+/// humans fuse).
 pub fn cover(
+    ladder: &[usize],
+    rungs: &[Rung],
+    vertices: &[StereoVertex],
+    covering: &Covering,
+    polygons: &mut Vec<Polygon>,
+    edges: &mut Vec<([u32; 2], u32)>,
+) {
+    let Some(limit) = covering.gradient_limit else {
+        cover_surface(
+            ladder,
+            rungs,
+            vertices,
+            covering.tolerance_px,
+            polygons,
+            edges,
+        );
+        return;
+    };
+    let v = |i: u32| &vertices[i as usize];
+    let smooth = |a: &StereoVertex, b: &StereoVertex| {
+        let distance = (a.column_left - b.column_left).hypot(a.line - b.line);
+        (a.disparity - b.disparity).abs() <= limit * distance + covering.tolerance_px
+    };
+    let torn = |r: &Rung| !smooth(v(r.west), v(r.east));
+    let mut start = 0;
+    for i in 0..=ladder.len() {
+        let cut = i == ladder.len()
+            || torn(&rungs[ladder[i]])
+            || (i > start && {
+                let (a, b) = (&rungs[ladder[i - 1]], &rungs[ladder[i]]);
+                !(smooth(v(a.west), v(b.west)) && smooth(v(a.east), v(b.east)))
+            });
+        if cut {
+            if i > start {
+                cover_surface(
+                    &ladder[start..i],
+                    rungs,
+                    vertices,
+                    covering.tolerance_px,
+                    polygons,
+                    edges,
+                );
+            }
+            // A torn rung is left out; otherwise the next run starts here.
+            start = if i < ladder.len() && torn(&rungs[ladder[i]]) {
+                i + 1
+            } else {
+                i
+            };
+        }
+    }
+}
+
+/// The thesis's covering of one run of rungs.
+fn cover_surface(
     ladder: &[usize],
     rungs: &[Rung],
     vertices: &[StereoVertex],
@@ -187,7 +261,11 @@ mod tests {
     fn run(rungs: &[Rung], vertices: &[StereoVertex]) -> Vec<Polygon> {
         let (mut polygons, mut edges) = (Vec::new(), Vec::new());
         let all: Vec<usize> = (0..rungs.len()).collect();
-        cover(&all, rungs, vertices, 1.0, &mut polygons, &mut edges);
+        let covering = Covering {
+            tolerance_px: 1.0,
+            gradient_limit: None,
+        };
+        cover(&all, rungs, vertices, &covering, &mut polygons, &mut edges);
         polygons
     }
 
@@ -213,6 +291,32 @@ mod tests {
             .filter(|v| polygons[1].ring.contains(v))
             .collect();
         assert_eq!(shared.len(), 2);
+    }
+
+    #[test]
+    fn a_depth_jump_is_cut_under_the_gradient_limit() {
+        let (rungs, vertices) = ladder(20, |_, y| if y < 10.0 { 3.0 } else { 12.0 });
+        // The thesis's covering hangs a curtain polygon across the jump.
+        assert_eq!(run(&rungs, &vertices).len(), 3);
+        let (mut polygons, mut edges) = (Vec::new(), Vec::new());
+        let covering = Covering {
+            tolerance_px: 1.0,
+            gradient_limit: Some(1.0),
+        };
+        let all: Vec<usize> = (0..rungs.len()).collect();
+        cover(
+            &all,
+            &rungs,
+            &vertices,
+            &covering,
+            &mut polygons,
+            &mut edges,
+        );
+        assert_eq!(polygons.len(), 2);
+        assert!(polygons
+            .iter()
+            .all(|p| p.ring.iter().all(|&v| vertices[v as usize].line < 10.0)
+                || p.ring.iter().all(|&v| vertices[v as usize].line >= 10.0)));
     }
 
     #[test]

@@ -11,6 +11,8 @@ mod fusion;
 pub mod ipc;
 mod mesh;
 mod network;
+#[cfg(feature = "ipc")]
+pub mod report;
 pub mod services;
 
 pub use envelope::{

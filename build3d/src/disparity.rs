@@ -1,0 +1,122 @@
+//! The disparity map of the mold (DESIGN.md, outputs): the polygons rasterised into the left
+//! camera with a z-buffer, left-referenced disparity, +inf where nothing was fused — the
+//! convention of Middlebury's PFM files — and a colour picture of it for people.
+
+use crate::model::Model;
+use crate::raster;
+use crate::rig::Camera;
+use image::{Rgb, RgbImage};
+
+/// A left-referenced disparity map, row-major from the top line; +inf = unknown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DisparityMap {
+    pub width: u32,
+    pub height: u32,
+    pub values: Vec<f32>,
+}
+
+impl DisparityMap {
+    pub fn get(&self, x: u32, y: u32) -> f32 {
+        self.values[(y * self.width + x) as usize]
+    }
+
+    /// Pixels with a disparity.
+    pub fn known(&self) -> usize {
+        self.values.iter().filter(|v| v.is_finite()).count()
+    }
+}
+
+/// Rasterises the model's triangles and lone edges into the left camera; the nearest surface
+/// (largest disparity) wins.
+pub fn disparity_map(model: &Model, camera: &Camera) -> DisparityMap {
+    let (w, h) = (model.width, model.height);
+    let mut values = vec![f32::INFINITY; (w * h) as usize];
+    let seen: Vec<Option<[f64; 3]>> = model
+        .positions
+        .iter()
+        .map(|p| camera.to_left_image(p))
+        .collect();
+    let mut put = |x: u32, y: u32, d: f64| {
+        let v = &mut values[(y * w + x) as usize];
+        let d = d as f32;
+        if !v.is_finite() || d > *v {
+            *v = d;
+        }
+    };
+    for polygon in &model.polygons {
+        for t in &polygon.triangles {
+            let Some(p) = t
+                .iter()
+                .map(|&i| seen[i as usize])
+                .collect::<Option<Vec<_>>>()
+            else {
+                continue;
+            };
+            let screen = [[p[0][0], p[0][1]], [p[1][0], p[1][1]], [p[2][0], p[2][1]]];
+            raster::triangle(w, h, screen, |x, y, l| {
+                put(x, y, l[0] * p[0][2] + l[1] * p[1][2] + l[2] * p[2][2])
+            });
+        }
+    }
+    for ([a, b], _) in &model.edges {
+        if let (Some(p), Some(q)) = (seen[*a as usize], seen[*b as usize]) {
+            raster::segment(w, h, [p[0], p[1]], [q[0], q[1]], |x, y, t| {
+                put(x, y, p[2] + t * (q[2] - p[2]))
+            });
+        }
+    }
+    DisparityMap {
+        width: w,
+        height: h,
+        values,
+    }
+}
+
+/// The turbo colour map (Mikhailov 2019, polynomial fit) at `t` in [0, 1].
+pub fn turbo(t: f64) -> Rgb<u8> {
+    let t = t.clamp(0.0, 1.0);
+    let channel = |c: [f64; 6]| {
+        let v = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
+        (v.clamp(0.0, 1.0) * 255.0).round() as u8
+    };
+    Rgb([
+        channel([
+            0.13572138,
+            4.61539260,
+            -42.66032258,
+            132.13108234,
+            -152.94239396,
+            59.28637943,
+        ]),
+        channel([
+            0.09140261,
+            2.19418839,
+            4.84296658,
+            -14.18503333,
+            4.27729857,
+            2.82956604,
+        ]),
+        channel([
+            0.10667330,
+            12.64194608,
+            -60.58204836,
+            110.36276771,
+            -89.90310912,
+            27.34824973,
+        ]),
+    ])
+}
+
+/// The map in colour: near (large disparity) red, far blue, unknown black; `max_disparity`
+/// fixes the scale so that the frames of a sequence compare.
+pub fn disparity_picture(map: &DisparityMap, max_disparity: u32) -> RgbImage {
+    let scale = max_disparity.max(1) as f64;
+    RgbImage::from_fn(map.width, map.height, |x, y| {
+        let d = map.get(x, y);
+        if d.is_finite() {
+            turbo(d as f64 / scale)
+        } else {
+            Rgb([0, 0, 0])
+        }
+    })
+}

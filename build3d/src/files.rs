@@ -1,0 +1,76 @@
+//! The files of one frame (DESIGN.md, outputs), each written to a temporary name and renamed,
+//! so that a crash never leaves a half-written file.
+
+use anyhow::{Context, Result};
+use build3d::{disparity, export, views, Camera, Model};
+use std::path::Path;
+
+/// Fails early, naming the directory, when the output directory cannot be created or written.
+pub fn check_writable(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the output directory", dir.display()))?;
+    let probe = dir.join(".build3d.probe");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{}: cannot write into the output directory", dir.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+fn write_atomically(target: &Path, bytes: &[u8]) -> Result<()> {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let temporary = target.with_file_name(format!(".{name}.partial"));
+    std::fs::write(&temporary, bytes)
+        .with_context(|| format!("{}: cannot write", temporary.display()))?;
+    std::fs::rename(&temporary, target)
+        .with_context(|| format!("{}: cannot write", target.display()))
+}
+
+fn png(picture: &image::RgbImage) -> Result<Vec<u8>> {
+    let mut encoded = Vec::new();
+    picture
+        .write_to(
+            &mut std::io::Cursor::new(&mut encoded),
+            image::ImageFormat::Png,
+        )
+        .context("encoding a picture")?;
+    Ok(encoded)
+}
+
+/// Writes mesh.ply, mesh.obj, disparity.pfm, disparity.png and (with `views`) the views
+/// plots/view_{0,23,90}.png into `dir`.
+pub fn write_frame(
+    dir: &Path,
+    model: &Model,
+    camera: &Camera,
+    max_disparity: u32,
+    views: bool,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let map = disparity::disparity_map(model, camera);
+    write_atomically(&dir.join("mesh.ply"), &export::ply(model))?;
+    write_atomically(&dir.join("mesh.obj"), export::obj(model).as_bytes())?;
+    write_atomically(&dir.join("disparity.pfm"), &export::pfm(&map))?;
+    write_atomically(
+        &dir.join("disparity.png"),
+        &png(&disparity::disparity_picture(&map, max_disparity))?,
+    )?;
+    if views {
+        let plots = dir.join("plots");
+        std::fs::create_dir_all(&plots)
+            .with_context(|| format!("{}: cannot create", plots.display()))?;
+        for yaw in [0.0, 23.0, 90.0] {
+            let picture = views::view(
+                model,
+                camera,
+                max_disparity,
+                yaw,
+                &views::ViewParams::default(),
+            );
+            write_atomically(&plots.join(format!("view_{yaw}.png")), &png(&picture)?)?;
+        }
+    }
+    Ok(())
+}

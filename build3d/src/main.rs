@@ -1,0 +1,161 @@
+//! 3-BUILD (thesis I D, chapter IV): subscribes to `stereopsis/fusion`, builds the mold of each
+//! frame, publishes its `Mesh` on `stereopsis/mesh` and writes the frame's files atomically.
+
+mod files;
+
+use anyhow::{Context, Result};
+use build3d::{BuildParams, OrderRule, Rig, ScopeParams};
+use clap::Parser;
+use protocol::{ipc, report, services, Fusion};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Build the polygonal model of each fused frame (thesis chapter IV).
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// Rig file (TOML: focal_px, baseline_m, optional cx, cy, max_disparity, [pose]) [default:
+    /// the nominal rig: focal length = image width, baseline 0.1 m].
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Write each frame into its own subdirectory OUT/NNNNNN.
+    #[arg(long)]
+    per_frame: bool,
+    /// Impose order on whole matches (the thesis's filter) instead of boundaries line by line.
+    #[arg(long)]
+    whole_matches: bool,
+    /// Widest gap (pixels) a match reaches across to a cohesive neighbour; 0 turns it off.
+    #[arg(long, default_value_t = ScopeParams::default().reach_px)]
+    reach: u32,
+    /// The "point is in current plane" tolerance, pixels of disparity.
+    #[arg(long, default_value_t = BuildParams::default().plane_tolerance_px)]
+    plane_tolerance: f64,
+    /// The disparity gradient limit beyond which an outline is cut rather than covered; 0
+    /// covers every jump, as the thesis did.
+    #[arg(long, default_value_t = BuildParams::default().gradient_limit.unwrap_or(0.0))]
+    gradient_limit: f64,
+    /// Do not render the views of the apparent scene.
+    #[arg(long)]
+    no_views: bool,
+    /// Stop after this many frames (default: run until SIGINT or SIGTERM).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Prefix of the service names, to run pipelines side by side.
+    #[arg(long, default_value = "")]
+    prefix: String,
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(&Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("build3d: error: {error:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
+    let rig = match &args.rig {
+        None => None,
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read the rig file", path.display()))?;
+            Some(
+                Rig::from_toml(&text)
+                    .with_context(|| format!("{}: bad rig file", path.display()))?,
+            )
+        }
+    };
+    files::check_writable(&args.out)?;
+    let params = BuildParams {
+        order: if args.whole_matches {
+            OrderRule::WholeMatches
+        } else {
+            OrderRule::Boundaries
+        },
+        scope: ScopeParams {
+            reach_px: args.reach,
+            ..ScopeParams::default()
+        },
+        plane_tolerance_px: args.plane_tolerance,
+        gradient_limit: (args.gradient_limit > 0.0).then_some(args.gradient_limit),
+    };
+    let node = ipc::node("build3d").context("starting iceoryx2")?;
+    let name = services::fusion(&args.prefix);
+    let subscriber =
+        ipc::Subscriber::new(&node, &name).with_context(|| format!("subscribing to {name}"))?;
+    let publisher = ipc::Publisher::new(&node, &services::mesh(&args.prefix))
+        .context("opening the mesh service")?;
+    let mut built = 0u64;
+    while ipc::wait_for_any(&[&subscriber], Duration::from_millis(200))? {
+        while let Some(received) = subscriber.receive::<Fusion>()? {
+            let (header, fusion) = match received {
+                Ok((header, fusion, _)) => (header, fusion),
+                Err(error) => {
+                    tracing::warn!(%error, "malformed fusion skipped");
+                    continue;
+                }
+            };
+            let (wall, cpu) = (Instant::now(), report::thread_cpu_ms());
+            let rig = rig.clone().unwrap_or_else(|| Rig::nominal(fusion.width));
+            if let Err(error) = rig.check_against(fusion.width) {
+                let path = args.rig.as_deref().unwrap_or(std::path::Path::new("-"));
+                anyhow::bail!("{}: {error}", path.display());
+            }
+            let camera = rig.camera(fusion.width, fusion.height);
+            let model = build3d::build(&fusion, &camera, &params);
+            let bytes = publisher
+                .publish(&model.to_message(), header.timestamp_ns)
+                .context("publishing the mesh")?;
+            let dir = if args.per_frame {
+                args.out.join(format!("{:06}", fusion.frame))
+            } else {
+                args.out.clone()
+            };
+            let max_disparity = rig.max_disparity.unwrap_or(fusion.max_disparity);
+            files::write_frame(&dir, &model, &camera, max_disparity, !args.no_views)?;
+            let s = model.stats;
+            let line = report::StageReport {
+                stage: "build3d".into(),
+                frame: fusion.frame,
+                pid: std::process::id(),
+                wall_ms: wall.elapsed().as_secs_f64() * 1e3,
+                cpu_ms: report::thread_cpu_ms() - cpu,
+                bytes: bytes as u64,
+                counts: [
+                    ("polygons", model.polygons.len() as f64),
+                    ("vertices", model.positions.len() as f64),
+                    ("matches_kept", s.matches_kept as f64),
+                    ("points_in", s.points_in as f64),
+                    ("points_kept", s.points_kept as f64),
+                    ("welds", s.scope.welds as f64),
+                    ("reaches", s.scope.reaches as f64),
+                    ("dissolved", s.scope.dissolved as f64),
+                ]
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+            };
+            println!("{}", line.line());
+            tracing::info!(frame = fusion.frame, polygons = model.polygons.len(), bytes, dir = %dir.display(), "built");
+            built += 1;
+        }
+        if args.frames.is_some_and(|n| built >= n) {
+            // Serve the last meshes to a late subscriber before leaving.
+            std::thread::sleep(Duration::from_millis(300));
+            publisher.update_connections()?;
+            break;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,50 @@
+//! The per-frame report each stage binary prints on standard output, one JSON line per
+//! frame, for the launcher's `report.json` (DESIGN.md, outputs): which process did the work,
+//! how long it took on the wall and on the CPU (process start excluded), what it published.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The marker that opens a report line, so the launcher can tell it from other output.
+pub const REPORT_PREFIX: &str = "stereopsis-report ";
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageReport {
+    pub stage: String,
+    pub frame: u64,
+    pub pid: u32,
+    pub wall_ms: f64,
+    pub cpu_ms: f64,
+    /// Bytes of the message published for the frame (envelope included).
+    pub bytes: u64,
+    /// Stage-specific counts: regions, matches, polygons, ...
+    pub counts: BTreeMap<String, f64>,
+}
+
+/// CPU time of the calling thread, in milliseconds (the frame's work runs on the main thread).
+pub fn thread_cpu_ms() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through the pointer it is given.
+    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } != 0 {
+        return 0.0;
+    }
+    t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 / 1e6
+}
+
+impl StageReport {
+    /// The line to print: [`REPORT_PREFIX`] then the JSON object.
+    pub fn line(&self) -> String {
+        format!(
+            "{REPORT_PREFIX}{}",
+            serde_json::to_string(self).unwrap_or_default()
+        )
+    }
+
+    /// Parses a line printed by [`StageReport::line`]; `None` for any other line.
+    pub fn parse(line: &str) -> Option<StageReport> {
+        serde_json::from_str(line.strip_prefix(REPORT_PREFIX)?).ok()
+    }
+}
