@@ -3,6 +3,7 @@
 //! the surface-scope refinement (issue 4).
 //!
 //! `cargo run --release -p tests --example build_pair -- LEFT RIGHT GT_LEFT GT_RIGHT [SCALE] [BLOCK] [OUT_DIR]`
+//! With OUT_DIR, writes there the encoded Fusion message (fusion.bin), disparity.png and the views.
 //! (Middlebury 2003: GT_LEFT = disp2.png, GT_RIGHT = disp6.png, SCALE = 4).
 
 use build3d::{build, BuildParams, OrderRule, Rig, ScopeParams};
@@ -57,6 +58,14 @@ fn main() {
         fusion.steregions.len()
     );
     let message = fusion.to_message(0, left.width(), left.height(), max_disparity);
+    if let Some(dir) = args.get(6) {
+        std::fs::create_dir_all(dir).unwrap();
+        std::fs::write(
+            format!("{dir}/fusion.bin"),
+            protocol::encode_to_vec(&message, 0).unwrap(),
+        )
+        .unwrap();
+    }
     let camera = Rig::nominal(left.width()).camera(left.width(), left.height());
     println!("| order | scope | density | bad-1 | bad-2 | bad-1 est. | bad-2 est. | polygons | build ms |");
     println!("|---|---|---|---|---|---|---|---|---|");

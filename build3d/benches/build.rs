@@ -1,0 +1,55 @@
+//! 3-BUILD on the Cones and Teddy fusions (issue 4: under 10 ms on one core, rendering
+//! excluded): the model alone, the model with its disparity map and file encodings, and
+//! the three views separately.
+
+use build3d::{build, disparity, export, views, BuildParams, Rig};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn fusion(name: &str) -> protocol::Fusion {
+    let path = format!(
+        "{}/../data/fusions/{name}_block4.fusion",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    protocol::decode::<protocol::Fusion>(&bytes)
+        .expect("a valid fusion")
+        .1
+}
+
+fn bench(c: &mut Criterion) {
+    let params = BuildParams::default();
+    for name in ["cones", "teddy"] {
+        let f = fusion(name);
+        let camera = Rig::nominal(f.width).camera(f.width, f.height);
+        c.bench_function(&format!("build3d/{name}/model"), |b| {
+            b.iter(|| build(&f, &camera, &params))
+        });
+        c.bench_function(&format!("build3d/{name}/model+outputs"), |b| {
+            b.iter(|| {
+                let model = build(&f, &camera, &params);
+                let map = disparity::disparity_map(&model, &camera);
+                (
+                    export::ply(&model).len(),
+                    export::obj(&model).len(),
+                    export::pfm(&map).len(),
+                    model.to_message(),
+                )
+            })
+        });
+        let model = build(&f, &camera, &params);
+        c.bench_function(&format!("build3d/{name}/views"), |b| {
+            b.iter(|| {
+                [0.0, 23.0, 90.0].map(|yaw| {
+                    views::view(&model, &camera, f.max_disparity, yaw, &Default::default())
+                })
+            })
+        });
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = bench
+}
+criterion_main!(benches);
