@@ -18,6 +18,10 @@ struct Args {
     /// the nominal rig: focal length = image width, baseline 0.1 m].
     #[arg(long)]
     rig: Option<PathBuf>,
+    /// The block averaging the eyes applied (their `--block`): the rig file describes the
+    /// full-size camera.
+    #[arg(long, default_value_t = 1)]
+    block: u32,
     /// Output directory.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -43,6 +47,9 @@ struct Args {
     /// Stop after this many frames (default: run until SIGINT or SIGTERM).
     #[arg(long)]
     frames: Option<u64>,
+    /// Only check the rig file: print what it holds (JSON) and exit.
+    #[arg(long, requires = "rig")]
+    check_rig: bool,
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
@@ -76,6 +83,19 @@ fn run(args: &Args) -> Result<()> {
             )
         }
     };
+    if let (true, Some(rig)) = (args.check_rig, &rig) {
+        let optional = |v: Option<f64>| v.map_or("null".to_string(), |v| v.to_string());
+        println!(
+            "{{\"focal_px\":{},\"baseline_m\":{},\"cx\":{},\"cy\":{},\"max_disparity\":{}}}",
+            rig.focal_px,
+            rig.baseline_m,
+            optional(rig.cx),
+            optional(rig.cy),
+            rig.max_disparity
+                .map_or("null".to_string(), |d| d.to_string())
+        );
+        return Ok(());
+    }
     files::check_writable(&args.out)?;
     let params = BuildParams {
         order: if args.whole_matches {
@@ -107,7 +127,10 @@ fn run(args: &Args) -> Result<()> {
                 }
             };
             let (wall, cpu) = (Instant::now(), report::thread_cpu_ms());
-            let rig = rig.clone().unwrap_or_else(|| Rig::nominal(fusion.width));
+            let rig = match &rig {
+                Some(rig) => rig.block_averaged(args.block),
+                None => Rig::nominal(fusion.width),
+            };
             if let Err(error) = rig.check_against(fusion.width) {
                 let path = args.rig.as_deref().unwrap_or(std::path::Path::new("-"));
                 anyhow::bail!("{}: {error}", path.display());

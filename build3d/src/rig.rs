@@ -136,6 +136,21 @@ impl Rig {
         }
     }
 
+    /// The rig of the images after k×k block averaging (L_EYE's `--block`): block pixel j
+    /// covers pixels jk … jk+k−1, so a column u becomes (u − (k−1)/2)/k, and focal length and
+    /// disparities shrink by k.
+    pub fn block_averaged(&self, k: u32) -> Rig {
+        let k = k.max(1) as f64;
+        let shift = |c: f64| (c - (k - 1.0) / 2.0) / k;
+        Rig {
+            focal_px: self.focal_px / k,
+            cx: self.cx.map(shift),
+            cy: self.cy.map(shift),
+            max_disparity: self.max_disparity.map(|d| (d as f64 / k).floor() as u32),
+            ..self.clone()
+        }
+    }
+
     /// The camera of a `width`×`height` image under this rig.
     pub fn camera(&self, width: u32, height: u32) -> Camera {
         Camera {

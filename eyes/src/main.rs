@@ -117,7 +117,7 @@ fn publish_fusion(
     } else {
         IntensityComparison::LineByLine
     };
-    let start = Instant::now();
+    let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
     let (lv, rv) = (View::new(left), View::new(right));
     let fusion = fuse(
         &lv,
@@ -135,6 +135,36 @@ fn publish_fusion(
     let bytes = publisher
         .publish(&message, 0)
         .context("publishing the fusion")?;
+    let s = fusion.stats;
+    let doubts: Vec<f64> = fusion.steregions.iter().map(|m| m.total_doubt).collect();
+    let mean_doubt = doubts.iter().sum::<f64>() / doubts.len().max(1) as f64;
+    let report = protocol::report::StageReport {
+        stage: "eyes".into(),
+        frame,
+        pid: std::process::id(),
+        wall_ms: start.elapsed().as_secs_f64() * 1e3,
+        cpu_ms: protocol::report::thread_cpu_ms() - cpu,
+        bytes: bytes as u64,
+        counts: [
+            ("matches", fusion.steregions.len() as f64),
+            ("unfused_left", fusion.unfused_left.len() as f64),
+            ("unfused_right", fusion.unfused_right.len() as f64),
+            ("evaluations", s.evaluations as f64),
+            ("made", s.made as f64),
+            ("broken", s.broken as f64),
+            ("grown", s.grown as f64),
+            ("random_choices", s.random_choices as f64),
+            ("mean_total_doubt", mean_doubt),
+            (
+                "max_total_doubt",
+                doubts.iter().copied().fold(0.0, f64::max),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect(),
+    };
+    println!("{}", report.line());
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
@@ -167,7 +197,6 @@ fn publish_fusion(
                 .with_context(|| format!("{}: cannot write", target.display()))?;
         }
     }
-    let s = fusion.stats;
     tracing::info!(
         frame,
         steregions = fusion.steregions.len(),

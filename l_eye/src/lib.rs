@@ -145,7 +145,7 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             .with_context(|| format!("{}: cannot open", path.display()))?;
         let image = load(std::io::BufReader::new(file), options)
             .with_context(|| format!("{}: cannot use as input", path.display()))?;
-        let start = Instant::now();
+        let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
         let mut extraction = features::extract(&image, side, frame, &params);
         let extract_ms = start.elapsed().as_secs_f64() * 1e3;
         if !args.no_intensity_image {
@@ -163,6 +163,24 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
                 .publish(net, captured)
                 .context("publishing the network")?;
         }
+        let report = protocol::report::StageReport {
+            stage: program(side).to_string(),
+            frame,
+            pid: std::process::id(),
+            wall_ms: start.elapsed().as_secs_f64() * 1e3,
+            cpu_ms: protocol::report::thread_cpu_ms() - cpu,
+            bytes: bytes as u64,
+            counts: [
+                ("regions", net.regions.len() as f64),
+                ("point_regions", points as f64),
+                ("width", net.width as f64),
+                ("height", net.height as f64),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
+        };
+        println!("{}", report.line());
         tracing::info!(
             frame,
             width = net.width,

@@ -11,6 +11,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
@@ -24,6 +25,8 @@ pub const BUFFER: usize = HISTORY;
 pub const MAX_PUBLISHERS: usize = 2;
 /// Subscribers per service: the consumer, a recorder, a replacement, a monitor.
 pub const MAX_SUBSCRIBERS: usize = 4;
+/// How long a publisher waits for a full subscriber before that subscriber loses the frame.
+pub const BACKPRESSURE_LIMIT: core::time::Duration = core::time::Duration::from_secs(120);
 /// First allocation of a publisher's sample memory; it grows by powers of two.
 pub const INITIAL_SLICE_LEN: usize = 1 << 20;
 
@@ -62,6 +65,9 @@ fn pubsub(node: &Node, service: &str) -> Result<PubSubFactory<ipc::Service, [u8]
         .subscriber_max_buffer_size(BUFFER)
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
+        // A full subscriber holds its publisher back instead of losing its oldest frame: a
+        // stereo movie's eyes run far ahead of the fusion.
+        .enable_safe_overflow(false)
         .open_or_create()
         .map_err(iox)
 }
@@ -90,6 +96,16 @@ impl Publisher {
             .publisher_builder()
             .initial_max_slice_len(INITIAL_SLICE_LEN)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(|info: &BackpressureInfo| {
+                // A subscriber that has not read for this long is stuck or gone: it loses the
+                // frame rather than stalling the pipeline for ever.
+                if info.elapsed_time > BACKPRESSURE_LIMIT {
+                    BackpressureAction::DiscardData
+                } else {
+                    BackpressureAction::Retry
+                }
+            })
             .create()
             .map_err(iox)?;
         let notifier = event(node, service)?

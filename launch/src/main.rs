@@ -1,0 +1,123 @@
+//! The operator at the PDP-10, as a program: starts the four stages of the thesis (I D) as
+//! processes over iceoryx2 and feeds them a stereo pair or a stereo movie.
+
+mod child;
+mod inputs;
+mod run;
+mod sample;
+mod stages;
+
+use anyhow::{bail, Result};
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(
+    version,
+    about = "Stereo 3-D perception for a robot: the four-process pipeline"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one stereo pair (or a stereo movie) through the four stages and write the outputs.
+    Run(RunArgs),
+}
+
+#[derive(Debug, Args, Default)]
+struct RunArgs {
+    /// Left image [default: the embedded sample pair].
+    #[arg(long, requires = "right", conflicts_with_all = ["left_dir", "right_dir"])]
+    left: Option<PathBuf>,
+    /// Right image.
+    #[arg(long, requires = "left")]
+    right: Option<PathBuf>,
+    /// Directory of left frames of a stereo movie (paired with --right-dir by sorted name).
+    #[arg(long, requires = "right_dir")]
+    left_dir: Option<PathBuf>,
+    #[arg(long, requires = "left_dir")]
+    right_dir: Option<PathBuf>,
+    /// Rig file (TOML: focal_px, baseline_m, optional cx, cy, max_disparity, [pose]).
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Largest disparity, in pixels of the full-size images [default: the rig's, else a
+    /// quarter of the width].
+    #[arg(long)]
+    max_disparity: Option<u32>,
+    /// Block averaging k×k before extraction, or `auto` (longer side at most 128 pixels, the
+    /// thesis's working size).
+    #[arg(long, default_value = "auto")]
+    block: String,
+    /// Run another binary for one stage: NAME=PATH (l_eye, r_eye, eyes, build3d).
+    #[arg(long, value_name = "NAME=PATH")]
+    stage: Vec<String>,
+    /// Prefix of the service names [default: one of this run's own].
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Give up after this many seconds.
+    #[arg(long)]
+    timeout: Option<u64>,
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Run(args)) => run(args),
+        None => run(RunArgs {
+            out: "out".into(),
+            block: "auto".into(),
+            ..RunArgs::default()
+        }),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("launch: error: {error:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: RunArgs) -> Result<()> {
+    let (pairs, sample) = match (&args.left, &args.right, &args.left_dir, &args.right_dir) {
+        (Some(l), Some(r), None, None) => (vec![(l.clone(), r.clone())], false),
+        (None, None, Some(l), Some(r)) => (inputs::pairs(l, r)?, false),
+        (None, None, None, None) => {
+            eprintln!(
+                "launch: no input given; running the embedded sample, {}",
+                sample::CITATION
+            );
+            (vec![sample::write()?], true)
+        }
+        _ => bail!("give --left and --right, or --left-dir and --right-dir"),
+    };
+    let plan = run::plan(
+        pairs,
+        sample,
+        args.out,
+        args.rig,
+        &args.block,
+        args.max_disparity,
+        args.prefix,
+        &args.stage,
+        args.timeout,
+    )?;
+    run::run(&plan)?;
+    eprintln!(
+        "launch: {} frame(s) written to {}",
+        plan.pairs.len(),
+        plan.out.display()
+    );
+    if sample {
+        if let Some(dir) = plan.pairs[0].0.parent() {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
+    Ok(())
+}

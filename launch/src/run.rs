@@ -1,0 +1,292 @@
+//! `launch run`: the four stages as four OS processes over iceoryx2 shared memory, fed one
+//! stereo pair or a stereo movie, until every frame's outputs are written; then every process
+//! is stopped and `report.json` written.
+//!
+//! The stages overlap as the thesis's jobs could not: l_eye and r_eye extract frame n+1 while
+//! eyes fuses frame n and build3d builds frame n−1 (publishers hold a full subscriber back, so
+//! no frame is lost however far the eyes run ahead).
+
+use crate::child::Stage;
+use crate::inputs::{self, RigSummary};
+use crate::stages::Binaries;
+use anyhow::{bail, Context, Result};
+use protocol::report::StageReport;
+use serde_json::{json, Value};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// A validated run.
+pub struct Plan {
+    pub pairs: Vec<(PathBuf, PathBuf)>,
+    pub sample: bool,
+    pub out: PathBuf,
+    pub rig: Option<(PathBuf, RigSummary)>,
+    pub block: u32,
+    /// Of the images as the eyes see them (after block averaging).
+    pub width: u32,
+    pub height: u32,
+    pub max_disparity: u32,
+    pub prefix: String,
+    pub binaries: Binaries,
+    pub timeout: Option<Duration>,
+    /// Extra environment of every stage.
+    pub env: Vec<(String, String)>,
+}
+
+/// Checks the inputs and settles every parameter.
+#[allow(clippy::too_many_arguments)]
+pub fn plan(
+    pairs: Vec<(PathBuf, PathBuf)>,
+    sample: bool,
+    out: PathBuf,
+    rig: Option<PathBuf>,
+    block: &str,
+    max_disparity: Option<u32>,
+    prefix: Option<String>,
+    stages: &[String],
+    timeout: Option<u64>,
+) -> Result<Plan> {
+    let binaries = Binaries::resolve(stages)?;
+    let size = inputs::common_size(&pairs)?;
+    let block = inputs::block_for(block, size)?;
+    let (width, height) = (size.0 / block, size.1 / block);
+    let rig = match rig {
+        None => None,
+        Some(path) => {
+            let summary = inputs::check_rig(binaries.of("build3d"), &path)?;
+            Some((path, summary))
+        }
+    };
+    let max_disparity = max_disparity
+        .map(|d| d / block)
+        .or_else(|| {
+            rig.as_ref()
+                .and_then(|(_, r)| r.max_disparity)
+                .map(|d| d / block)
+        })
+        .unwrap_or(width / 4);
+    if max_disparity >= width {
+        bail!("maximum disparity {max_disparity} is not below the image width {width} (after {block}×{block} averaging)");
+    }
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("{}: cannot create the output directory", out.display()))?;
+    let probe = out.join(".launch.probe");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{}: cannot write into the output directory", out.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(Plan {
+        pairs,
+        sample,
+        out,
+        rig,
+        block,
+        width,
+        height,
+        max_disparity,
+        prefix: prefix.unwrap_or_else(|| format!("run{}/", std::process::id())),
+        binaries,
+        timeout: timeout.map(Duration::from_secs),
+        env: Vec::new(),
+    })
+}
+
+/// Runs the plan to the end.
+pub fn run(plan: &Plan) -> Result<()> {
+    let frames = plan.pairs.len();
+    let logs = plan.out.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
+    let s = |v: &dyn ToString| v.to_string();
+    let common = vec!["--prefix".to_string(), plan.prefix.clone()];
+    let mut build3d_args = [
+        common.clone(),
+        vec![
+            "--frames".into(),
+            s(&frames),
+            "--out".into(),
+            plan.out.display().to_string(),
+            "--block".into(),
+            s(&plan.block),
+        ],
+    ]
+    .concat();
+    if frames > 1 {
+        build3d_args.push("--per-frame".into());
+    }
+    if let Some((path, _)) = &plan.rig {
+        build3d_args.extend(["--rig".into(), path.display().to_string()]);
+    }
+    let eyes_args = [
+        common.clone(),
+        vec![
+            "--frames".into(),
+            s(&frames),
+            "--max-disparity".into(),
+            s(&plan.max_disparity),
+        ],
+    ]
+    .concat();
+    let eye_args = |side: usize| {
+        let mut a: Vec<String> = plan
+            .pairs
+            .iter()
+            .map(|p| if side == 0 { &p.0 } else { &p.1 })
+            .map(|p| p.display().to_string())
+            .collect();
+        a.extend(
+            [
+                common.clone(),
+                vec!["--block".into(), s(&plan.block), "--hold".into()],
+            ]
+            .concat(),
+        );
+        a
+    };
+    let start = |name: &str, args: &[String]| {
+        Stage::start(
+            name,
+            plan.binaries.of(name),
+            args,
+            &logs.join(format!("{name}.log")),
+            &plan.env,
+        )
+    };
+    // Consumers first; publishers' history would serve them anyway.
+    let mut stages = vec![
+        start("build3d", &build3d_args)?,
+        start("eyes", &eyes_args)?,
+        start("l_eye", &eye_args(0))?,
+        start("r_eye", &eye_args(1))?,
+    ];
+    let began = Instant::now();
+    let progress = frames > 1 && std::io::stderr().is_terminal();
+    let mut shown = 0;
+    let outcome = loop {
+        if let Some(limit) = plan.timeout {
+            if began.elapsed() > limit {
+                break Err(anyhow::anyhow!(
+                    "the run took longer than {} s",
+                    limit.as_secs()
+                ));
+            }
+        }
+        let mut failed = None;
+        let mut done = false;
+        for stage in &mut stages {
+            if let Some(status) = stage.exited()? {
+                if stage.name == "build3d" && status.success() {
+                    done = true;
+                } else if !status.success() || stage.name.ends_with("_eye") {
+                    failed = Some(format!(
+                        "the {} stage ({}) exited with {status}:\n{}",
+                        stage.name,
+                        stage.binary.display(),
+                        stage.log_tail(8)
+                    ));
+                }
+            }
+        }
+        if let Some(f) = failed {
+            break Err(anyhow::anyhow!(f));
+        }
+        if done {
+            break Ok(());
+        }
+        if progress {
+            let built = stages[0].reports().len();
+            if built != shown {
+                shown = built;
+                let rate = built as f64 / began.elapsed().as_secs_f64();
+                eprint!("\rlaunch: frame {built}/{frames}, {rate:.2} frames/s ");
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    if progress {
+        eprintln!();
+    }
+    for stage in stages.iter_mut().rev() {
+        let _ = stage.stop(Duration::from_secs(5))?;
+    }
+    outcome?;
+    write_reports(plan, &stages, began.elapsed())
+}
+
+fn stage_entry(stage: &Stage, report: Option<&StageReport>) -> Value {
+    match report {
+        Some(r) => json!({
+            "pid": r.pid,
+            "binary": stage.binary.display().to_string(),
+            "wall_ms": r.wall_ms,
+            "cpu_ms": r.cpu_ms,
+            "bytes": r.bytes,
+            "counts": r.counts,
+        }),
+        None => {
+            json!({ "pid": stage.pid(), "binary": stage.binary.display().to_string(), "missing": "the stage reported nothing for this frame" })
+        }
+    }
+}
+
+fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result<()> {
+    let reports: Vec<(&Stage, Vec<StageReport>)> =
+        stages.iter().map(|s| (s, s.reports())).collect();
+    let rig = match &plan.rig {
+        Some((path, r)) => {
+            json!({ "nominal": false, "file": path.display().to_string(), "focal_px": r.focal_px, "baseline_m": r.baseline_m, "cx": r.cx, "cy": r.cy })
+        }
+        None => {
+            json!({ "nominal": true, "focal_px": plan.width, "baseline_m": 0.1, "note": "no rig file: focal length = image width, baseline 0.1 m, maximum disparity a quarter of the width" })
+        }
+    };
+    let frame_report = |frame: u64, left: &Path, right: &Path| -> Value {
+        let stages: serde_json::Map<String, Value> = reports
+            .iter()
+            .map(|(stage, list)| {
+                (
+                    stage.name.clone(),
+                    stage_entry(stage, list.iter().find(|r| r.frame == frame)),
+                )
+            })
+            .collect();
+        json!({
+            "frame": frame,
+            "left": left.display().to_string(),
+            "right": right.display().to_string(),
+            "sample": plan.sample.then_some(crate::sample::CITATION),
+            "block": plan.block,
+            "width": plan.width,
+            "height": plan.height,
+            "max_disparity": plan.max_disparity,
+            "rig": rig,
+            "stages": stages,
+        })
+    };
+    let write = |path: PathBuf, value: &Value| -> Result<()> {
+        let temporary = path.with_extension("json.partial");
+        std::fs::write(&temporary, serde_json::to_string_pretty(value)? + "\n")
+            .with_context(|| format!("{}: cannot write", temporary.display()))?;
+        std::fs::rename(&temporary, &path)
+            .with_context(|| format!("{}: cannot write", path.display()))
+    };
+    if plan.pairs.len() == 1 {
+        let (l, r) = &plan.pairs[0];
+        return write(plan.out.join("report.json"), &frame_report(0, l, r));
+    }
+    let mut frames = Vec::new();
+    for (k, (l, r)) in plan.pairs.iter().enumerate() {
+        let report = frame_report(k as u64, l, r);
+        write(
+            plan.out.join(format!("{k:06}")).join("report.json"),
+            &report,
+        )?;
+        frames.push(report);
+    }
+    let summary = json!({
+        "frames": plan.pairs.len(),
+        "seconds": elapsed.as_secs_f64(),
+        "frames_per_second": plan.pairs.len() as f64 / elapsed.as_secs_f64(),
+        "per_frame": frames,
+    });
+    write(plan.out.join("report.json"), &summary)
+}
