@@ -1,0 +1,306 @@
+//! Issue 5: `launch run` starts the four real binaries over real iceoryx2 — a full run on a
+//! small pair, a stereo movie, a stage swapped with `--stage`, two pipelines side by side — and
+//! refuses bad input with exit code 2 and the file named.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use tests::rds::Stereogram;
+use tests::{binary, scratch};
+
+/// Every stage binary built, then the launcher's path (it finds them beside itself).
+fn launcher() -> PathBuf {
+    for stage in ["l_eye", "r_eye", "eyes", "build3d"] {
+        binary(stage);
+    }
+    binary("launch")
+}
+
+fn write_pair(dir: &Path, name: &str, sg: &Stereogram) -> (PathBuf, PathBuf) {
+    let (l, r) = (
+        dir.join(format!("{name}_left.png")),
+        dir.join(format!("{name}_right.png")),
+    );
+    sg.left.save(&l).unwrap();
+    sg.right.save(&r).unwrap();
+    (l, r)
+}
+
+fn launch(args: &[&str]) -> Output {
+    Command::new(launcher())
+        .args(args)
+        .output()
+        .expect("launch runs")
+}
+
+fn report(out: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap()
+}
+
+/// The share of non-occluded pixels of `sg` whose disparity in `out/disparity.pfm` is within
+/// 1 px of the truth.
+fn good_share(out: &Path, sg: &Stereogram) -> f64 {
+    let map = read_pfm(&out.join("disparity.pfm"));
+    let values: Vec<Option<f32>> = map.iter().map(|v| v.is_finite().then_some(*v)).collect();
+    sg.score(&values).1
+}
+
+/// A minimal PFM reader (little-endian, grey), top line first.
+fn read_pfm(path: &Path) -> Vec<f32> {
+    let bytes = std::fs::read(path).unwrap();
+    let text = String::from_utf8_lossy(&bytes[..32.min(bytes.len())]).to_string();
+    let mut header = text.split_ascii_whitespace();
+    assert_eq!(header.next(), Some("Pf"));
+    let w: usize = header.next().unwrap().parse().unwrap();
+    let h: usize = header.next().unwrap().parse().unwrap();
+    let data = &bytes[bytes.len() - 4 * w * h..];
+    let mut out = vec![0.0; w * h];
+    for (k, c) in data.chunks_exact(4).enumerate() {
+        out[(h - 1 - k / w) * w + k % w] = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+    }
+    out
+}
+
+#[test]
+fn a_full_run_writes_every_output_and_reports_four_processes() {
+    let dir = scratch("launch_full");
+    let sg = Stereogram::new(64, 50, 1);
+    let (l, r) = write_pair(&dir, "rds", &sg);
+    let out = dir.join("out");
+    let o = launch(&[
+        "run",
+        "--left",
+        l.to_str().unwrap(),
+        "--right",
+        r.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--block",
+        "1",
+        "--max-disparity",
+        "10",
+        "--timeout",
+        "120",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for file in [
+        "disparity.pfm",
+        "disparity.png",
+        "mesh.ply",
+        "mesh.obj",
+        "report.json",
+        "plots/view_0.png",
+        "plots/view_23.png",
+        "plots/view_90.png",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    let report = report(&out);
+    let mut pids = Vec::new();
+    for stage in ["l_eye", "r_eye", "eyes", "build3d"] {
+        let s = &report["stages"][stage];
+        assert!(
+            s["wall_ms"].as_f64().unwrap() > 0.0 && s["cpu_ms"].as_f64().is_some(),
+            "{stage}: {s}"
+        );
+        assert!(s["bytes"].as_u64().unwrap() > 0, "{stage}: {s}");
+        pids.push(s["pid"].as_u64().unwrap());
+    }
+    pids.dedup();
+    assert_eq!(pids.len(), 4, "four processes");
+    assert_eq!(report["rig"]["nominal"], true);
+    assert!(
+        report["stages"]["eyes"]["counts"]["matches"]
+            .as_f64()
+            .unwrap()
+            > 10.0
+    );
+    let good = good_share(&out, &sg);
+    assert!(good >= 0.8, "{:.1} % within 1 px", 100.0 * good);
+}
+
+#[test]
+fn a_stage_can_be_swapped_and_two_pipelines_run_side_by_side() {
+    let dir = scratch("launch_swap");
+    // "Their own build" of eyes: a copy of the binary elsewhere.
+    let own = dir.join("my_eyes");
+    std::fs::copy(binary("eyes"), &own).unwrap();
+    let scenes = [Stereogram::new(64, 50, 2), Stereogram::new(64, 35, 5)];
+    let runs: Vec<_> = scenes
+        .iter()
+        .enumerate()
+        .map(|(k, sg)| {
+            let (l, r) = write_pair(&dir, &format!("scene{k}"), sg);
+            let out = dir.join(format!("out{k}"));
+            let mut command = Command::new(launcher());
+            command.args([
+                "run",
+                "--left",
+                l.to_str().unwrap(),
+                "--right",
+                r.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--block",
+                "1",
+                "--max-disparity",
+                "10",
+                "--timeout",
+                "120",
+            ]);
+            if k == 0 {
+                command.args(["--stage", &format!("eyes={}", own.display())]);
+            }
+            (command.spawn().unwrap(), out)
+        })
+        .collect();
+    for (k, (mut child, out)) in runs.into_iter().enumerate() {
+        assert!(child.wait().unwrap().success(), "run {k}");
+        let report = report(&out);
+        let eyes = report["stages"]["eyes"]["binary"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert_eq!(
+            eyes == own.display().to_string(),
+            k == 0,
+            "run {k} used {eyes}"
+        );
+        // Each pipeline built its own scene, not the other's.
+        let good = good_share(&out, &scenes[k]);
+        assert!(good >= 0.8, "run {k}: {:.1} % within 1 px", 100.0 * good);
+    }
+}
+
+#[test]
+fn a_stereo_movie_writes_one_directory_per_frame() {
+    let dir = scratch("launch_movie");
+    let (ld, rd) = (dir.join("left"), dir.join("right"));
+    std::fs::create_dir_all(&ld).unwrap();
+    std::fs::create_dir_all(&rd).unwrap();
+    for k in 0..3 {
+        let sg = Stereogram::new(48, 50, 10 + k);
+        sg.left.save(ld.join(format!("f{k}.png"))).unwrap();
+        sg.right.save(rd.join(format!("f{k}.png"))).unwrap();
+    }
+    let out = dir.join("out");
+    let o = launch(&[
+        "run",
+        "--left-dir",
+        ld.to_str().unwrap(),
+        "--right-dir",
+        rd.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--block",
+        "1",
+        "--max-disparity",
+        "10",
+        "--timeout",
+        "120",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = report(&out);
+    assert_eq!(summary["frames"], 3);
+    for k in 0..3 {
+        let frame = out.join(format!("{k:06}"));
+        assert!(
+            frame.join("disparity.pfm").is_file() && frame.join("mesh.ply").is_file(),
+            "frame {k}"
+        );
+        assert_eq!(report(&frame)["frame"], k);
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_naming_the_file() {
+    let dir = scratch("launch_bad");
+    let sg = Stereogram::new(32, 50, 1);
+    let (l, r) = write_pair(&dir, "ok", &sg);
+    let small = dir.join("small.png");
+    image::GrayImage::new(20, 20).save(&small).unwrap();
+    let truncated = dir.join("truncated.png");
+    std::fs::write(&truncated, &std::fs::read(&l).unwrap()[..40]).unwrap();
+    let one = dir.join("one.png");
+    image::GrayImage::new(1, 1).save(&one).unwrap();
+    let bad_rig = dir.join("rig.toml");
+    std::fs::write(&bad_rig, "focal_px = 500.0\nbaseline_m = -0.1\n").unwrap();
+    let unparsable_rig = dir.join("broken.toml");
+    std::fs::write(&unparsable_rig, "focal_px = [\n").unwrap();
+    let blocked = dir.join("a_file");
+    std::fs::write(&blocked, b"").unwrap();
+    let (l, r) = (l.to_str().unwrap(), r.to_str().unwrap());
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (
+            vec!["--left", "/nonexistent/left.png", "--right", r],
+            "/nonexistent/left.png".into(),
+        ),
+        (
+            vec!["--left", l, "--right", small.to_str().unwrap()],
+            "small.png".into(),
+        ),
+        (
+            vec!["--left", truncated.to_str().unwrap(), "--right", r],
+            "truncated.png".into(),
+        ),
+        (
+            vec![
+                "--left",
+                one.to_str().unwrap(),
+                "--right",
+                one.to_str().unwrap(),
+            ],
+            "too small".into(),
+        ),
+        (
+            vec![
+                "--left",
+                l,
+                "--right",
+                r,
+                "--rig",
+                bad_rig.to_str().unwrap(),
+            ],
+            "baseline_m".into(),
+        ),
+        (
+            vec![
+                "--left",
+                l,
+                "--right",
+                r,
+                "--rig",
+                unparsable_rig.to_str().unwrap(),
+            ],
+            "broken.toml".into(),
+        ),
+        (
+            vec!["--left", l, "--right", r, "--max-disparity", "40"],
+            "maximum disparity".into(),
+        ),
+        (
+            vec![
+                "--left",
+                l,
+                "--right",
+                r,
+                "--out",
+                blocked.join("sub").to_str().unwrap().to_string().leak(),
+            ],
+            "a_file".into(),
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut all = vec!["run", "--block", "1"];
+        if !args.contains(&"--out") {
+            all.extend(["--out", out]);
+        }
+        all.extend(&args);
+        let o = launch(&all);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(&expected), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}
