@@ -117,6 +117,7 @@ fn run(args: &Args) -> Result<()> {
     let publisher = ipc::Publisher::new(&node, &services::mesh(&args.prefix))
         .context("opening the mesh service")?;
     let mut built = 0u64;
+    let mut last_built: Option<u64> = None;
     while ipc::wait_for_any(&[&subscriber], Duration::from_millis(200))? {
         while let Some(received) = subscriber.receive::<Fusion>()? {
             let (header, fusion) = match received {
@@ -126,6 +127,11 @@ fn run(args: &Args) -> Result<()> {
                     continue;
                 }
             };
+            // A restarted eyes re-sends the frames its publisher history holds.
+            if last_built.is_some_and(|last| fusion.frame <= last) {
+                tracing::info!(frame = fusion.frame, "already built; skipped");
+                continue;
+            }
             let (wall, cpu) = (Instant::now(), report::thread_cpu_ms());
             let rig = match &rig {
                 Some(rig) => rig.block_averaged(args.block),
@@ -172,6 +178,7 @@ fn run(args: &Args) -> Result<()> {
             println!("{}", line.line());
             tracing::info!(frame = fusion.frame, polygons = model.polygons.len(), bytes, dir = %dir.display(), "built");
             built += 1;
+            last_built = Some(fusion.frame);
         }
         if args.frames.is_some_and(|n| built >= n) {
             // Serve the last meshes to a late subscriber before leaving.

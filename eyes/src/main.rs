@@ -22,7 +22,7 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Frames a network may wait for its partner before it is dropped.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = ipc::BUFFER + 1)]
     pairing_capacity: usize,
     /// Stop after fusing this many frames (default: run until SIGINT or SIGTERM).
     #[arg(long)]
@@ -69,8 +69,16 @@ fn run(args: &Args) -> Result<()> {
     let mut pairer = Pairer::new(args.pairing_capacity);
     let mut fused = 0u64;
     while ipc::wait_for_any(&[&left, &right], Duration::from_millis(200))? {
-        for subscriber in [&left, &right] {
-            while let Some(received) = subscriber.receive::<RegionNetwork>()? {
+        // One network from each side in turn, so that a side running ahead cannot push its
+        // partner's frames out of the pairer.
+        let mut any = true;
+        while any {
+            any = false;
+            for subscriber in [&left, &right] {
+                let Some(received) = subscriber.receive::<RegionNetwork>()? else {
+                    continue;
+                };
+                any = true;
                 let network = match received {
                     Ok((_, network, _)) => network,
                     Err(error) => {

@@ -5,7 +5,9 @@ mod child;
 mod inputs;
 mod run;
 mod sample;
+mod signals;
 mod stages;
+mod up;
 
 use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
@@ -25,6 +27,14 @@ struct Cli {
 enum Command {
     /// Run one stereo pair (or a stereo movie) through the four stages and write the outputs.
     Run(RunArgs),
+    /// Start the stages of a launch file and supervise them until SIGINT or SIGTERM.
+    Up {
+        /// The launch file (TOML).
+        file: PathBuf,
+        /// Run another binary for one stage: NAME=PATH.
+        #[arg(long, value_name = "NAME=PATH")]
+        stage: Vec<String>,
+    },
 }
 
 #[derive(Debug, Args, Default)]
@@ -69,6 +79,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Run(args)) => run(args),
+        Some(Command::Up { file, stage }) => up::up(&file, &stage),
         None => run(RunArgs {
             out: "out".into(),
             block: "auto".into(),

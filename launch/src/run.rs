@@ -161,7 +161,11 @@ pub fn run(plan: &Plan) -> Result<()> {
     let began = Instant::now();
     let progress = frames > 1 && std::io::stderr().is_terminal();
     let mut shown = 0;
+    crate::signals::install();
     let outcome = loop {
+        if crate::signals::stop_requested() {
+            break Err(anyhow::anyhow!("interrupted"));
+        }
         if let Some(limit) = plan.timeout {
             if began.elapsed() > limit {
                 break Err(anyhow::anyhow!(

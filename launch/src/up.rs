@@ -1,0 +1,209 @@
+//! `launch up FILE.toml`: the pipeline on the robot computer, from a launch file — the stages,
+//! their binaries, arguments and environment, a restart policy — supervised until SIGINT or
+//! SIGTERM.
+//!
+//! Supervision: a stage that crashes (exits with a failure or is killed by a signal) is
+//! restarted, after a back-off, up to `max_restarts` times; it picks up the frames it had not
+//! processed from its upstream publishers' history, and downstream stages skip the frames they
+//! already handled. A stage that exits cleanly is not restarted under `on-failure` (the
+//! default): that is how a user swaps a stage by hand — SIGTERM it, start their own build with
+//! the same `--prefix`, and the others carry on.
+//!
+//! ```toml
+//! prefix = "robot/"                # service-name prefix, passed to every stage
+//! logs = "logs"                    # directory of the stages' standard error
+//! [[stage]]
+//! name = "eyes"                    # l_eye, r_eye, eyes or build3d
+//! binary = "/opt/stereopsis/eyes"  # default: beside the launcher
+//! args = ["--max-disparity", "24"]
+//! env = { RUST_LOG = "info" }
+//! restart = "on-failure"           # always, on-failure or never
+//! max_restarts = 10
+//! ```
+
+use crate::child::Stage;
+use crate::signals;
+use crate::stages::{Binaries, STAGES};
+use anyhow::{bail, Context, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    Always,
+    #[default]
+    OnFailure,
+    Never,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    pub name: String,
+    pub binary: Option<PathBuf>,
+    #[serde(default)]
+    pub args: Vec<String>,
+    #[serde(default)]
+    pub env: BTreeMap<String, String>,
+    #[serde(default)]
+    pub restart: Restart,
+    #[serde(default = "default_restarts")]
+    pub max_restarts: u32,
+}
+
+fn default_restarts() -> u32 {
+    10
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaunchFile {
+    #[serde(default)]
+    pub prefix: String,
+    pub logs: Option<PathBuf>,
+    #[serde(rename = "stage")]
+    pub stages: Vec<StageSpec>,
+}
+
+impl LaunchFile {
+    pub fn read(path: &Path) -> Result<LaunchFile> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read the launch file", path.display()))?;
+        let file: LaunchFile = toml::from_str(&text)
+            .with_context(|| format!("{}: bad launch file", path.display()))?;
+        for s in &file.stages {
+            if !STAGES.contains(&s.name.as_str()) {
+                bail!(
+                    "{}: unknown stage {:?} (stages: {})",
+                    path.display(),
+                    s.name,
+                    STAGES.join(", ")
+                );
+            }
+        }
+        if file.stages.is_empty() {
+            bail!("{}: no [[stage]]", path.display());
+        }
+        Ok(file)
+    }
+}
+
+struct Supervised {
+    spec: StageSpec,
+    binary: PathBuf,
+    stage: Option<Stage>,
+    restarts: u32,
+    /// When a crashed stage may start again.
+    restart_at: Option<Instant>,
+}
+
+/// Back-off before restart n (from 0): 0.2 s doubling to 5 s.
+fn back_off(n: u32) -> Duration {
+    Duration::from_millis((200u64 << n.min(5)).min(5000))
+}
+
+pub fn up(file: &Path, overrides: &[String]) -> Result<()> {
+    let launch = LaunchFile::read(file)?;
+    let binaries = Binaries::resolve(overrides)?;
+    let logs = launch.logs.clone().unwrap_or_else(|| PathBuf::from("logs"));
+    std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
+    signals::install();
+    let mut supervised: Vec<Supervised> = launch
+        .stages
+        .iter()
+        .map(|spec| {
+            let overridden = overrides
+                .iter()
+                .any(|o| o.split_once('=').is_some_and(|(n, _)| n == spec.name));
+            let binary = match (&spec.binary, overridden) {
+                (Some(b), false) => b.clone(),
+                _ => binaries.of(&spec.name).to_path_buf(),
+            };
+            Supervised {
+                spec: spec.clone(),
+                binary,
+                stage: None,
+                restarts: 0,
+                restart_at: Some(Instant::now()),
+            }
+        })
+        .collect();
+    let start = |s: &mut Supervised| -> Result<()> {
+        let mut args = s.spec.args.clone();
+        args.extend(["--prefix".to_string(), launch.prefix.clone()]);
+        let env: Vec<(String, String)> = s.spec.env.clone().into_iter().collect();
+        let log = logs.join(format!("{}.log", s.spec.name));
+        let stage = Stage::start(&s.spec.name, &s.binary, &args, &log, &env)?;
+        eprintln!("launch: {} started (pid {})", s.spec.name, stage.pid());
+        s.stage = Some(stage);
+        s.restart_at = None;
+        Ok(())
+    };
+    let mut reported = BTreeMap::<String, usize>::new();
+    while !signals::stop_requested() {
+        for s in &mut supervised {
+            if let Some(stage) = &mut s.stage {
+                // Frames done, as the stages report them.
+                let reports = stage.reports();
+                let seen = reported.entry(s.spec.name.clone()).or_default();
+                for r in &reports[(*seen).min(reports.len())..] {
+                    if s.spec.name == "build3d" {
+                        eprintln!("launch: frame {} built ({:.0} ms)", r.frame, r.wall_ms);
+                    }
+                }
+                *seen = reports.len();
+                if let Some(status) = stage.exited()? {
+                    let crashed = !status.success();
+                    let again = match s.spec.restart {
+                        Restart::Always => true,
+                        Restart::OnFailure => crashed,
+                        Restart::Never => false,
+                    } && s.restarts < s.spec.max_restarts;
+                    eprintln!(
+                        "launch: {} (pid {}) exited with {status}{}",
+                        s.spec.name,
+                        stage.pid(),
+                        if again {
+                            format!(
+                                "; restarting ({} of {})",
+                                s.restarts + 1,
+                                s.spec.max_restarts
+                            )
+                        } else {
+                            String::new()
+                        }
+                    );
+                    if crashed {
+                        eprintln!("{}", stage.log_tail(5));
+                    }
+                    s.stage = None;
+                    reported.insert(s.spec.name.clone(), 0);
+                    if again {
+                        s.restart_at = Some(Instant::now() + back_off(s.restarts));
+                        s.restarts += 1;
+                    }
+                }
+            } else if s.restart_at.is_some_and(|t| Instant::now() >= t) {
+                start(s)?;
+            }
+        }
+        if supervised
+            .iter()
+            .all(|s| s.stage.is_none() && s.restart_at.is_none())
+        {
+            eprintln!("launch: every stage has ended");
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    eprintln!("launch: stopping");
+    for s in supervised.iter_mut().rev() {
+        if let Some(stage) = &mut s.stage {
+            stage.stop(Duration::from_secs(5))?;
+        }
+    }
+    Ok(())
+}
