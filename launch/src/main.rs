@@ -3,6 +3,9 @@
 
 mod child;
 mod inputs;
+mod inspect;
+mod record;
+mod replay;
 mod run;
 mod sample;
 mod signals;
@@ -34,6 +37,38 @@ enum Command {
         /// Run another binary for one stage: NAME=PATH.
         #[arg(long, value_name = "NAME=PATH")]
         stage: Vec<String>,
+        /// Record every message between stages into this MCAP file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// Publish the messages of a recording into the downstream stages and write their outputs.
+    Replay {
+        /// The recording (MCAP).
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// The first stage to run again.
+        #[arg(long, value_enum, default_value = "eyes")]
+        from: replay::From,
+        /// Keep the recorded timing, this many times faster.
+        #[arg(long, conflicts_with = "fast", default_value_t = 1.0)]
+        rate: f64,
+        /// Publish as fast as the stages take the messages.
+        #[arg(long)]
+        fast: bool,
+        /// Run another binary for one stage: NAME=PATH.
+        #[arg(long, value_name = "NAME=PATH")]
+        stage: Vec<String>,
+        /// Give up after this many seconds.
+        #[arg(long)]
+        timeout: Option<u64>,
+    },
+    /// Summarise a recording; with --json, print its messages.
+    Inspect {
+        file: PathBuf,
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -73,13 +108,43 @@ struct RunArgs {
     /// Give up after this many seconds.
     #[arg(long)]
     timeout: Option<u64>,
+    /// Record every message between stages into this MCAP file.
+    #[arg(long)]
+    record: Option<PathBuf>,
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Run(args)) => run(args),
-        Some(Command::Up { file, stage }) => up::up(&file, &stage),
+        Some(Command::Up {
+            file,
+            stage,
+            record,
+        }) => up::up(&file, &stage, record.as_deref()),
+        Some(Command::Replay {
+            file,
+            out,
+            from,
+            rate,
+            fast,
+            stage,
+            timeout,
+        }) => {
+            if !(rate > 0.0 && rate.is_finite()) {
+                Err(anyhow::anyhow!("--rate {rate}: expected a positive number"))
+            } else {
+                replay::replay(&replay::ReplayArgs {
+                    file: &file,
+                    out: &out,
+                    from,
+                    rate: (!fast).then_some(rate),
+                    stages: &stage,
+                    timeout,
+                })
+            }
+        }
+        Some(Command::Inspect { file, json }) => inspect::inspect(&file, json),
         None => run(RunArgs {
             out: "out".into(),
             block: "auto".into(),
@@ -108,7 +173,7 @@ fn run(args: RunArgs) -> Result<()> {
         }
         _ => bail!("give --left and --right, or --left-dir and --right-dir"),
     };
-    let plan = run::plan(
+    let mut plan = run::plan(
         pairs,
         sample,
         args.out,
@@ -119,6 +184,7 @@ fn run(args: RunArgs) -> Result<()> {
         &args.stage,
         args.timeout,
     )?;
+    plan.record = args.record;
     run::run(&plan)?;
     eprintln!(
         "launch: {} frame(s) written to {}",

@@ -8,10 +8,12 @@
 
 use crate::child::Stage;
 use crate::inputs::{self, RigSummary};
+use crate::record::Recorder;
 use crate::stages::Binaries;
 use anyhow::{bail, Context, Result};
 use protocol::report::StageReport;
 use serde_json::{json, Value};
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -32,6 +34,8 @@ pub struct Plan {
     pub timeout: Option<Duration>,
     /// Extra environment of every stage.
     pub env: Vec<(String, String)>,
+    /// Record every message between stages into this MCAP file.
+    pub record: Option<PathBuf>,
 }
 
 /// Checks the inputs and settles every parameter.
@@ -88,6 +92,7 @@ pub fn plan(
         binaries,
         timeout: timeout.map(Duration::from_secs),
         env: Vec::new(),
+        record: None,
     })
 }
 
@@ -151,6 +156,10 @@ pub fn run(plan: &Plan) -> Result<()> {
             &plan.env,
         )
     };
+    let recorder = match &plan.record {
+        Some(path) => Some(Recorder::start(path, &plan.prefix, run_metadata(plan)?)?),
+        None => None,
+    };
     // Consumers first; publishers' history would serve them anyway.
     let mut stages = vec![
         start("build3d", &build3d_args)?,
@@ -159,14 +168,50 @@ pub fn run(plan: &Plan) -> Result<()> {
         start("r_eye", &eye_args(1))?,
     ];
     let began = Instant::now();
+    let outcome = until_built(&mut stages, frames, plan.timeout, &mut || Ok(()));
+    for stage in stages.iter_mut().rev() {
+        let _ = stage.stop(Duration::from_secs(5))?;
+    }
+    if let Some(recorder) = recorder {
+        let messages = recorder.finish()?;
+        eprintln!("launch: recorded {messages} messages");
+    }
+    outcome?;
+    write_reports(plan, &stages, began.elapsed())
+}
+
+/// What a replay needs to reproduce the run: the disparity range, the block averaging and the
+/// rig file's text.
+fn run_metadata(plan: &Plan) -> Result<BTreeMap<String, String>> {
+    let mut m = BTreeMap::new();
+    m.insert("max_disparity".into(), plan.max_disparity.to_string());
+    m.insert("block".into(), plan.block.to_string());
+    if let Some((path, _)) = &plan.rig {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        m.insert("rig".into(), text);
+    }
+    Ok(m)
+}
+
+/// Watches the stages until build3d has built `frames` frames and exited; any other stage
+/// ending first is a failure (the eyes hold until stopped), as are SIGINT, SIGTERM and the
+/// timeout. With more than one frame on a terminal, shows the progress.
+pub fn until_built(
+    stages: &mut [Stage],
+    frames: usize,
+    timeout: Option<Duration>,
+    tick: &mut dyn FnMut() -> Result<()>,
+) -> Result<()> {
+    crate::signals::install();
+    let began = Instant::now();
     let progress = frames > 1 && std::io::stderr().is_terminal();
     let mut shown = 0;
-    crate::signals::install();
     let outcome = loop {
         if crate::signals::stop_requested() {
             break Err(anyhow::anyhow!("interrupted"));
         }
-        if let Some(limit) = plan.timeout {
+        if let Some(limit) = timeout {
             if began.elapsed() > limit {
                 break Err(anyhow::anyhow!(
                     "the run took longer than {} s",
@@ -176,7 +221,7 @@ pub fn run(plan: &Plan) -> Result<()> {
         }
         let mut failed = None;
         let mut done = false;
-        for stage in &mut stages {
+        for stage in stages.iter_mut() {
             if let Some(status) = stage.exited()? {
                 if stage.name == "build3d" && status.success() {
                     done = true;
@@ -193,11 +238,15 @@ pub fn run(plan: &Plan) -> Result<()> {
         if let Some(f) = failed {
             break Err(anyhow::anyhow!(f));
         }
+        tick()?;
         if done {
             break Ok(());
         }
         if progress {
-            let built = stages[0].reports().len();
+            let built = stages
+                .iter()
+                .find(|s| s.name == "build3d")
+                .map_or(0, |s| s.reports().len());
             if built != shown {
                 shown = built;
                 let rate = built as f64 / began.elapsed().as_secs_f64();
@@ -209,11 +258,7 @@ pub fn run(plan: &Plan) -> Result<()> {
     if progress {
         eprintln!();
     }
-    for stage in stages.iter_mut().rev() {
-        let _ = stage.stop(Duration::from_secs(5))?;
-    }
-    outcome?;
-    write_reports(plan, &stages, began.elapsed())
+    outcome
 }
 
 fn stage_entry(stage: &Stage, report: Option<&StageReport>) -> Value {
@@ -232,7 +277,7 @@ fn stage_entry(stage: &Stage, report: Option<&StageReport>) -> Value {
     }
 }
 
-fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result<()> {
+pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result<()> {
     let reports: Vec<(&Stage, Vec<StageReport>)> =
         stages.iter().map(|s| (s, s.reports())).collect();
     let rig = match &plan.rig {

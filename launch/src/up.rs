@@ -105,12 +105,20 @@ fn back_off(n: u32) -> Duration {
     Duration::from_millis((200u64 << n.min(5)).min(5000))
 }
 
-pub fn up(file: &Path, overrides: &[String]) -> Result<()> {
+pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()> {
     let launch = LaunchFile::read(file)?;
     let binaries = Binaries::resolve(overrides)?;
     let logs = launch.logs.clone().unwrap_or_else(|| PathBuf::from("logs"));
     std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
     signals::install();
+    let recorder = match record {
+        Some(path) => Some(crate::record::Recorder::start(
+            path,
+            &launch.prefix,
+            Default::default(),
+        )?),
+        None => None,
+    };
     let mut supervised: Vec<Supervised> = launch
         .stages
         .iter()
@@ -204,6 +212,9 @@ pub fn up(file: &Path, overrides: &[String]) -> Result<()> {
         if let Some(stage) = &mut s.stage {
             stage.stop(Duration::from_secs(5))?;
         }
+    }
+    if let Some(recorder) = recorder {
+        eprintln!("launch: recorded {} messages", recorder.finish()?);
     }
     Ok(())
 }

@@ -129,6 +129,16 @@ impl Publisher {
         Ok(len)
     }
 
+    /// Sends an already encoded envelope as it is (a replayed recording) and wakes the
+    /// subscribers; they check it as they check any message.
+    pub fn publish_bytes(&self, bytes: &[u8]) -> Result<usize, IpcError> {
+        let mut sample = self.publisher.loan_slice(bytes.len()).map_err(iox)?;
+        sample.payload_mut().copy_from_slice(bytes);
+        sample.send().map_err(iox)?;
+        self.notifier.notify().map_err(iox)?;
+        Ok(bytes.len())
+    }
+
     /// Delivers history to subscribers that connected since the last send.
     pub fn update_connections(&self) -> Result<(), IpcError> {
         self.publisher.update_connections().map_err(iox)
@@ -171,6 +181,18 @@ impl Subscriber {
         };
         let bytes = sample.payload();
         Ok(Some(decode::<M>(bytes).map(|(h, m)| (h, m, bytes.len()))))
+    }
+}
+
+impl Subscriber {
+    /// The next sample's bytes, undecoded (for a recorder), if one is waiting.
+    pub fn receive_bytes(&self) -> Result<Option<Vec<u8>>, IpcError> {
+        let _ = self.listener.try_wait(|_| {});
+        Ok(self
+            .subscriber
+            .receive()
+            .map_err(iox)?
+            .map(|s| s.payload().to_vec()))
     }
 }
 
