@@ -170,33 +170,61 @@ impl Span {
     }
 }
 
-/// The parts' intervals on `line`, west to east, touching ones merged.
-fn line_spans(view: &View, parts: &[u32], line: u32) -> Vec<Span> {
-    let mut spans: Vec<Span> = parts
-        .iter()
-        .flat_map(|&r| {
+/// The parts' intervals line by line from `top` to `bottom`, west to east, touching ones
+/// merged: `spans[starts[k]..starts[k + 1]]` is line `top + k`. One pass over the parts'
+/// intervals, rather than a search per part and line (a match of many parts spans many lines
+/// that most of its parts do not reach).
+struct LineSpans {
+    spans: Vec<Span>,
+    starts: Vec<usize>,
+}
+
+impl LineSpans {
+    fn new(view: &View, parts: &[u32], top: u32, bottom: u32) -> Self {
+        let mut raw: Vec<(u32, Span)> = Vec::new();
+        for &r in parts {
             let light = view.region(r).intensity as f64;
-            view.intervals_on(r, line).iter().map(move |iv| Span {
-                west: iv.start as i64,
-                east: iv.end as i64,
-                covered: iv.len() as i64,
-                light: light * iv.len() as f64,
-            })
-        })
-        .collect();
-    spans.sort_by_key(|s| s.west);
-    let mut merged: Vec<Span> = Vec::with_capacity(spans.len());
-    for s in spans {
-        match merged.last_mut() {
-            Some(m) if m.east + 1 == s.west => {
-                m.east = s.east;
-                m.covered += s.covered;
-                m.light += s.light;
-            }
-            _ => merged.push(s),
+            raw.extend(view.network.intervals_of(r as usize).iter().map(|iv| {
+                (
+                    iv.line,
+                    Span {
+                        west: iv.start as i64,
+                        east: iv.end as i64,
+                        covered: iv.len() as i64,
+                        light: light * iv.len() as f64,
+                    },
+                )
+            }));
         }
+        raw.sort_by_key(|(line, s)| (*line, s.west));
+        let lines = (bottom - top + 1) as usize;
+        let mut spans: Vec<Span> = Vec::with_capacity(raw.len());
+        let mut starts = vec![0usize; lines + 1];
+        let mut previous_line = None;
+        for (line, s) in raw {
+            let k = (line - top) as usize;
+            match spans.last_mut() {
+                Some(m) if previous_line == Some(line) && m.east + 1 == s.west => {
+                    m.east = s.east;
+                    m.covered += s.covered;
+                    m.light += s.light;
+                }
+                _ => {
+                    spans.push(s);
+                    starts[k + 1] += 1;
+                }
+            }
+            previous_line = Some(line);
+        }
+        for k in 0..lines {
+            starts[k + 1] += starts[k];
+        }
+        LineSpans { spans, starts }
     }
-    merged
+
+    fn on(&self, k: usize) -> &[Span] {
+        &self.spans[self.starts[k]..self.starts[k + 1]]
+    }
 }
 
 /// One group of a line's distribution: a left span against a right span.
@@ -329,20 +357,9 @@ impl Line {
     }
 }
 
-fn geometry(
-    left: &View,
-    right: &View,
-    hypothesis: Hypothesis,
-    y: u32,
-    max_d: i64,
-    per_line: f64,
-) -> Line {
-    let (ls, rs) = (
-        line_spans(left, hypothesis.left, y),
-        line_spans(right, hypothesis.right, y),
-    );
-    let in_left = (!ls.is_empty()).then(|| Span::join(&ls));
-    let in_right = (!rs.is_empty()).then(|| Span::join(&rs));
+fn geometry(ls: &[Span], rs: &[Span], y: u32, max_d: i64, per_line: f64) -> Line {
+    let in_left = (!ls.is_empty()).then(|| Span::join(ls));
+    let in_right = (!rs.is_empty()).then(|| Span::join(rs));
     if ls.is_empty() || rs.is_empty() {
         // Exclusively virtual in at least one image: the whole line must be occluded.
         return Line {
@@ -353,7 +370,7 @@ fn geometry(
             doubt: per_line,
         };
     }
-    let groups = distribute(&ls, &rs, max_d);
+    let groups = distribute(ls, rs, max_d);
     let doubt = per_line * groups.iter().map(|g| g.share).sum::<f64>() / groups.len() as f64;
     Line {
         y,
@@ -400,8 +417,13 @@ pub fn evaluate(
     // Geometric invariance, line by line, with early termination.
     let mut lines = Vec::with_capacity(height as usize);
     let mut geometric = 0.0;
+    let (left_spans, right_spans) = (
+        LineSpans::new(left, hypothesis.left, top, bottom),
+        LineSpans::new(right, hypothesis.right, top, bottom),
+    );
     for y in top..=bottom {
-        let line = geometry(left, right, hypothesis, y, max_d, per_line);
+        let k = (y - top) as usize;
+        let line = geometry(left_spans.on(k), right_spans.on(k), y, max_d, per_line);
         geometric += line.doubt;
         if geometric > bounds.local {
             return None;
@@ -663,17 +685,22 @@ fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64);
     use protocol::ArrowDirection::{East, North, South, West};
     let contrast = view.network.params.contrast as f64;
     let net = view.network;
-    let touching = |p: u32, q: u32| {
-        net.outsiders_of(p as usize)
-            .binary_search_by_key(&q, |o| o.region)
-            .is_ok()
-            || net.insiders_of(p as usize).binary_search(&q).is_ok()
+    let sorted = parts.windows(2).all(|w| w[0] < w[1]);
+    let is_part = |q: u32| {
+        if sorted {
+            parts.binary_search(&q).is_ok()
+        } else {
+            parts.contains(&q)
+        }
     };
-    for (k, &p) in parts.iter().enumerate() {
-        for &q in &parts[k + 1..] {
-            if !touching(p, q) {
-                continue;
-            }
+    for &p in parts {
+        // Only the parts that touch p: its outsiders and insiders (a handful), not every part.
+        let touching = net
+            .outsiders_of(p as usize)
+            .iter()
+            .map(|o| o.region)
+            .chain(net.insiders_of(p as usize).iter().copied());
+        for q in touching.filter(|&q| q > p && is_part(q)) {
             let (ip, iq) = (
                 view.region(p).intensity as f64,
                 view.region(q).intensity as f64,
@@ -682,39 +709,22 @@ fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64);
             if difference <= contrast {
                 continue;
             }
-            let (rp, rq) = (view.region(p), view.region(q));
-            let (top, bottom) = (
-                rp.location.line.max(rq.location.line).saturating_sub(1),
-                rp.bottom.min(rq.bottom) + 1,
-            );
-            let mut add = |direction: protocol::ArrowDirection, count: f64| {
-                shade[direction as usize].0 += count;
-                shade[direction as usize].1 += count * difference;
+            // Edges with p west of q, q west of p; p above q, q above p.
+            let ([p_west, q_west], [p_above, q_above]) = view.interface(p, q);
+            // The arrow points from the brighter part to the darker one.
+            let (brighter_west, darker_west, brighter_above, darker_above) = if ip > iq {
+                (p_west, q_west, p_above, q_above)
+            } else {
+                (q_west, p_west, q_above, p_above)
             };
-            for y in top..=bottom {
-                let (lp, lq) = (view.intervals_on(p, y), view.intervals_on(q, y));
-                // Side by side on one line: one vertical pixel edge each.
-                for a in lp {
-                    for b in lq {
-                        if a.end + 1 == b.start || b.end + 1 == a.start {
-                            let p_west = a.end < b.start;
-                            // The arrow points from the brighter part to the darker one.
-                            add(if (ip > iq) == p_west { East } else { West }, 1.0);
-                        }
-                    }
-                }
-                // One above the other: one horizontal pixel edge per column shared.
-                for (upper, lower, upper_is_p) in [(p, q, true), (q, p, false)] {
-                    for a in view.intervals_on(upper, y) {
-                        for b in view.intervals_on(lower, y + 1) {
-                            let shared = a.end.min(b.end) as i64 - a.start.max(b.start) as i64 + 1;
-                            if shared > 0 {
-                                let upper_brighter = (ip > iq) == upper_is_p;
-                                add(if upper_brighter { South } else { North }, shared as f64);
-                            }
-                        }
-                    }
-                }
+            for (direction, count) in [
+                (East, brighter_west),
+                (West, darker_west),
+                (South, brighter_above),
+                (North, darker_above),
+            ] {
+                shade[direction as usize].0 += count as f64;
+                shade[direction as usize].1 += count as f64 * difference;
             }
         }
     }

@@ -7,6 +7,9 @@ use protocol::{Interval, Region, RegionNetwork};
 pub struct View<'a> {
     pub network: &'a RegionNetwork,
     labels: Vec<u32>,
+    /// For every pair of touching regions (a < b): the pixel edges between them, as
+    /// [a west of b, b west of a, a above b, b above a], sorted by pair.
+    interfaces: Vec<((u32, u32), [u32; 4])>,
 }
 
 impl<'a> View<'a> {
@@ -20,7 +23,54 @@ impl<'a> View<'a> {
                 labels[row + iv.start as usize..=row + iv.end as usize].fill(r as u32);
             }
         }
-        View { network, labels }
+        let mut edges: std::collections::HashMap<(u32, u32), [u32; 4]> = Default::default();
+        let mut count = |first: u32, second: u32, across: usize| {
+            if first != second && first != u32::MAX && second != u32::MAX {
+                let (pair, k) = if first < second {
+                    ((first, second), across)
+                } else {
+                    ((second, first), across + 1)
+                };
+                edges.entry(pair).or_default()[k] += 1;
+            }
+        };
+        for y in 0..h {
+            for x in 0..w {
+                let here = labels[y * w + x];
+                if x + 1 < w {
+                    count(here, labels[y * w + x + 1], 0);
+                }
+                if y + 1 < h {
+                    count(here, labels[(y + 1) * w + x], 2);
+                }
+            }
+        }
+        let mut interfaces: Vec<((u32, u32), [u32; 4])> = edges.into_iter().collect();
+        interfaces.sort_unstable_by_key(|&(pair, _)| pair);
+        View {
+            network,
+            labels,
+            interfaces,
+        }
+    }
+
+    /// The pixel edges between regions `a` and `b`: ([a west of b, b west of a], [a above b,
+    /// b above a]); zeros when they do not touch.
+    pub fn interface(&self, a: u32, b: u32) -> ([u32; 2], [u32; 2]) {
+        let (pair, swap) = if a < b {
+            ((a, b), false)
+        } else {
+            ((b, a), true)
+        };
+        let c = match self.interfaces.binary_search_by_key(&pair, |&(p, _)| p) {
+            Ok(i) => self.interfaces[i].1,
+            Err(_) => [0; 4],
+        };
+        if swap {
+            ([c[1], c[0]], [c[3], c[2]])
+        } else {
+            ([c[0], c[1]], [c[2], c[3]])
+        }
     }
 
     pub fn width(&self) -> u32 {
