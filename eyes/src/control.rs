@@ -458,11 +458,15 @@ impl<'a> Fuser<'a> {
         else {
             return Vec::new();
         };
-        let mut near: Vec<MatchId> = evaluation
-            .points
-            .iter()
-            .flat_map(|p| self.line_matches[p.line as usize].iter().copied())
-            .collect();
+        // Points come by line: each line's matches once.
+        let mut near: Vec<MatchId> = Vec::new();
+        let mut previous = None;
+        for p in &evaluation.points {
+            if previous != Some(p.line) {
+                near.extend(self.line_matches[p.line as usize].iter().copied());
+                previous = Some(p.line);
+            }
+        }
         near.sort_unstable();
         near.dedup();
         let mut found = Vec::new();
