@@ -7,24 +7,7 @@ use crate::raster;
 use crate::rig::Camera;
 use image::{Rgb, RgbImage};
 
-/// A left-referenced disparity map, row-major from the top line; +inf = unknown.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DisparityMap {
-    pub width: u32,
-    pub height: u32,
-    pub values: Vec<f32>,
-}
-
-impl DisparityMap {
-    pub fn get(&self, x: u32, y: u32) -> f32 {
-        self.values[(y * self.width + x) as usize]
-    }
-
-    /// Pixels with a disparity.
-    pub fn known(&self) -> usize {
-        self.values.iter().filter(|v| v.is_finite()).count()
-    }
-}
+pub use protocol::pfm::DisparityMap;
 
 /// Rasterises the model's triangles and lone edges into the left camera; the nearest surface
 /// (largest disparity) wins.

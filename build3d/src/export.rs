@@ -77,83 +77,10 @@ pub fn obj(model: &Model) -> String {
 
 /// `disparity.pfm`.
 pub fn pfm(map: &DisparityMap) -> Vec<u8> {
-    let mut out = format!("Pf\n{} {}\n-1\n", map.width, map.height).into_bytes();
-    out.reserve(map.values.len() * 4);
-    for y in (0..map.height).rev() {
-        for x in 0..map.width {
-            out.extend(map.get(x, y).to_le_bytes());
-        }
-    }
-    out
-}
-
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum PfmError {
-    #[error("not a grey PFM file (header {0:?})")]
-    Header(String),
-    #[error("PFM of {width}×{height} needs {needed} bytes of data, has {actual}")]
-    Truncated {
-        width: u32,
-        height: u32,
-        needed: usize,
-        actual: usize,
-    },
+    map.to_pfm()
 }
 
 /// Reads a grey PFM (either byte order), as Middlebury's ground truth files are.
-pub fn read_pfm(bytes: &[u8]) -> Result<DisparityMap, PfmError> {
-    // Three whitespace-separated header tokens after the magic, one whitespace byte after the last.
-    let mut tokens = Vec::new();
-    let mut at = 0;
-    while tokens.len() < 4 {
-        while at < bytes.len() && bytes[at].is_ascii_whitespace() {
-            at += 1;
-        }
-        let start = at;
-        while at < bytes.len() && !bytes[at].is_ascii_whitespace() {
-            at += 1;
-        }
-        if start == at || at - start > 32 {
-            return Err(PfmError::Header(
-                String::from_utf8_lossy(&bytes[..at.min(64)]).into(),
-            ));
-        }
-        tokens.push(String::from_utf8_lossy(&bytes[start..at]).into_owned());
-    }
-    let bad = || PfmError::Header(tokens.join(" "));
-    let (width, height, scale): (u32, u32, f64) = match (
-        tokens[0].as_str(),
-        tokens[1].parse(),
-        tokens[2].parse(),
-        tokens[3].parse(),
-    ) {
-        ("Pf", Ok(w), Ok(h), Ok(s)) if w > 0 && h > 0 && s != 0.0 => (w, h, s),
-        _ => return Err(bad()),
-    };
-    let data = &bytes[(at + 1).min(bytes.len())..];
-    let needed = width as usize * height as usize * 4;
-    if data.len() < needed {
-        return Err(PfmError::Truncated {
-            width,
-            height,
-            needed,
-            actual: data.len(),
-        });
-    }
-    let mut values = vec![0f32; width as usize * height as usize];
-    for (k, chunk) in data[..needed].chunks_exact(4).enumerate() {
-        let raw = [chunk[0], chunk[1], chunk[2], chunk[3]];
-        let v = if scale < 0.0 {
-            f32::from_le_bytes(raw)
-        } else {
-            f32::from_be_bytes(raw)
-        };
-        let (x, y) = (k % width as usize, k / width as usize);
-        values[(height as usize - 1 - y) * width as usize + x] = v;
-    }
-    Ok(DisparityMap {
-        width,
-        height,
-        values,
-    })
+pub fn read_pfm(bytes: &[u8]) -> Result<DisparityMap, protocol::pfm::PfmError> {
+    DisparityMap::from_pfm(bytes)
 }

@@ -2,6 +2,7 @@
 //! processes over iceoryx2 and feeds them a stereo pair or a stereo movie.
 
 mod child;
+mod evaluation;
 mod inputs;
 mod inspect;
 mod record;
@@ -61,6 +62,38 @@ enum Command {
         #[arg(long, value_name = "NAME=PATH")]
         stage: Vec<String>,
         /// Give up after this many seconds.
+        #[arg(long)]
+        timeout: Option<u64>,
+    },
+    /// Run scenes with ground truth through the pipeline and score their disparity maps.
+    Eval {
+        /// Left image of one scene.
+        #[arg(long, requires_all = ["right", "gt"], conflicts_with = "scenes")]
+        left: Option<PathBuf>,
+        #[arg(long)]
+        right: Option<PathBuf>,
+        /// Left ground-truth disparity (grey image, `gt_scale` levels per pixel, 0 unknown).
+        #[arg(long)]
+        gt: Option<PathBuf>,
+        /// Right ground truth: pixels failing the left-right check are occluded.
+        #[arg(long)]
+        gt_right: Option<PathBuf>,
+        /// A directory of scenes in Middlebury's layout (im2, im6, disp2, disp6 .png).
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// Grey levels per pixel of disparity in the ground truth.
+        #[arg(long, default_value_t = 4.0)]
+        gt_scale: f32,
+        #[arg(long, default_value = "out/eval")]
+        out: PathBuf,
+        #[arg(long, default_value = "auto")]
+        block: String,
+        #[arg(long)]
+        max_disparity: Option<u32>,
+        #[arg(long)]
+        rig: Option<PathBuf>,
+        #[arg(long, value_name = "NAME=PATH")]
+        stage: Vec<String>,
         #[arg(long)]
         timeout: Option<u64>,
     },
@@ -145,6 +178,50 @@ fn main() -> std::process::ExitCode {
             }
         }
         Some(Command::Inspect { file, json }) => inspect::inspect(&file, json),
+        Some(Command::Eval {
+            left,
+            right,
+            gt,
+            gt_right,
+            scenes,
+            gt_scale,
+            out,
+            block,
+            max_disparity,
+            rig,
+            stage,
+            timeout,
+        }) => (|| {
+            let scenes = match (scenes, left, right, gt) {
+                (Some(dir), None, None, None) => evaluation::scenes_in(&dir)?,
+                (None, Some(left), Some(right), Some(truth)) => vec![evaluation::Scene {
+                    name: left
+                        .file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    left,
+                    right,
+                    truth,
+                    truth_right: gt_right,
+                }],
+                _ => bail!("give --left, --right and --gt, or --scenes"),
+            };
+            if !(gt_scale > 0.0 && gt_scale.is_finite()) {
+                bail!("--gt-scale {gt_scale}: expected a positive number");
+            }
+            evaluation::evaluate(
+                &scenes,
+                &evaluation::Settings {
+                    out: &out,
+                    scale: gt_scale,
+                    block: &block,
+                    max_disparity,
+                    rig,
+                    stages: &stage,
+                    timeout,
+                },
+            )
+        })(),
         None => run(RunArgs {
             out: "out".into(),
             block: "auto".into(),

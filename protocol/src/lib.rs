@@ -11,6 +11,7 @@ mod fusion;
 pub mod ipc;
 mod mesh;
 mod network;
+pub mod pfm;
 #[cfg(feature = "ipc")]
 pub mod report;
 pub mod services;

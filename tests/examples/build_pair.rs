@@ -9,9 +9,9 @@
 use build3d::{build, BuildParams, OrderRule, Rig, ScopeParams};
 use eyes::{fuse, FusionParams, IntensityComparison, View};
 use features::input::{load, prepare, InputOptions};
+use launch::eval::{non_occluded, score};
 use protocol::Side;
 use std::time::Instant;
-use tests::score::{non_occluded, score};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -2,7 +2,6 @@
 //! scenes with exact ground truth.
 
 pub mod rds;
-pub mod score;
 
 use std::path::PathBuf;
 

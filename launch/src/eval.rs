@@ -1,7 +1,9 @@
 //! Middlebury-style scoring of a left-referenced disparity map against ground truth
 //! (Scharstein & Szeliski): on non-occluded pixels, the density of estimates and the bad-1 /
 //! bad-2 rates (share of pixels whose estimate is missing or off by more than 1 / 2 pixels),
-//! and the same rates among the estimated pixels only.
+//! and the same rates among the estimated pixels only. A map made from block-averaged images
+//! is scored at the ground truth's full resolution: each estimate covers its k×k block and
+//! counts k times its disparity, so thresholds are in full-size pixels.
 
 use image::GrayImage;
 
@@ -66,6 +68,23 @@ pub fn score(estimate: &[f32], truth: &[Option<f32>]) -> Score {
         bad1_estimated: share(off1, known),
         bad2_estimated: share(off2, known),
     }
+}
+
+/// A map of block-averaged images (`k`×`k`) brought to the ground truth's `width`×`height`:
+/// nearest block, disparity × k; pixels beyond the last whole block are unknown.
+pub fn upsample(map: &protocol::pfm::DisparityMap, k: u32, width: u32, height: u32) -> Vec<f32> {
+    let mut out = Vec::with_capacity((width * height) as usize);
+    for y in 0..height {
+        for x in 0..width {
+            let (bx, by) = (x / k, y / k);
+            out.push(if bx < map.width && by < map.height {
+                map.get(bx, by) * k as f32
+            } else {
+                f32::INFINITY
+            });
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,0 +1,4 @@
+//! The launcher's library part: what other tools reuse of it — the Middlebury-style scoring of
+//! a run's disparity map (`eval`). The process management lives in the `launch` binary.
+
+pub mod eval;
