@@ -2,6 +2,7 @@
 //! scenes with exact ground truth.
 
 pub mod rds;
+pub mod scenes;
 
 use std::path::PathBuf;
 

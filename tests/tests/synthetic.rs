@@ -1,0 +1,60 @@
+//! Issue 6: the synthetic suite with exact ground truth, through the three libraries (no IPC),
+//! with accuracy floors the current code meets: a regression fails the build. The floors are
+//! the shares of non-occluded pixels of `disparity.pfm` within 1 px of the truth, measured when
+//! they were set and lowered by a margin (the figures are in the issue notes).
+
+use build3d::{build, disparity::disparity_map, BuildParams, Rig};
+use eyes::{fuse, FusionParams, IntensityComparison, View};
+use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
+
+fn run(scene: &Scene) -> (f64, f64) {
+    let params = features::default_params();
+    let ln = features::extract(&scene.left, protocol::Side::Left, 0, &params).network;
+    let rn = features::extract(&scene.right, protocol::Side::Right, 0, &params).network;
+    let fusion = fuse(
+        &View::new(&ln),
+        &View::new(&rn),
+        FusionParams {
+            max_disparity: scene.max_disparity,
+            seed: 1,
+            intensity: IntensityComparison::LineByLine,
+            stop_after: None,
+        },
+    )
+    .expect("fusion halts");
+    let (w, h) = scene.left.dimensions();
+    let message = fusion.to_message(0, w, h, scene.max_disparity);
+    let camera = Rig::nominal(w).camera(w, h);
+    let model = build(&message, &camera, &BuildParams::default());
+    scene.score(&disparity_map(&model, &camera).values)
+}
+
+#[test]
+fn synthetic_scenes_meet_their_floors() {
+    let mut failures = Vec::new();
+    for (scene, floor) in [
+        (wedding_cake(64, 1), 0.81),
+        (slanted_plane(64, 2), 0.90),
+        (random_bar(64, 3), 0.49),
+        (rocks(64, 4), 0.77),
+    ] {
+        if let Some(dir) = std::env::var_os("STEREOPSIS_SCENES") {
+            // To look at them: STEREOPSIS_SCENES=DIR cargo test -p tests --test synthetic
+            let stem = std::path::Path::new(&dir).join(scene.name.replace(' ', "_"));
+            scene.left.save(stem.with_extension("left.png")).unwrap();
+            scene.right.save(stem.with_extension("right.png")).unwrap();
+        }
+        let (dense, good) = run(&scene);
+        eprintln!(
+            "{}: {:.1} % with a disparity, {:.1} % within 1 px (floor {:.0} %)",
+            scene.name,
+            100.0 * dense,
+            100.0 * good,
+            100.0 * floor
+        );
+        if good < floor {
+            failures.push(scene.name);
+        }
+    }
+    assert!(failures.is_empty(), "below their floors: {failures:?}");
+}
