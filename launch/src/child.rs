@@ -79,6 +79,11 @@ impl Stage {
             .with_context(|| format!("watching the {} stage", self.name))
     }
 
+    /// Kills the process (SIGKILL: works on a stopped or hung one too); `exited` then reports it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+    }
+
     /// Asks the process to stop (SIGTERM), waits up to `grace`, then kills it.
     pub fn stop(&mut self, grace: Duration) -> Result<ExitStatus> {
         if let Some(status) = self.exited()? {

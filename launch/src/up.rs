@@ -9,6 +9,11 @@
 //! default): that is how a user swaps a stage by hand — SIGTERM it, start their own build with
 //! the same `--prefix`, and the others carry on.
 //!
+//! Liveness: eyes consumes the frames l_eye and r_eye report, build3d those eyes reports. A
+//! stage whose upstream has had a frame ready for `hang_after_s` seconds (default 300: a
+//! large frame's fusion takes minutes) while the stage reported nothing is hung: it is
+//! killed, reported, and restarted under its policy like a crashed one.
+//!
 //! ```toml
 //! prefix = "robot/"                # service-name prefix, passed to every stage
 //! logs = "logs"                    # directory of the stages' standard error
@@ -19,6 +24,7 @@
 //! env = { RUST_LOG = "info" }
 //! restart = "on-failure"           # always, on-failure or never
 //! max_restarts = 10
+//! hang_after_s = 300.0
 //! ```
 
 use crate::child::Stage;
@@ -52,6 +58,23 @@ pub struct StageSpec {
     pub restart: Restart,
     #[serde(default = "default_restarts")]
     pub max_restarts: u32,
+    /// Liveness: a stage whose upstream has had a frame ready for this long while the stage
+    /// reported no progress is hung; it is killed and restarted like a crashed one.
+    #[serde(default = "default_hang_after")]
+    pub hang_after_s: f64,
+}
+
+fn default_hang_after() -> f64 {
+    300.0
+}
+
+/// The stages whose frames a stage consumes.
+fn upstream(stage: &str) -> &'static [&'static str] {
+    match stage {
+        "eyes" => &["l_eye", "r_eye"],
+        "build3d" => &["eyes"],
+        _ => &[],
+    }
 }
 
 fn default_restarts() -> u32 {
@@ -75,6 +98,13 @@ impl LaunchFile {
         let file: LaunchFile = toml::from_str(&text)
             .with_context(|| format!("{}: bad launch file", path.display()))?;
         for s in &file.stages {
+            if !(s.hang_after_s > 0.0 && s.hang_after_s.is_finite()) {
+                bail!(
+                    "{}: stage {}: hang_after_s must be a positive number of seconds",
+                    path.display(),
+                    s.name
+                );
+            }
             if !STAGES.contains(&s.name.as_str()) {
                 bail!(
                     "{}: unknown stage {:?} (stages: {})",
@@ -98,6 +128,9 @@ struct Supervised {
     restarts: u32,
     /// When a crashed stage may start again.
     restart_at: Option<Instant>,
+    /// The newest frame it reported, and when it last reported or started.
+    newest: Option<u64>,
+    progress_at: Instant,
 }
 
 /// Back-off before restart n (from 0): 0.2 s doubling to 5 s.
@@ -136,6 +169,8 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
                 stage: None,
                 restarts: 0,
                 restart_at: Some(Instant::now()),
+                newest: None,
+                progress_at: Instant::now(),
             }
         })
         .collect();
@@ -148,9 +183,12 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
         eprintln!("launch: {} started (pid {})", s.spec.name, stage.pid());
         s.stage = Some(stage);
         s.restart_at = None;
+        s.progress_at = Instant::now();
         Ok(())
     };
     let mut reported = BTreeMap::<String, usize>::new();
+    // Per stage: the newest frame it has reported and since when (for liveness).
+    let mut ready: BTreeMap<String, (u64, Instant)> = BTreeMap::new();
     while !signals::stop_requested() {
         for s in &mut supervised {
             if let Some(stage) = &mut s.stage {
@@ -161,8 +199,35 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
                     if s.spec.name == "build3d" {
                         eprintln!("launch: frame {} built ({:.0} ms)", r.frame, r.wall_ms);
                     }
+                    s.newest = s.newest.max(Some(r.frame));
+                    s.progress_at = Instant::now();
+                    ready.insert(s.spec.name.clone(), (s.newest.unwrap_or(0), Instant::now()));
                 }
                 *seen = reports.len();
+                // Liveness: upstream has a frame this stage has not done, for too long.
+                let up = upstream(&s.spec.name);
+                let available = up
+                    .iter()
+                    .map(|u| ready.get(*u).copied())
+                    .collect::<Option<Vec<_>>>();
+                if let Some(available) = available.filter(|a| !a.is_empty()) {
+                    let frame = available.iter().map(|a| a.0).min().unwrap_or(0);
+                    let since = available
+                        .iter()
+                        .map(|a| a.1)
+                        .max()
+                        .unwrap_or_else(Instant::now)
+                        .max(s.progress_at);
+                    let waited = since.elapsed().as_secs_f64();
+                    if s.newest.is_none_or(|n| n < frame) && waited > s.spec.hang_after_s {
+                        eprintln!(
+                            "launch: {} (pid {}) is hung: frame {frame} ready for {waited:.1} s with no progress; killing it",
+                            s.spec.name,
+                            stage.pid()
+                        );
+                        stage.kill();
+                    }
+                }
                 if let Some(status) = stage.exited()? {
                     let crashed = !status.success();
                     let again = match s.spec.restart {
@@ -203,7 +268,7 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
             .all(|s| s.stage.is_none() && s.restart_at.is_none())
         {
             eprintln!("launch: every stage has ended");
-            return Ok(());
+            break;
         }
         std::thread::sleep(Duration::from_millis(50));
     }

@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 use tests::rds::Stereogram;
 use tests::{binary, scratch};
 
+const STAGES: [&str; 4] = ["l_eye", "r_eye", "eyes", "build3d"];
+
 fn signal(pid: u32, signal: &str) {
     assert!(Command::new("kill")
         .args([signal, &pid.to_string()])
@@ -34,100 +36,142 @@ fn until(seconds: u64, what: &str, mut condition: impl FnMut() -> bool) {
     }
 }
 
-#[test]
-fn a_killed_stage_is_restarted_and_a_swapped_one_carries_on_with_no_frame_lost() {
-    let dir = scratch("launch_up");
-    let frames = 8;
-    let mut left = Vec::new();
-    let mut right = Vec::new();
-    for k in 0..frames {
-        let sg = Stereogram::new(96, 50, 20 + k);
-        let (l, r) = (dir.join(format!("l{k}.png")), dir.join(format!("r{k}.png")));
-        sg.left.save(&l).unwrap();
-        sg.right.save(&r).unwrap();
-        left.push(format!("{:?}", l.display().to_string()));
-        right.push(format!("{:?}", r.display().to_string()));
-    }
-    let out = dir.join("out");
-    let prefix = format!("up{}/", std::process::id());
-    let file = dir.join("pipeline.toml");
-    std::fs::write(
-        &file,
-        format!(
-            "prefix = {prefix:?}\nlogs = {:?}\n\
-             [[stage]]\nname = \"build3d\"\nargs = [\"--out\", {:?}, \"--per-frame\", \"--no-views\"]\n\
-             [[stage]]\nname = \"eyes\"\nargs = [\"--max-disparity\", \"10\"]\n\
-             [[stage]]\nname = \"l_eye\"\nargs = [{}, \"--hold\"]\n\
-             [[stage]]\nname = \"r_eye\"\nargs = [{}, \"--hold\"]\n",
-            dir.join("logs").display().to_string(),
-            out.display().to_string(),
-            left.join(", "),
-            right.join(", ")
-        ),
-    )
-    .unwrap();
-    for stage in ["l_eye", "r_eye", "eyes", "build3d"] {
-        binary(stage);
-    }
-    let mut launch = Command::new(binary("launch"))
-        .arg("up")
-        .arg(&file)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let lines = Arc::new(Mutex::new(Vec::<String>::new()));
-    let sink = Arc::clone(&lines);
-    let stderr = launch.stderr.take().unwrap();
-    std::thread::spawn(move || {
-        for line in std::io::BufReader::new(stderr)
-            .lines()
-            .map_while(Result::ok)
-        {
-            sink.lock().unwrap().push(line);
+/// A `launch up` of a launch file over `frames` random-dot frames of `size`², its standard
+/// error collected line by line.
+struct Up {
+    dir: std::path::PathBuf,
+    out: std::path::PathBuf,
+    prefix: String,
+    launch: std::process::Child,
+    lines: Arc<Mutex<Vec<String>>>,
+}
+
+impl Up {
+    fn start(name: &str, frames: u64, size: u32, eyes_extra: &str) -> Up {
+        let dir = scratch(name);
+        let mut left = Vec::new();
+        let mut right = Vec::new();
+        for k in 0..frames {
+            let sg = Stereogram::new(size, 50, 20 + k);
+            let (l, r) = (dir.join(format!("l{k}.png")), dir.join(format!("r{k}.png")));
+            sg.left.save(&l).unwrap();
+            sg.right.save(&r).unwrap();
+            left.push(format!("{:?}", l.display().to_string()));
+            right.push(format!("{:?}", r.display().to_string()));
         }
-    });
-    let pid_of = |stage: &str| -> Option<u32> {
+        let out = dir.join("out");
+        let prefix = format!("{name}{}/", std::process::id());
+        let file = dir.join("pipeline.toml");
+        std::fs::write(
+            &file,
+            format!(
+                "prefix = {prefix:?}\nlogs = {:?}\n\
+                 [[stage]]\nname = \"build3d\"\nargs = [\"--out\", {:?}, \"--per-frame\", \"--no-views\"]\n\
+                 [[stage]]\nname = \"eyes\"\nargs = [\"--max-disparity\", \"10\"]\n{eyes_extra}\n\
+                 [[stage]]\nname = \"l_eye\"\nargs = [{}, \"--hold\"]\n\
+                 [[stage]]\nname = \"r_eye\"\nargs = [{}, \"--hold\"]\n",
+                dir.join("logs").display().to_string(),
+                out.display().to_string(),
+                left.join(", "),
+                right.join(", ")
+            ),
+        )
+        .unwrap();
+        for stage in ["l_eye", "r_eye", "eyes", "build3d"] {
+            binary(stage);
+        }
+        let mut launch = Command::new(binary("launch"))
+            .arg("up")
+            .arg(&file)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let lines = Arc::new(Mutex::new(Vec::<String>::new()));
+        let sink = Arc::clone(&lines);
+        let stderr = launch.stderr.take().unwrap();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                sink.lock().unwrap().push(line);
+            }
+        });
+        Up {
+            dir,
+            out,
+            prefix,
+            launch,
+            lines,
+        }
+    }
+
+    /// The pid of the stage's current process, from the launcher's log.
+    fn pid_of(&self, stage: &str) -> Option<u32> {
         let start = format!("launch: {stage} started (pid ");
-        lines
+        self.lines
             .lock()
             .unwrap()
             .iter()
             .rev()
             .find_map(|l| l.strip_prefix(&start)?.strip_suffix(')')?.parse().ok())
-    };
-    let built = |k: usize| out.join(format!("{k:06}")).join("disparity.pfm").is_file();
-    until(60, "frame 0", || built(0));
+    }
+
+    fn built(&self, k: usize) -> bool {
+        self.out
+            .join(format!("{k:06}"))
+            .join("disparity.pfm")
+            .is_file()
+    }
+
+    fn log(&self) -> String {
+        self.lines.lock().unwrap().join("\n")
+    }
+
+    /// SIGTERM to the launcher: it must exit cleanly and leave none of `children` running.
+    fn stop(mut self, children: &[u32]) {
+        signal(self.launch.id(), "-TERM");
+        assert!(self.launch.wait().unwrap().success());
+        for &pid in children {
+            assert!(!alive(pid), "stage {pid} left running");
+        }
+    }
+}
+
+#[test]
+fn a_killed_stage_is_restarted_and_a_swapped_one_carries_on_with_no_frame_lost() {
+    let frames = 8;
+    let up = Up::start("launch_up", frames, 96, "");
+    until(60, "frame 0", || up.built(0));
     // A crash mid-stream.
-    let eyes = pid_of("eyes").unwrap();
+    let eyes = up.pid_of("eyes").unwrap();
     signal(eyes, "-KILL");
     until(30, "eyes restarted", || {
-        pid_of("eyes").is_some_and(|p| p != eyes)
+        up.pid_of("eyes").is_some_and(|p| p != eyes)
     });
     // A hand swap: stop the stage cleanly, start "their own build" of it by hand.
-    until(60, "frame 2", || built(2));
-    let restarted = pid_of("eyes").unwrap();
+    until(60, "frame 2", || up.built(2));
+    let restarted = up.pid_of("eyes").unwrap();
     signal(restarted, "-TERM");
     until(30, "eyes stopped", || {
-        lines
-            .lock()
-            .unwrap()
-            .iter()
-            .any(|l| l.contains(&format!("(pid {restarted}) exited")))
+        up.log().contains(&format!("(pid {restarted}) exited"))
     });
-    let own = dir.join("my_eyes");
+    let own = up.dir.join("my_eyes");
     std::fs::copy(binary("eyes"), &own).unwrap();
     let mut mine = Command::new(&own)
-        .args(["--max-disparity", "10", "--prefix", &prefix])
+        .args(["--max-disparity", "10", "--prefix", &up.prefix])
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    until(120, "every frame", || (0..frames as usize).all(built));
+    until(120, "every frame", || {
+        (0..frames as usize).all(|k| up.built(k))
+    });
     assert!(
-        pid_of("eyes") == Some(restarted),
+        up.pid_of("eyes") == Some(restarted),
         "launch restarted a stage the user stopped"
     );
     // The others never restarted.
-    let text = lines.lock().unwrap().join("\n");
+    let text = up.log();
     for stage in ["l_eye", "r_eye", "build3d"] {
         assert_eq!(
             text.matches(&format!("launch: {stage} started")).count(),
@@ -138,13 +182,30 @@ fn a_killed_stage_is_restarted_and_a_swapped_one_carries_on_with_no_frame_lost()
     assert!(text.contains("restarting"), "{text}");
     let children: Vec<u32> = ["l_eye", "r_eye", "build3d"]
         .iter()
-        .map(|s| pid_of(s).unwrap())
+        .map(|s| up.pid_of(s).unwrap())
         .collect();
-    signal(launch.id(), "-TERM");
-    assert!(launch.wait().unwrap().success());
-    for pid in children {
-        assert!(!alive(pid), "stage {pid} left running");
-    }
+    up.stop(&children);
     mine.kill().unwrap();
     mine.wait().unwrap();
+}
+
+#[test]
+fn a_hung_stage_is_detected_killed_and_restarted() {
+    let frames = 5;
+    let up = Up::start("launch_hang", frames, 80, "hang_after_s = 2.0");
+    until(60, "frame 0", || up.built(0));
+    // A hang: the process stops answering (SIGSTOP) but does not exit.
+    let eyes = up.pid_of("eyes").unwrap();
+    signal(eyes, "-STOP");
+    until(60, "every frame", || {
+        (0..frames as usize).all(|k| up.built(k))
+    });
+    let text = up.log();
+    assert!(
+        text.contains(&format!("eyes (pid {eyes}) is hung")),
+        "{text}"
+    );
+    assert!(up.pid_of("eyes").is_some_and(|p| p != eyes), "{text}");
+    let children: Vec<u32> = STAGES.iter().map(|s| up.pid_of(s).unwrap()).collect();
+    up.stop(&children);
 }
