@@ -143,7 +143,7 @@ pub fn slanted_plane(size: u32, seed: u64) -> Scene {
 /// context of neighbouring matches can tell the bars apart.
 pub fn random_bar(size: u32, seed: u64) -> Scene {
     let mut r = Random(seed);
-    let columns: Vec<bool> = (0..size + 64).map(|_| r.next() % 2 == 0).collect();
+    let columns: Vec<bool> = (0..size + 64).map(|_| r.next().is_multiple_of(2)).collect();
     let s = size as f32;
     render(
         "random bar",
