@@ -17,15 +17,7 @@ pub fn check_writable(dir: &Path) -> Result<()> {
 }
 
 fn write_atomically(target: &Path, bytes: &[u8]) -> Result<()> {
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let temporary = target.with_file_name(format!(".{name}.partial"));
-    std::fs::write(&temporary, bytes)
-        .with_context(|| format!("{}: cannot write", temporary.display()))?;
-    std::fs::rename(&temporary, target)
-        .with_context(|| format!("{}: cannot write", target.display()))
+    protocol::process::write_atomically(target, bytes).map_err(anyhow::Error::msg)
 }
 
 fn png(picture: &image::RgbImage) -> Result<Vec<u8>> {

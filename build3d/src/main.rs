@@ -56,19 +56,8 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    match run(&Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("build3d: error: {error:#}");
-            std::process::ExitCode::from(2)
-        }
-    }
+    protocol::process::init_logging();
+    protocol::process::exit_code("build3d", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> Result<()> {
@@ -154,14 +143,13 @@ fn run(args: &Args) -> Result<()> {
             let max_disparity = rig.max_disparity.unwrap_or(fusion.max_disparity);
             files::write_frame(&dir, &model, &camera, max_disparity, !args.no_views)?;
             let s = model.stats;
-            let line = report::StageReport {
-                stage: "build3d".into(),
-                frame: fusion.frame,
-                pid: std::process::id(),
-                wall_ms: wall.elapsed().as_secs_f64() * 1e3,
-                cpu_ms: report::thread_cpu_ms() - cpu,
-                bytes: bytes as u64,
-                counts: [
+            let line = report::StageReport::of_frame(
+                "build3d",
+                fusion.frame,
+                wall,
+                cpu,
+                bytes,
+                &[
                     ("polygons", model.polygons.len() as f64),
                     ("vertices", model.positions.len() as f64),
                     ("matches_kept", s.matches_kept as f64),
@@ -170,11 +158,8 @@ fn run(args: &Args) -> Result<()> {
                     ("welds", s.scope.welds as f64),
                     ("reaches", s.scope.reaches as f64),
                     ("dissolved", s.scope.dissolved as f64),
-                ]
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect(),
-            };
+                ],
+            );
             println!("{}", line.line());
             tracing::info!(frame = fusion.frame, polygons = model.polygons.len(), bytes, dir = %dir.display(), "built");
             built += 1;

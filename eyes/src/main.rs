@@ -42,19 +42,8 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    match run(&Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("eyes: error: {error:#}");
-            std::process::ExitCode::from(2)
-        }
-    }
+    protocol::process::init_logging();
+    protocol::process::exit_code("eyes", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> Result<()> {
@@ -146,14 +135,13 @@ fn publish_fusion(
     let s = fusion.stats;
     let doubts: Vec<f64> = fusion.steregions.iter().map(|m| m.total_doubt).collect();
     let mean_doubt = doubts.iter().sum::<f64>() / doubts.len().max(1) as f64;
-    let report = protocol::report::StageReport {
-        stage: "eyes".into(),
+    let report = protocol::report::StageReport::of_frame(
+        "eyes",
         frame,
-        pid: std::process::id(),
-        wall_ms: start.elapsed().as_secs_f64() * 1e3,
-        cpu_ms: protocol::report::thread_cpu_ms() - cpu,
-        bytes: bytes as u64,
-        counts: [
+        start,
+        cpu,
+        bytes,
+        &[
             ("matches", fusion.steregions.len() as f64),
             ("unfused_left", fusion.unfused_left.len() as f64),
             ("unfused_right", fusion.unfused_right.len() as f64),
@@ -167,11 +155,8 @@ fn publish_fusion(
                 "max_total_doubt",
                 doubts.iter().copied().fold(0.0, f64::max),
             ),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect(),
-    };
+        ],
+    );
     println!("{}", report.line());
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
@@ -196,13 +181,15 @@ fn publish_fusion(
                     eyes::plot::fusion_picture(&lv, &rv, &partial, args.plot_scale)
                 }
             };
-            let target = dir.join(&name);
-            let temporary = dir.join(format!(".{name}.partial"));
+            let mut encoded = Vec::new();
             picture
-                .save_with_format(&temporary, image::ImageFormat::Png)
-                .with_context(|| format!("{}: cannot write", temporary.display()))?;
-            std::fs::rename(&temporary, &target)
-                .with_context(|| format!("{}: cannot write", target.display()))?;
+                .write_to(
+                    &mut std::io::Cursor::new(&mut encoded),
+                    image::ImageFormat::Png,
+                )
+                .context("encoding a plot")?;
+            protocol::process::write_atomically(&dir.join(&name), &encoded)
+                .map_err(anyhow::Error::msg)?;
         }
     }
     tracing::info!(

@@ -97,20 +97,8 @@ impl Args {
 
 /// The process: parse, run, map an error to exit code 2.
 pub fn main(side: Side) -> std::process::ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    let args = Args::parse();
-    match run(side, &args) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("{}: error: {error:#}", program(side));
-            std::process::ExitCode::from(2)
-        }
-    }
+    protocol::process::init_logging();
+    protocol::process::exit_code(program(side), run(side, &Args::parse()))
 }
 
 fn program(side: Side) -> &'static str {
@@ -163,23 +151,19 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
                 .publish(net, captured)
                 .context("publishing the network")?;
         }
-        let report = protocol::report::StageReport {
-            stage: program(side).to_string(),
+        let report = protocol::report::StageReport::of_frame(
+            program(side),
             frame,
-            pid: std::process::id(),
-            wall_ms: start.elapsed().as_secs_f64() * 1e3,
-            cpu_ms: protocol::report::thread_cpu_ms() - cpu,
-            bytes: bytes as u64,
-            counts: [
+            start,
+            cpu,
+            bytes,
+            &[
                 ("regions", net.regions.len() as f64),
                 ("point_regions", points as f64),
                 ("width", net.width as f64),
                 ("height", net.height as f64),
-            ]
-            .into_iter()
-            .map(|(k, v)| (k.to_string(), v))
-            .collect(),
-        };
+            ],
+        );
         println!("{}", report.line());
         tracing::info!(
             frame,
@@ -236,13 +220,5 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
 /// Writes `bytes` to a temporary name beside `target`, then renames it: a crash never leaves
 /// a half-written file.
 pub fn write_atomically(target: &Path, bytes: &[u8]) -> Result<()> {
-    let name = target
-        .file_name()
-        .with_context(|| format!("{}: not a file name", target.display()))?;
-    let temporary = target.with_file_name(format!(".{}.partial", name.to_string_lossy()));
-    std::fs::write(&temporary, bytes)
-        .with_context(|| format!("{}: cannot write", temporary.display()))?;
-    std::fs::rename(&temporary, target)
-        .with_context(|| format!("{}: cannot write", target.display()))?;
-    Ok(())
+    protocol::process::write_atomically(target, bytes).map_err(anyhow::Error::msg)
 }

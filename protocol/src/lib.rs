@@ -13,6 +13,8 @@ mod mesh;
 mod network;
 pub mod pfm;
 #[cfg(feature = "ipc")]
+pub mod process;
+#[cfg(feature = "ipc")]
 pub mod report;
 pub mod services;
 

@@ -35,6 +35,27 @@ pub fn thread_cpu_ms() -> f64 {
 }
 
 impl StageReport {
+    /// The report of `stage`'s work on `frame`, begun at `started` with the thread's CPU clock
+    /// at `cpu_started` ([`thread_cpu_ms`]).
+    pub fn of_frame(
+        stage: &str,
+        frame: u64,
+        started: std::time::Instant,
+        cpu_started: f64,
+        bytes: usize,
+        counts: &[(&str, f64)],
+    ) -> StageReport {
+        StageReport {
+            stage: stage.to_string(),
+            frame,
+            pid: std::process::id(),
+            wall_ms: started.elapsed().as_secs_f64() * 1e3,
+            cpu_ms: thread_cpu_ms() - cpu_started,
+            bytes: bytes as u64,
+            counts: counts.iter().map(|&(k, v)| (k.to_string(), v)).collect(),
+        }
+    }
+
     /// The line to print: [`REPORT_PREFIX`] then the JSON object.
     pub fn line(&self) -> String {
         format!(

@@ -10,10 +10,10 @@ fn main() {
     let seed: u64 = args.get(2).map_or(7, |s| s.parse().unwrap());
     let sg = Stereogram::new(size, density, seed);
     let t = std::time::Instant::now();
-    let ((dense, good), left, right, steregions) = fuse_and_score(&sg);
+    let ((dense, good), left, steregions) = fuse_and_score(&sg);
     let ms = t.elapsed().as_secs_f64() * 1e3;
     println!(
-        "{size}×{size}, {density} % dots, seed {seed}: regions {left} + {right}, steregions {steregions}, extract and fuse {ms:.0} ms; non-occluded pixels with a disparity {:.1} %, within 1 px {:.1} %",
+        "{size}×{size}, {density} % dots, seed {seed}: left regions {left}, steregions {steregions}, extract and fuse {ms:.0} ms; non-occluded pixels with a disparity {:.1} %, within 1 px {:.1} %",
         100.0 * dense,
         100.0 * good
     );

@@ -35,6 +35,31 @@ pub fn binary(name: &str) -> PathBuf {
     path
 }
 
+/// Extracts both images with the default parameters and fuses them with the defaults (seed 1,
+/// line-by-line intensity): the left network and the fusion.
+pub fn fuse_images(
+    left: &image::GrayImage,
+    right: &image::GrayImage,
+    max_disparity: u32,
+) -> (protocol::RegionNetwork, eyes::Fusion) {
+    use eyes::{fuse, FusionParams, IntensityComparison, View};
+    let params = features::default_params();
+    let ln = features::extract(left, protocol::Side::Left, 0, &params).network;
+    let rn = features::extract(right, protocol::Side::Right, 0, &params).network;
+    let fusion = fuse(
+        &View::new(&ln),
+        &View::new(&rn),
+        FusionParams {
+            max_disparity,
+            seed: 1,
+            intensity: IntensityComparison::LineByLine,
+            stop_after: None,
+        },
+    )
+    .expect("fusion halts");
+    (ln, fusion)
+}
+
 /// A file of the repository's `data/` directory.
 pub fn data(relative: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -131,27 +131,13 @@ pub fn disparity_of(fusion: &eyes::Fusion, left: &protocol::RegionNetwork) -> Ve
 }
 
 /// Extracts both images with the default parameters, fuses them (maximum disparity 10) and
-/// scores the result: (share with a disparity, share within 1 px), and the fusion's size.
-pub fn fuse_and_score(sg: &Stereogram) -> ((f64, f64), usize, usize, usize) {
-    use eyes::{fuse, FusionParams, IntensityComparison, View};
-    let params = features::default_params();
-    let ln = features::extract(&sg.left, protocol::Side::Left, 0, &params).network;
-    let rn = features::extract(&sg.right, protocol::Side::Right, 0, &params).network;
-    let fusion = fuse(
-        &View::new(&ln),
-        &View::new(&rn),
-        FusionParams {
-            max_disparity: 10,
-            seed: 1,
-            intensity: IntensityComparison::LineByLine,
-            stop_after: None,
-        },
-    )
-    .expect("fusion halts");
+/// scores the result: (share with a disparity, share within 1 px), the left regions and the
+/// steregions.
+pub fn fuse_and_score(sg: &Stereogram) -> ((f64, f64), usize, usize) {
+    let (ln, fusion) = crate::fuse_images(&sg.left, &sg.right, 10);
     (
         sg.score(&disparity_of(&fusion, &ln)),
         ln.regions.len(),
-        rn.regions.len(),
         fusion.steregions.len(),
     )
 }

@@ -3,25 +3,12 @@
 //! matches, no surface scope), so that the refinements are shown to pay.
 
 use build3d::{build, disparity::disparity_map, BuildParams, OrderRule, Rig, ScopeParams};
-use eyes::{fuse, FusionParams, IntensityComparison, View};
 use tests::rds::Stereogram;
 
 fn fusion_of(sg: &Stereogram) -> protocol::Fusion {
-    let params = features::default_params();
-    let ln = features::extract(&sg.left, protocol::Side::Left, 0, &params).network;
-    let rn = features::extract(&sg.right, protocol::Side::Right, 0, &params).network;
-    let fusion = fuse(
-        &View::new(&ln),
-        &View::new(&rn),
-        FusionParams {
-            max_disparity: 10,
-            seed: 1,
-            intensity: IntensityComparison::LineByLine,
-            stop_after: None,
-        },
-    )
-    .expect("fusion halts");
-    fusion.to_message(0, sg.size, sg.size, 10)
+    tests::fuse_images(&sg.left, &sg.right, 10)
+        .1
+        .to_message(0, sg.size, sg.size, 10)
 }
 
 fn score(sg: &Stereogram, params: &BuildParams, views: Option<&str>) -> (f64, f64) {

@@ -4,24 +4,10 @@
 //! they were set and lowered by a margin (the figures are in the issue notes).
 
 use build3d::{build, disparity::disparity_map, BuildParams, Rig};
-use eyes::{fuse, FusionParams, IntensityComparison, View};
 use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
 
 fn run(scene: &Scene) -> (f64, f64) {
-    let params = features::default_params();
-    let ln = features::extract(&scene.left, protocol::Side::Left, 0, &params).network;
-    let rn = features::extract(&scene.right, protocol::Side::Right, 0, &params).network;
-    let fusion = fuse(
-        &View::new(&ln),
-        &View::new(&rn),
-        FusionParams {
-            max_disparity: scene.max_disparity,
-            seed: 1,
-            intensity: IntensityComparison::LineByLine,
-            stop_after: None,
-        },
-    )
-    .expect("fusion halts");
+    let (_, fusion) = tests::fuse_images(&scene.left, &scene.right, scene.max_disparity);
     let (w, h) = scene.left.dimensions();
     let message = fusion.to_message(0, w, h, scene.max_disparity);
     let camera = Rig::nominal(w).camera(w, h);

@@ -1,0 +1,39 @@
+//! What every stage binary does the same way (binaries only, behind the `ipc` feature): its
+//! log on standard error (`RUST_LOG`, default info), its exit code (0, or 2 with the error and
+//! its causes), and files written atomically (a temporary name, then a rename: a crash never
+//! leaves a half-written file).
+
+use std::path::Path;
+use std::process::ExitCode;
+
+pub fn init_logging() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+}
+
+/// 0 for success; otherwise prints `program: error: …` (with the causes, `{:#}`) and gives 2.
+pub fn exit_code<E: std::fmt::Display>(program: &str, result: Result<(), E>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("{program}: error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Writes `bytes` to `.NAME.partial` beside `target`, then renames it to `target`.
+pub fn write_atomically(target: &Path, bytes: &[u8]) -> Result<(), String> {
+    let name = target
+        .file_name()
+        .ok_or_else(|| format!("{}: not a file name", target.display()))?;
+    let temporary = target.with_file_name(format!(".{}.partial", name.to_string_lossy()));
+    std::fs::write(&temporary, bytes)
+        .map_err(|e| format!("{}: cannot write: {e}", temporary.display()))?;
+    std::fs::rename(&temporary, target)
+        .map_err(|e| format!("{}: cannot write: {e}", target.display()))
+}
