@@ -269,6 +269,7 @@ fn stage_entry(stage: &Stage, report: Option<&StageReport>) -> Value {
             "wall_ms": r.wall_ms,
             "cpu_ms": r.cpu_ms,
             "bytes": r.bytes,
+            "peak_rss_kib": r.peak_rss_kib,
             "counts": r.counts,
         }),
         None => {

@@ -17,8 +17,23 @@ pub struct StageReport {
     pub cpu_ms: f64,
     /// Bytes of the message published for the frame (envelope included).
     pub bytes: u64,
+    /// The process's peak resident memory so far (VmHWM), KiB.
+    #[serde(default)]
+    pub peak_rss_kib: u64,
     /// Stage-specific counts: regions, matches, polygons, ...
     pub counts: BTreeMap<String, f64>,
+}
+
+/// The process's peak resident set size (`VmHWM` of /proc/self/status), KiB; 0 if unknown.
+pub fn peak_rss_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        })
+        .unwrap_or(0)
 }
 
 /// CPU time of the calling thread, in milliseconds (the frame's work runs on the main thread).
@@ -52,6 +67,7 @@ impl StageReport {
             wall_ms: started.elapsed().as_secs_f64() * 1e3,
             cpu_ms: thread_cpu_ms() - cpu_started,
             bytes: bytes as u64,
+            peak_rss_kib: peak_rss_kib(),
             counts: counts.iter().map(|&(k, v)| (k.to_string(), v)).collect(),
         }
     }

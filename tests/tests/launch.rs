@@ -103,6 +103,7 @@ fn a_full_run_writes_every_output_and_reports_four_processes() {
             "{stage}: {s}"
         );
         assert!(s["bytes"].as_u64().unwrap() > 0, "{stage}: {s}");
+        assert!(s["peak_rss_kib"].as_u64().unwrap() > 0, "{stage}: {s}");
         pids.push(s["pid"].as_u64().unwrap());
     }
     pids.dedup();
