@@ -9,7 +9,8 @@ use protocol::{decode, decode_header, encode_to_vec, Fusion, Mesh, Message, Regi
 fn round_trip<M: Message + PartialEq + std::fmt::Debug>(bytes: &[u8]) {
     if let Ok((header, message)) = decode::<M>(bytes) {
         assert!(message.validate().is_ok());
-        let again = encode_to_vec(&message, header.timestamp_ns).expect("a decoded message encodes");
+        let again =
+            encode_to_vec(&message, header.timestamp_ns).expect("a decoded message encodes");
         let (_, back) = decode::<M>(&again).expect("what was encoded decodes");
         assert_eq!(back, message);
     }

@@ -7,7 +7,13 @@ use features::input::{load, InputOptions};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|bytes: &[u8]| {
-    let Ok(image) = load(std::io::Cursor::new(bytes), InputOptions { window: None, block: 1 }) else {
+    let Ok(image) = load(
+        std::io::Cursor::new(bytes),
+        InputOptions {
+            window: None,
+            block: 1,
+        },
+    ) else {
         return;
     };
     if image.width() as u64 * image.height() as u64 > 96 * 96 {
