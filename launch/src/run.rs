@@ -205,8 +205,17 @@ pub fn until_built(
 ) -> Result<()> {
     crate::signals::install();
     let began = Instant::now();
-    let progress = frames > 1 && std::io::stderr().is_terminal();
-    let mut shown = 0;
+    // A progress bar for a stereo movie on a terminal (indicatif draws nothing elsewhere).
+    let bar = (frames > 1 && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(frames as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} frames, {per_sec}, {elapsed} ({eta} left)",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    });
     let outcome = loop {
         if crate::signals::stop_requested() {
             break Err(anyhow::anyhow!("interrupted"));
@@ -242,21 +251,17 @@ pub fn until_built(
         if done {
             break Ok(());
         }
-        if progress {
+        if let Some(bar) = &bar {
             let built = stages
                 .iter()
                 .find(|s| s.name == "build3d")
                 .map_or(0, |s| s.reports().len());
-            if built != shown {
-                shown = built;
-                let rate = built as f64 / began.elapsed().as_secs_f64();
-                eprint!("\rlaunch: frame {built}/{frames}, {rate:.2} frames/s ");
-            }
+            bar.set_position(built as u64);
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    if progress {
-        eprintln!();
+    if let Some(bar) = bar {
+        bar.finish();
     }
     outcome
 }
