@@ -57,6 +57,7 @@ fn run(args: &Args) -> Result<()> {
         .context("opening the fusion service")?;
     let mut pairer = Pairer::new(args.pairing_capacity);
     let mut fused = 0u64;
+    let mut captured = std::collections::BTreeMap::<u64, u64>::new();
     while ipc::wait_for_any(&[&left, &right], Duration::from_millis(200))? {
         // One network from each side in turn, so that a side running ahead cannot push its
         // partner's frames out of the pairer.
@@ -69,7 +70,15 @@ fn run(args: &Args) -> Result<()> {
                 };
                 any = true;
                 let network = match received {
-                    Ok((_, network, _)) => network,
+                    Ok((header, network, _)) => {
+                        // The fusion carries the capture time of its frame (the later side's).
+                        let t = captured.entry(network.frame).or_insert(0);
+                        *t = (*t).max(header.timestamp_ns);
+                        while captured.len() > 4 * ipc::BUFFER {
+                            captured.pop_first();
+                        }
+                        network
+                    }
                     Err(error) => {
                         tracing::warn!(%error, "malformed network skipped");
                         continue;
@@ -83,7 +92,9 @@ fn run(args: &Args) -> Result<()> {
                             reason,
                         } => tracing::warn!(frame, ?side, reason, "network dropped"),
                         Pairing::Paired { frame, left, right } => {
-                            publish_fusion(args, &publisher, frame, &left, &right)?;
+                            let timestamp = captured.get(&frame).copied().unwrap_or(0);
+                            captured.retain(|&f, _| f > frame);
+                            publish_fusion(args, &publisher, frame, timestamp, &left, &right)?;
                             fused += 1;
                         }
                     }
@@ -104,6 +115,7 @@ fn publish_fusion(
     args: &Args,
     publisher: &ipc::Publisher,
     frame: u64,
+    timestamp_ns: u64,
     left: &RegionNetwork,
     right: &RegionNetwork,
 ) -> Result<()> {
@@ -130,7 +142,7 @@ fn publish_fusion(
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let message = fusion.to_message(frame, left.width, left.height, max_disparity);
     let bytes = publisher
-        .publish(&message, 0)
+        .publish(&message, timestamp_ns)
         .context("publishing the fusion")?;
     let s = fusion.stats;
     let doubts: Vec<f64> = fusion.steregions.iter().map(|m| m.total_doubt).collect();
