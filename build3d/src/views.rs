@@ -6,8 +6,9 @@
 //!
 //! Reading of the thesis's views ("seen from the robot, rotated 23° and 90°"): the viewer
 //! orbits the scene about a vertical axis through its centre (the median of the mold's
-//! vertices) — 0° is the robot's own viewpoint, 90° looks at the scene from the side, so depth
-//! shows as width. The viewer backs off until the cameras and nine tenths of the mold fit. Surfaces are
+//! vertices) — 0° is the robot's own viewpoint (the rig's origin, so the cameras are behind
+//! the viewer), 90° looks at the scene from the side, so depth shows as width. Turned, the
+//! viewer backs off until the cameras and nine tenths of the mold fit. Surfaces are
 //! coloured by disparity (the colours of `disparity.png`) and shaded by their angle to the
 //! viewer; the cameras are grey boxes with their lenses toward the scene.
 
@@ -96,7 +97,13 @@ pub fn view(
         .max((origin - centre).norm() + camera.b)
         .max(1e-6);
     let half_fov = (params.field_of_view_deg.to_radians() / 2.0).min(1.5);
-    let distance = ((centre - origin).norm()).max(radius / half_fov.sin());
+    // At 0° the viewer is the robot itself (the rig's origin): the scene as the cameras saw it,
+    // each ray a point. Turned, it backs off until the cameras and the mold fit.
+    let distance = if yaw_deg == 0.0 {
+        (centre - origin).norm()
+    } else {
+        ((centre - origin).norm()).max(radius / half_fov.sin())
+    };
     // Orbit: the viewer starts on the rig's side of the centre and turns about the rig's up axis.
     let back = (origin - centre)
         .try_normalize(1e-12)
