@@ -25,6 +25,26 @@ fn write_pair(dir: &Path, name: &str, sg: &Stereogram) -> (PathBuf, PathBuf) {
     (l, r)
 }
 
+/// `launch run` on a pair (`--left`/`--right`) or a movie (`--left-dir`/`--right-dir`),
+/// at full size, maximum disparity 10, with a time limit.
+fn run_args<'a>(inputs: [(&'a str, &'a Path); 2], out: &'a Path) -> Vec<&'a str> {
+    let mut args = vec!["run"];
+    for (flag, path) in inputs {
+        args.extend([flag, path.to_str().unwrap()]);
+    }
+    args.extend([
+        "--out",
+        out.to_str().unwrap(),
+        "--block",
+        "1",
+        "--max-disparity",
+        "10",
+        "--timeout",
+        "120",
+    ]);
+    args
+}
+
 fn launch(args: &[&str]) -> Output {
     Command::new(launcher())
         .args(args)
@@ -66,21 +86,7 @@ fn a_full_run_writes_every_output_and_reports_four_processes() {
     let sg = Stereogram::new(64, 50, 1);
     let (l, r) = write_pair(&dir, "rds", &sg);
     let out = dir.join("out");
-    let o = launch(&[
-        "run",
-        "--left",
-        l.to_str().unwrap(),
-        "--right",
-        r.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--block",
-        "1",
-        "--max-disparity",
-        "10",
-        "--timeout",
-        "120",
-    ]);
+    let o = launch(&run_args([("--left", &l), ("--right", &r)], &out));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for file in [
         "disparity.pfm",
@@ -133,21 +139,7 @@ fn a_stage_can_be_swapped_and_two_pipelines_run_side_by_side() {
             let (l, r) = write_pair(&dir, &format!("scene{k}"), sg);
             let out = dir.join(format!("out{k}"));
             let mut command = Command::new(launcher());
-            command.args([
-                "run",
-                "--left",
-                l.to_str().unwrap(),
-                "--right",
-                r.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--block",
-                "1",
-                "--max-disparity",
-                "10",
-                "--timeout",
-                "120",
-            ]);
+            command.args(run_args([("--left", &l), ("--right", &r)], &out));
             if k == 0 {
                 command.args(["--stage", &format!("eyes={}", own.display())]);
             }
@@ -184,21 +176,7 @@ fn a_stereo_movie_writes_one_directory_per_frame() {
         sg.right.save(rd.join(format!("f{k}.png"))).unwrap();
     }
     let out = dir.join("out");
-    let o = launch(&[
-        "run",
-        "--left-dir",
-        ld.to_str().unwrap(),
-        "--right-dir",
-        rd.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--block",
-        "1",
-        "--max-disparity",
-        "10",
-        "--timeout",
-        "120",
-    ]);
+    let o = launch(&run_args([("--left-dir", &ld), ("--right-dir", &rd)], &out));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary = report(&out);
     assert_eq!(summary["frames"], 3);
