@@ -536,12 +536,18 @@ pub fn evaluate(
         }
     }
     let occluders = |view: &View, parts: &[u32], y: u32, from: i64, to: i64| -> Vec<u32> {
-        let mut found: Vec<u32> = (from.max(0)..=to.min(view.width() as i64 - 1))
-            .filter_map(|x| view.region_at(y as i64, x))
-            .filter(|q| !parts.contains(q))
-            .collect();
+        // A run of pixels is mostly one region: keep each run once, then sort.
+        let mut found: Vec<u32> = Vec::new();
+        for x in from.max(0)..=to.min(view.width() as i64 - 1) {
+            if let Some(q) = view.region_at(y as i64, x) {
+                if found.last() != Some(&q) {
+                    found.push(q);
+                }
+            }
+        }
         found.sort_unstable();
         found.dedup();
+        found.retain(|q| !parts.contains(q));
         found
     };
     let d = minimum_disparity as i64;
