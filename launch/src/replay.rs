@@ -65,27 +65,19 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     let logs = args.out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
     let prefix = format!("replay{}/", std::process::id());
-    let n = frames.len().to_string();
     let meta = |key: &str| recording.metadata.get(key).cloned();
+    let rig = match meta("rig") {
+        Some(text) => {
+            let path = logs.join("rig.toml");
+            std::fs::write(&path, text)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+            Some(path)
+        }
+        None => None,
+    };
     let block = meta("block").unwrap_or_else(|| "1".into());
-    let mut build3d_args = vec![
-        "--prefix".into(),
-        prefix.clone(),
-        "--frames".into(),
-        n.clone(),
-        "--out".into(),
-        args.out.display().to_string(),
-        "--block".into(),
-        block,
-    ];
-    if frames.len() > 1 {
-        build3d_args.push("--per-frame".into());
-    }
-    if let Some(rig) = meta("rig") {
-        let path = logs.join("rig.toml");
-        std::fs::write(&path, rig).with_context(|| format!("{}: cannot write", path.display()))?;
-        build3d_args.extend(["--rig".into(), path.display().to_string()]);
-    }
+    let build3d_args =
+        crate::run::build3d_args(&prefix, frames.len(), args.out, &block, rig.as_deref());
     let env = Vec::new();
     let start = |name: &str, a: &[String]| {
         Stage::start(
@@ -98,10 +90,8 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     };
     let mut stages = vec![start("build3d", &build3d_args)?];
     if args.from == From::Eyes {
-        let mut eyes_args = vec!["--prefix".into(), prefix.clone(), "--frames".into(), n];
-        if let Some(d) = meta("max_disparity") {
-            eyes_args.extend(["--max-disparity".into(), d]);
-        }
+        let eyes_args =
+            crate::run::eyes_args(&prefix, frames.len(), meta("max_disparity").as_deref());
         stages.push(start("eyes", &eyes_args)?);
     }
     let node = ipc::node("launch_replay").context("starting iceoryx2")?;

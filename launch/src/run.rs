@@ -103,34 +103,9 @@ pub fn run(plan: &Plan) -> Result<()> {
     std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
     let s = |v: &dyn ToString| v.to_string();
     let common = vec!["--prefix".to_string(), plan.prefix.clone()];
-    let mut build3d_args = [
-        common.clone(),
-        vec![
-            "--frames".into(),
-            s(&frames),
-            "--out".into(),
-            plan.out.display().to_string(),
-            "--block".into(),
-            s(&plan.block),
-        ],
-    ]
-    .concat();
-    if frames > 1 {
-        build3d_args.push("--per-frame".into());
-    }
-    if let Some((path, _)) = &plan.rig {
-        build3d_args.extend(["--rig".into(), path.display().to_string()]);
-    }
-    let eyes_args = [
-        common.clone(),
-        vec![
-            "--frames".into(),
-            s(&frames),
-            "--max-disparity".into(),
-            s(&plan.max_disparity),
-        ],
-    ]
-    .concat();
+    let rig = plan.rig.as_ref().map(|(path, _)| path.as_path());
+    let build3d_args = build3d_args(&plan.prefix, frames, &plan.out, &s(&plan.block), rig);
+    let eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     let eye_args = |side: usize| {
         let mut a: Vec<String> = plan
             .pairs
@@ -178,6 +153,48 @@ pub fn run(plan: &Plan) -> Result<()> {
     }
     outcome?;
     write_reports(plan, &stages, began.elapsed())
+}
+
+/// The build3d stage's arguments: `frames` frames into `out` (a directory each when more than
+/// one), for images averaged `block`×`block`, with the rig file if there is one.
+pub fn build3d_args(
+    prefix: &str,
+    frames: usize,
+    out: &Path,
+    block: &str,
+    rig: Option<&Path>,
+) -> Vec<String> {
+    let mut args = vec![
+        "--prefix".to_string(),
+        prefix.to_string(),
+        "--frames".into(),
+        frames.to_string(),
+        "--out".into(),
+        out.display().to_string(),
+        "--block".into(),
+        block.to_string(),
+    ];
+    if frames > 1 {
+        args.push("--per-frame".into());
+    }
+    if let Some(rig) = rig {
+        args.extend(["--rig".into(), rig.display().to_string()]);
+    }
+    args
+}
+
+/// The eyes stage's arguments: `frames` frames, the disparity range if given.
+pub fn eyes_args(prefix: &str, frames: usize, max_disparity: Option<&str>) -> Vec<String> {
+    let mut args = vec![
+        "--prefix".to_string(),
+        prefix.to_string(),
+        "--frames".into(),
+        frames.to_string(),
+    ];
+    if let Some(d) = max_disparity {
+        args.extend(["--max-disparity".into(), d.to_string()]);
+    }
+    args
 }
 
 /// What a replay needs to reproduce the run: the disparity range, the block averaging and the

@@ -7,10 +7,8 @@
 //! (Middlebury 2003: GT_LEFT = disp2.png, GT_RIGHT = disp6.png, SCALE = 4).
 
 use build3d::{build, BuildParams, OrderRule, Rig, ScopeParams};
-use eyes::{fuse, FusionParams, IntensityComparison, View};
 use features::input::{load, prepare, InputOptions};
 use launch::eval::{non_occluded, score};
-use protocol::Side;
 use std::time::Instant;
 
 fn main() {
@@ -35,23 +33,9 @@ fn main() {
         Some(&truth_image(&args[3])),
         scale * block as f32,
     );
-    let params = features::default_params();
-    let ln = features::extract(&left, Side::Left, 0, &params).network;
-    let rn = features::extract(&right, Side::Right, 0, &params).network;
     let max_disparity = left.width() / 4;
-    let (lv, rv) = (View::new(&ln), View::new(&rn));
     let t = Instant::now();
-    let fusion = fuse(
-        &lv,
-        &rv,
-        FusionParams {
-            max_disparity,
-            seed: 1,
-            intensity: IntensityComparison::LineByLine,
-            stop_after: None,
-        },
-    )
-    .unwrap();
+    let (_, fusion) = tests::fuse_images(&left, &right, max_disparity);
     println!(
         "fused in {:.0} ms: {} steregions",
         t.elapsed().as_secs_f64() * 1e3,
