@@ -22,12 +22,11 @@
 //!   of it in one image, east of it in the other) must break that match to be made (III C:
 //!   fusing disordered features defines illusionary surfaces).
 
-use crate::evaluate::{
-    contextual_doubt, evaluate, Bounds, Context, EvaluatorParams, Hypothesis, MatchId,
-};
+use crate::evaluate::{contextual_doubt, Bounds, Context, EvaluatorParams, Hypothesis, MatchId};
+use crate::memo::Memo;
 use crate::state::{side_index, SuperNetwork};
 use crate::steregion::{Needs, Steregion};
-use crate::unfused::{RegionRef, UnfusedList};
+use crate::unfused::{Positions, RegionRef, UnfusedList};
 use crate::view::View;
 use protocol::Side;
 use std::collections::BTreeSet;
@@ -50,6 +49,8 @@ pub struct FusionParams {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FusionStats {
     pub evaluations: u64,
+    /// Of which answered from the memo (only their contextual doubt computed again).
+    pub remembered: u64,
     /// Of which by the match grower.
     pub growth_evaluations: u64,
     pub made: u64,
@@ -108,6 +109,14 @@ struct Hypothetical<'a> {
     minimum_disparity: u32,
 }
 
+/// A match's west-most fused point on one line.
+#[derive(Debug, Clone, Copy)]
+struct LineEntry {
+    m: MatchId,
+    column_left: u32,
+    column_right: u32,
+}
+
 const NEW: MatchId = MatchId(u32::MAX);
 
 impl Context for Hypothetical<'_> {
@@ -155,17 +164,19 @@ pub struct Fuser<'a> {
     opposing: [Vec<Vec<(u32, f64)>>; 2],
     /// Positions in the unfused list of the regions touched since their last attempt (or never
     /// attempted): the ones the match finder must reconsider, front first.
-    dirty: BTreeSet<usize>,
-    /// Per line: the alive matches with fused points on it (for the disorder check).
-    line_matches: Vec<Vec<MatchId>>,
+    dirty: Positions,
+    /// Per line: the alive matches with fused points on it, each with its west-most point
+    /// there (for the disorder check).
+    line_matches: Vec<Vec<LineEntry>>,
     rng: SplitMix64,
     stats: FusionStats,
+    memo: Memo,
 }
 
 impl<'a> Fuser<'a> {
     pub fn new(left: &'a View<'a>, right: &'a View<'a>, params: FusionParams) -> Self {
         let unfused = UnfusedList::new(left, right);
-        let dirty = (0..unfused.entries.len()).collect();
+        let dirty = Positions::all(unfused.entries.len());
         let mut fuser = Fuser {
             left,
             right,
@@ -179,6 +190,7 @@ impl<'a> Fuser<'a> {
             line_matches: vec![Vec::new(); left.height() as usize],
             rng: SplitMix64(params.seed),
             stats: FusionStats::default(),
+            memo: Memo::default(),
         };
         for side in [Side::Left, Side::Right] {
             let count = fuser.view(side).network.regions.len() as u32;
@@ -209,16 +221,24 @@ impl<'a> Fuser<'a> {
         }
     }
 
-    /// Records `m` (just made) in the per-line index.
+    /// Records `m` (just made) in the per-line index, or removes it (broken).
     fn index_lines(&mut self, m: MatchId, add: bool) {
-        let mut lines: Vec<u32> = self.net.get(m).points.iter().map(|p| p.line).collect();
-        lines.dedup();
-        for y in lines {
-            let list = &mut self.line_matches[y as usize];
+        let points = &self.net.get(m).points;
+        let mut previous = None;
+        for p in points {
+            if previous == Some(p.line) {
+                continue;
+            }
+            previous = Some(p.line);
+            let list = &mut self.line_matches[p.line as usize];
             if add {
-                list.push(m);
+                list.push(LineEntry {
+                    m,
+                    column_left: p.column_left,
+                    column_right: p.column_right,
+                });
             } else {
-                list.retain(|&a| a != m);
+                list.retain(|e| e.m != m);
             }
         }
     }
@@ -245,7 +265,7 @@ impl<'a> Fuser<'a> {
         bounds: Bounds,
     ) -> Option<crate::evaluate::Evaluation> {
         self.stats.evaluations += 1;
-        evaluate(
+        self.memo.evaluate(
             self.left,
             self.right,
             Hypothesis { left, right },
@@ -279,10 +299,13 @@ impl<'a> Fuser<'a> {
                 .collect()
         };
         let (unfused_left, unfused_right) = (unfused(0), unfused(1));
+        self.stats.remembered = self.memo.hits;
         let s = self.stats;
         tracing::debug!(
             evaluations = s.evaluations,
             growth_evaluations = s.growth_evaluations,
+            remembered = s.remembered,
+            memo_resets = self.memo.resets,
             made = s.made,
             broken = s.broken,
             grown = s.grown,
@@ -454,47 +477,18 @@ impl<'a> Fuser<'a> {
         evaluation: &crate::evaluate::Evaluation,
         exclude: &[MatchId],
     ) -> Vec<MatchId> {
-        let (Some(first), Some(last)) = (evaluation.points.first(), evaluation.points.last())
-        else {
-            return Vec::new();
-        };
-        // Points come by line: each line's matches once.
-        let mut near: Vec<MatchId> = Vec::new();
-        let mut previous = None;
-        for p in &evaluation.points {
-            if previous != Some(p.line) {
-                near.extend(self.line_matches[p.line as usize].iter().copied());
-                previous = Some(p.line);
-            }
-        }
-        near.sort_unstable();
-        near.dedup();
-        let mut found = Vec::new();
-        for m in near {
-            if exclude.contains(&m) {
-                continue;
-            }
-            let points = &self.net.get(m).points;
-            let overlap = points.first().is_some_and(|p| p.line <= last.line)
-                && points.last().is_some_and(|p| p.line >= first.line);
-            if !overlap {
-                continue;
-            }
-            // Compare the west-most fused point of each line both have.
-            let crosses = evaluation.points.iter().filter(|c| !c.east).any(|c| {
-                let k = points.partition_point(|p| p.line < c.line);
-                match points.get(k).filter(|p| p.line == c.line) {
-                    Some(n) => {
-                        (c.column_left < n.column_left && c.column_right > n.column_right)
-                            || (c.column_left > n.column_left && c.column_right < n.column_right)
-                    }
-                    None => false,
+        let mut found: Vec<MatchId> = Vec::new();
+        for c in evaluation.points.iter().filter(|c| !c.east) {
+            for n in &self.line_matches[c.line as usize] {
+                let crosses = (c.column_left < n.column_left && c.column_right > n.column_right)
+                    || (c.column_left > n.column_left && c.column_right < n.column_right);
+                if crosses && !exclude.contains(&n.m) {
+                    found.push(n.m);
                 }
-            });
-            if crosses {
-                found.push(m);
             }
         }
+        found.sort_unstable();
+        found.dedup();
         found
     }
 
@@ -754,39 +748,44 @@ impl<'a> Fuser<'a> {
         let _span = tracing::trace_span!("unsettle").entered();
         self.net.now += 1;
         let now = self.net.now;
-        let mut first: [BTreeSet<u32>; 2] = [BTreeSet::new(), BTreeSet::new()];
-        let mut second: [BTreeSet<u32>; 2] = [BTreeSet::new(), BTreeSet::new()];
+        let mut first: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+        let mut second: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
         for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
             let net = self.view(side).network;
             let s = side_index(side);
             for &p in parts {
-                first[s].insert(p);
-                for q in neighbours(net, p) {
-                    first[s].insert(q);
-                }
+                first[s].push(p);
+                first[s].extend(neighbours(net, p));
             }
-            for &q in first[s].clone().iter() {
-                for q2 in neighbours(net, q) {
-                    second[s].insert(q2);
-                }
+            first[s].sort_unstable();
+            first[s].dedup();
+            for &q in &first[s] {
+                second[s].extend(neighbours(net, q));
             }
+            second[s].sort_unstable();
+            second[s].dedup();
         }
         let mut direct = BTreeSet::new();
         let mut indirect = BTreeSet::new();
         for (s, side) in [(0, Side::Left), (1, Side::Right)] {
             for &q in &first[s] {
-                self.net.touched_time[s][q as usize] = now;
-                self.touch(side, q);
                 if let Some(m) = self.net.bound[s][q as usize] {
                     direct.insert(m);
                 }
             }
             for &q in &second[s] {
-                self.net.touched_time[s][q as usize] = now;
-                self.touch(side, q);
                 if let Some(m) = self.net.bound[s][q as usize] {
                     indirect.insert(m);
                 }
+            }
+            // Both distances are touched alike; each region once.
+            let mut touched = std::mem::take(&mut first[s]);
+            touched.append(&mut second[s]);
+            touched.sort_unstable();
+            touched.dedup();
+            for q in touched {
+                self.net.touched_time[s][q as usize] = now;
+                self.touch(side, q);
             }
         }
         for &m in &direct {

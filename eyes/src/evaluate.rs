@@ -391,8 +391,80 @@ pub fn evaluate(
     context: &impl Context,
     bounds: Bounds,
 ) -> Option<Evaluation> {
+    match evaluate_alone(left, right, hypothesis, params, bounds.local) {
+        Alone::Possible(alone) => alone.in_context(context, bounds),
+        Alone::Impossible | Alone::Exceeds(_) => None,
+    }
+}
+
+/// What the evaluator finds of a hypothesis without looking at the fusion's state: everything
+/// but the contextual doubt, which alone depends on the other matches (III D). It is the same
+/// whenever the same parts are evaluated again, so the control structure may remember it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Alone {
+    /// No line is fusible: impossible under any bounds and in any context.
+    Impossible,
+    /// The local doubt exceeds every bound below this value (evaluation stopped there).
+    Exceeds(f64),
+    Possible(Box<AloneEvaluation>),
+}
+
+/// A possible match's evaluation before its context is consulted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AloneEvaluation {
+    /// The geometric doubt alone (at most the local doubt, up to rounding): the evaluation
+    /// stops at a local bound below it, or below the local doubt.
+    geometric: f64,
+    /// `contextual_doubt` is 0 and `total_doubt` the local doubt until [`Self::in_context`].
+    evaluation: Evaluation,
+}
+
+impl AloneEvaluation {
+    /// The least local bound under which this hypothesis is not cut off early.
+    pub fn least_local_bound(&self) -> f64 {
+        self.geometric.max(self.evaluation.local_doubt)
+    }
+
+    /// The evaluation with no context yet (contextual doubt 0).
+    pub fn evaluation(&self) -> &Evaluation {
+        &self.evaluation
+    }
+
+    /// The full evaluation in `context`, exactly as [`evaluate`] gives it under `bounds`.
+    pub fn in_context(&self, context: &impl Context, bounds: Bounds) -> Option<Evaluation> {
+        if bounds.local < self.least_local_bound() {
+            return None;
+        }
+        let e = &self.evaluation;
+        let contextual = contextual_doubt(
+            &e.neighbor_pairs,
+            &e.occlusion_excuses,
+            e.minimum_disparity,
+            context,
+        );
+        let total_doubt = e.local_doubt + contextual;
+        if total_doubt > bounds.total {
+            return None;
+        }
+        Some(Evaluation {
+            contextual_doubt: contextual,
+            total_doubt,
+            ..e.clone()
+        })
+    }
+}
+
+/// The context-free part of [`evaluate`], stopping early when the local doubt passes
+/// `local_bound`.
+pub fn evaluate_alone(
+    left: &View,
+    right: &View,
+    hypothesis: Hypothesis,
+    params: EvaluatorParams,
+    local_bound: f64,
+) -> Alone {
     if hypothesis.left.is_empty() || hypothesis.right.is_empty() {
-        return None;
+        return Alone::Impossible;
     }
     let extent = |view: &View, parts: &[u32]| {
         let top = parts
@@ -425,13 +497,13 @@ pub fn evaluate(
         let k = (y - top) as usize;
         let line = geometry(left_spans.on(k), right_spans.on(k), y, max_d, per_line);
         geometric += line.doubt;
-        if geometric > bounds.local {
-            return None;
+        if geometric > local_bound {
+            return Alone::Exceeds(geometric);
         }
         lines.push(line);
     }
     if !lines.iter().any(Line::possible) {
-        return None;
+        return Alone::Impossible;
     }
     let minimum_disparity = lines
         .iter()
@@ -520,8 +592,8 @@ pub fn evaluate(
     let intensity_doubt =
         (shade_dif + int_dif * (1.0 - arrows_per_pixel / 4.0)).clamp(0.0, MAX_DOUBT);
     let local_doubt = (shape_doubt + p * intensity_doubt).min(MAX_DOUBT);
-    if local_doubt > bounds.local {
-        return None;
+    if local_doubt > local_bound {
+        return Alone::Exceeds(local_doubt.max(geometric));
     }
 
     // The context: neighbour pairs on fusible sides, occlusion excuses elsewhere.
@@ -660,26 +732,19 @@ pub fn evaluate(
             doubt_factor,
         })
         .collect();
-    let contextual = contextual_doubt(
-        &neighbor_pairs,
-        &occlusion_excuses,
-        minimum_disparity,
-        context,
-    );
-    let total_doubt = local_doubt + contextual;
-    if total_doubt > bounds.total {
-        return None;
-    }
-    Some(Evaluation {
-        local_doubt,
-        contextual_doubt: contextual,
-        total_doubt,
-        minimum_disparity,
-        neighbor_pairs,
-        occlusion_excuses,
-        points,
-        height,
-    })
+    Alone::Possible(Box::new(AloneEvaluation {
+        geometric,
+        evaluation: Evaluation {
+            local_doubt,
+            contextual_doubt: 0.0,
+            total_doubt: local_doubt,
+            minimum_disparity,
+            neighbor_pairs,
+            occlusion_excuses,
+            points,
+            height,
+        },
+    }))
 }
 
 /// III D: "When the match consists of multiple features from an image and they are touching

@@ -8,6 +8,7 @@
 
 pub mod control;
 pub mod evaluate;
+pub mod memo;
 mod message;
 pub mod pairing;
 pub mod plot;

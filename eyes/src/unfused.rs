@@ -102,3 +102,65 @@ impl UnfusedList {
             [self.position[crate::state::side_index(region.side)][region.region as usize]]
     }
 }
+
+/// A set of positions in the unfused list, taken front first: the regions the match finder
+/// must reconsider. A bit per position, so that touching a region's whole context is cheap.
+#[derive(Debug, Clone)]
+pub struct Positions {
+    words: Vec<u64>,
+    /// No position below this word is in the set.
+    low: usize,
+}
+
+impl Positions {
+    /// Every position of a list of `n`.
+    pub fn all(n: usize) -> Self {
+        let mut words = vec![u64::MAX; n.div_ceil(64)];
+        if !n.is_multiple_of(64) {
+            *words.last_mut().expect("n > 0") = (1u64 << (n % 64)) - 1;
+        }
+        Positions { words, low: 0 }
+    }
+
+    pub fn insert(&mut self, k: usize) {
+        self.words[k / 64] |= 1 << (k % 64);
+        self.low = self.low.min(k / 64);
+    }
+
+    /// Removes and returns the front-most position.
+    pub fn pop_first(&mut self) -> Option<usize> {
+        while self.low < self.words.len() {
+            let w = self.words[self.low];
+            if w != 0 {
+                let bit = w.trailing_zeros() as usize;
+                self.words[self.low] &= w - 1;
+                return Some(self.low * 64 + bit);
+            }
+            self.low += 1;
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Positions;
+
+    #[test]
+    fn positions_come_front_first_once_each() {
+        let mut p = Positions::all(130);
+        let mut seen = Vec::new();
+        while let Some(k) = p.pop_first() {
+            seen.push(k);
+            if k == 70 {
+                p.insert(3);
+                p.insert(129);
+            }
+        }
+        let mut expected: Vec<usize> = (0..=70).collect();
+        expected.push(3);
+        expected.extend(71..130);
+        assert_eq!(seen, expected);
+        assert_eq!(Positions::all(0).pop_first(), None);
+    }
+}

@@ -1,0 +1,134 @@
+//! Thesis III E, in support of its clock: the evaluator's findings that do not depend on the
+//! fusion's state, remembered per hypothesis.
+//!
+//! Everything III D computes for a hypothesis but its contextual doubt depends on the two
+//! networks alone: the same parts give the same local doubt, minimum disparity, neighbour pairs,
+//! occlusion excuses and fused points however often they are evaluated. The control structure
+//! re-evaluates the same hypotheses over and over as their context changes (on Teddy at block 4,
+//! nine evaluations in ten repeat one made before), so the memo keeps the context-free part and
+//! only the contextual doubt is recomputed. Answers are exactly those of [`evaluate`]: early
+//! termination is replayed from the bound it happened at (see [`Alone`]).
+//!
+//! Memory is bounded: past [`MEMO_BYTES`] the memo forgets everything and starts again, which
+//! changes the time taken, never the fusion.
+//!
+//! [`evaluate`]: crate::evaluate::evaluate
+
+use crate::evaluate::{evaluate_alone, Alone, Bounds, Context, Evaluation, EvaluatorParams};
+use crate::evaluate::{Hypothesis, OcclusionExcuse};
+use crate::view::View;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// The most the memo may hold, in (estimated) bytes of its entries.
+pub const MEMO_BYTES: usize = 256 << 20;
+
+/// Remembered evaluations, keyed by the left parts, a separator and the right parts.
+#[derive(Default)]
+pub struct Memo {
+    entries: HashMap<Vec<u32>, Alone, BuildHasherDefault<FxHasher>>,
+    key: Vec<u32>,
+    bytes: usize,
+    /// Evaluations answered from memory, and the times the memo was emptied.
+    pub hits: u64,
+    pub resets: u64,
+}
+
+impl Memo {
+    /// [`crate::evaluate::evaluate`], answered from memory where the hypothesis was evaluated
+    /// before far enough.
+    pub fn evaluate(
+        &mut self,
+        left: &View,
+        right: &View,
+        hypothesis: Hypothesis,
+        params: EvaluatorParams,
+        context: &impl Context,
+        bounds: Bounds,
+    ) -> Option<Evaluation> {
+        self.key.clear();
+        self.key.extend_from_slice(hypothesis.left);
+        self.key.push(u32::MAX);
+        self.key.extend_from_slice(hypothesis.right);
+        match self.entries.get(self.key.as_slice()) {
+            Some(Alone::Impossible) => {
+                self.hits += 1;
+                return None;
+            }
+            Some(Alone::Exceeds(x)) if bounds.local < *x => {
+                self.hits += 1;
+                return None;
+            }
+            Some(Alone::Possible(alone)) => {
+                self.hits += 1;
+                return alone.in_context(context, bounds);
+            }
+            // Stopped early under a tighter bound than this one: evaluate again, further.
+            Some(Alone::Exceeds(_)) | None => {}
+        }
+        let alone = evaluate_alone(left, right, hypothesis, params, bounds.local);
+        let answer = match &alone {
+            Alone::Possible(a) => a.in_context(context, bounds),
+            Alone::Impossible | Alone::Exceeds(_) => None,
+        };
+        let size = entry_bytes(&self.key, &alone);
+        if self.bytes + size > MEMO_BYTES {
+            self.entries.clear();
+            self.bytes = 0;
+            self.resets += 1;
+        }
+        self.bytes += size;
+        if let Some(old) = self.entries.insert(self.key.clone(), alone) {
+            self.bytes = self.bytes.saturating_sub(entry_bytes(&self.key, &old));
+        }
+        answer
+    }
+}
+
+/// An estimate of the heap an entry holds: its key, the table slot and the evaluation's lists.
+fn entry_bytes(key: &[u32], alone: &Alone) -> usize {
+    let fixed = 64 + 4 * key.len();
+    match alone {
+        Alone::Impossible | Alone::Exceeds(_) => fixed,
+        Alone::Possible(a) => {
+            let e = a.evaluation();
+            fixed
+                + std::mem::size_of_val(&**a)
+                + std::mem::size_of_val(e.points.as_slice())
+                + std::mem::size_of_val(e.neighbor_pairs.as_slice())
+                + e.occlusion_excuses
+                    .iter()
+                    .map(|x: &OcclusionExcuse| {
+                        std::mem::size_of::<OcclusionExcuse>() + 4 * x.occluders.len()
+                    })
+                    .sum::<usize>()
+        }
+    }
+}
+
+/// The multiply-rotate hash of the Rust compiler (FxHash): fast on short integer keys; the
+/// memo is only looked up, never iterated, so the hash cannot reach the output.
+#[derive(Default)]
+pub struct FxHasher(u64);
+
+impl Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+    fn write_u32(&mut self, n: u32) {
+        self.write_u64(n as u64);
+    }
+    fn write_u64(&mut self, n: u64) {
+        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_usize(&mut self, n: usize) {
+        self.write_u64(n as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
