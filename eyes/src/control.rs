@@ -22,7 +22,9 @@
 //!   of it in one image, east of it in the other) must break that match to be made (III C:
 //!   fusing disordered features defines illusionary surfaces).
 
-use crate::evaluate::{contextual_doubt, Bounds, Context, EvaluatorParams, Hypothesis, MatchId};
+use crate::evaluate::{
+    contextual_doubt, Bounds, Context, Evaluated, EvaluatorParams, Hypothesis, MatchId,
+};
 use crate::memo::Memo;
 use crate::state::{side_index, SuperNetwork};
 use crate::steregion::{Needs, Steregion};
@@ -92,7 +94,7 @@ impl SplitMix64 {
 struct Candidate {
     left: Vec<u32>,
     right: Vec<u32>,
-    evaluation: crate::evaluate::Evaluation,
+    evaluation: Evaluated,
     /// The matches this change breaks (the match stolen from or expanded).
     breaks: Vec<MatchId>,
     /// For a 1-to-1 match with another unfused region: that region.
@@ -115,6 +117,26 @@ struct LineEntry {
     m: MatchId,
     column_left: u32,
     column_right: u32,
+}
+
+/// What the common condition for breaking needs of a match's evaluation.
+#[derive(Clone, Copy)]
+struct Doubts<'e> {
+    local: f64,
+    minimum_disparity: u32,
+    pairs: &'e [crate::evaluate::NeighborPair],
+    excuses: &'e [crate::evaluate::OcclusionExcuse],
+}
+
+impl<'e> Doubts<'e> {
+    fn of(e: &'e Evaluated) -> Self {
+        Doubts {
+            local: e.local_doubt(),
+            minimum_disparity: e.minimum_disparity(),
+            pairs: e.neighbor_pairs(),
+            excuses: e.occlusion_excuses(),
+        }
+    }
 }
 
 const NEW: MatchId = MatchId(u32::MAX);
@@ -258,12 +280,7 @@ impl<'a> Fuser<'a> {
         }
     }
 
-    fn eval(
-        &mut self,
-        left: &[u32],
-        right: &[u32],
-        bounds: Bounds,
-    ) -> Option<crate::evaluate::Evaluation> {
+    fn eval(&mut self, left: &[u32], right: &[u32], bounds: Bounds) -> Option<Evaluated> {
         self.stats.evaluations += 1;
         self.memo.evaluate(
             self.left,
@@ -405,10 +422,10 @@ impl<'a> Fuser<'a> {
         &self,
         left: &[u32],
         right: &[u32],
-        evaluation: &crate::evaluate::Evaluation,
+        evaluation: &Evaluated,
         breaks: &[MatchId],
     ) -> bool {
-        self.breakable_as(left, right, evaluation, breaks, None)
+        self.breakable_as(left, right, Doubts::of(evaluation), breaks, None)
     }
 
     /// [`Self::breakable`] where the new match already exists as `made` (a conflict found
@@ -417,7 +434,7 @@ impl<'a> Fuser<'a> {
         &self,
         left: &[u32],
         right: &[u32],
-        evaluation: &crate::evaluate::Evaluation,
+        evaluation: Doubts,
         breaks: &[MatchId],
         made: Option<MatchId>,
     ) -> bool {
@@ -427,13 +444,13 @@ impl<'a> Fuser<'a> {
             removed: &removed,
             left,
             right,
-            local: evaluation.local_doubt,
+            local: evaluation.local,
             minimum_disparity: evaluation.minimum_disparity,
         };
-        let new_total = evaluation.local_doubt
+        let new_total = evaluation.local
             + contextual_doubt(
-                &evaluation.neighbor_pairs,
-                &evaluation.occlusion_excuses,
+                evaluation.pairs,
+                evaluation.excuses,
                 evaluation.minimum_disparity,
                 &after,
             );
@@ -472,13 +489,9 @@ impl<'a> Fuser<'a> {
     /// be out of west-to-east order on some line: west of one in the left image and east of
     /// it in the right. Fusing disordered features defines illusionary surfaces (III C, the
     /// numbered features behind a sheet), so such a match must break them to be made.
-    fn disordered_with(
-        &self,
-        evaluation: &crate::evaluate::Evaluation,
-        exclude: &[MatchId],
-    ) -> Vec<MatchId> {
+    fn disordered_with(&self, evaluation: &Evaluated, exclude: &[MatchId]) -> Vec<MatchId> {
         let mut found: Vec<MatchId> = Vec::new();
-        for c in evaluation.points.iter().filter(|c| !c.east) {
+        for c in evaluation.points().iter().filter(|c| !c.east) {
             for n in &self.line_matches[c.line as usize] {
                 let crosses = (c.column_left < n.column_left && c.column_right > n.column_right)
                     || (c.column_left > n.column_left && c.column_right < n.column_right);
@@ -698,7 +711,11 @@ impl<'a> Fuser<'a> {
         for &b in &candidate.breaks {
             self.break_and_unsettle(b);
         }
-        let steregion = Steregion::new(candidate.left, candidate.right, candidate.evaluation);
+        let steregion = Steregion::new(
+            candidate.left,
+            candidate.right,
+            candidate.evaluation.into_evaluation(),
+        );
         let m = self.net.make(steregion);
         self.index_lines(m, true);
         self.stats.made += 1;
@@ -813,20 +830,15 @@ impl<'a> Fuser<'a> {
             if n == m || !self.net.get(n).alive || !self.net.get(m).alive || !self.conflicts(m, n) {
                 continue;
             }
-            let s = self.net.get(m).clone();
-            let evaluation = crate::evaluate::Evaluation {
-                local_doubt: s.local_doubt,
-                contextual_doubt: s.total_doubt - s.local_doubt,
-                total_doubt: s.total_doubt,
+            let s = self.net.get(m);
+            let doubts = Doubts {
+                local: s.local_doubt,
                 minimum_disparity: s.minimum_disparity,
-                neighbor_pairs: s.neighbor_pairs.clone(),
-                occlusion_excuses: s.occlusion_excuses.clone(),
-                points: Vec::new(),
-                height: 0,
+                pairs: &s.neighbor_pairs,
+                excuses: &s.occlusion_excuses,
             };
             // The dual change "make m, break n", with m already made: m is the improved match.
-            let (l, r) = (s.left_parts.clone(), s.right_parts.clone());
-            if self.breakable_as(&l, &r, &evaluation, &[n], Some(m)) {
+            if self.breakable_as(&s.left_parts, &s.right_parts, doubts, &[n], Some(m)) {
                 self.break_and_unsettle(n);
                 self.net.refresh_total(m);
             }
@@ -957,7 +969,7 @@ impl<'a> Fuser<'a> {
         let grown = self.net.make(Steregion::new(
             candidate.left,
             candidate.right,
-            candidate.evaluation,
+            candidate.evaluation.into_evaluation(),
         ));
         self.stats.made += 1;
         self.stats.grown += 1;

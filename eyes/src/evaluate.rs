@@ -34,6 +34,7 @@
 
 use crate::view::View;
 use protocol::Side;
+use std::rc::Rc;
 
 /// The upper bound of local and of contextual doubt; total doubt lies in [0, 2 × MAX_DOUBT].
 pub const MAX_DOUBT: f64 = 10.0;
@@ -392,7 +393,9 @@ pub fn evaluate(
     bounds: Bounds,
 ) -> Option<Evaluation> {
     match evaluate_alone(left, right, hypothesis, params, bounds.local) {
-        Alone::Possible(alone) => alone.in_context(context, bounds),
+        Alone::Possible(alone) => alone
+            .in_context(context, bounds)
+            .map(Evaluated::into_evaluation),
         Alone::Impossible | Alone::Exceeds(_) => None,
     }
 }
@@ -406,7 +409,7 @@ pub enum Alone {
     Impossible,
     /// The local doubt exceeds every bound below this value (evaluation stopped there).
     Exceeds(f64),
-    Possible(Box<AloneEvaluation>),
+    Possible(Rc<AloneEvaluation>),
 }
 
 /// A possible match's evaluation before its context is consulted.
@@ -431,7 +434,11 @@ impl AloneEvaluation {
     }
 
     /// The full evaluation in `context`, exactly as [`evaluate`] gives it under `bounds`.
-    pub fn in_context(&self, context: &impl Context, bounds: Bounds) -> Option<Evaluation> {
+    pub fn in_context(
+        self: &Rc<Self>,
+        context: &impl Context,
+        bounds: Bounds,
+    ) -> Option<Evaluated> {
         if bounds.local < self.least_local_bound() {
             return None;
         }
@@ -446,11 +453,49 @@ impl AloneEvaluation {
         if total_doubt > bounds.total {
             return None;
         }
-        Some(Evaluation {
+        Some(Evaluated {
+            alone: Rc::clone(self),
             contextual_doubt: contextual,
             total_doubt,
-            ..e.clone()
         })
+    }
+}
+
+/// An evaluation in a context that shares its context-free part (with the memo): what the
+/// control structure weighs, copied into an [`Evaluation`] only when a match is made of it.
+#[derive(Debug, Clone)]
+pub struct Evaluated {
+    alone: Rc<AloneEvaluation>,
+    pub contextual_doubt: f64,
+    pub total_doubt: f64,
+}
+
+impl Evaluated {
+    pub fn local_doubt(&self) -> f64 {
+        self.alone.evaluation.local_doubt
+    }
+    pub fn minimum_disparity(&self) -> u32 {
+        self.alone.evaluation.minimum_disparity
+    }
+    pub fn neighbor_pairs(&self) -> &[NeighborPair] {
+        &self.alone.evaluation.neighbor_pairs
+    }
+    pub fn occlusion_excuses(&self) -> &[OcclusionExcuse] {
+        &self.alone.evaluation.occlusion_excuses
+    }
+    pub fn points(&self) -> &[FusedPoint] {
+        &self.alone.evaluation.points
+    }
+    pub fn into_evaluation(self) -> Evaluation {
+        let (contextual_doubt, total_doubt) = (self.contextual_doubt, self.total_doubt);
+        let evaluation = Rc::try_unwrap(self.alone)
+            .map(|a| a.evaluation)
+            .unwrap_or_else(|shared| shared.evaluation.clone());
+        Evaluation {
+            contextual_doubt,
+            total_doubt,
+            ..evaluation
+        }
     }
 }
 
@@ -732,7 +777,7 @@ pub fn evaluate_alone(
             doubt_factor,
         })
         .collect();
-    Alone::Possible(Box::new(AloneEvaluation {
+    Alone::Possible(Rc::new(AloneEvaluation {
         geometric,
         evaluation: Evaluation {
             local_doubt,

@@ -14,7 +14,7 @@
 //!
 //! [`evaluate`]: crate::evaluate::evaluate
 
-use crate::evaluate::{evaluate_alone, Alone, Bounds, Context, Evaluation, EvaluatorParams};
+use crate::evaluate::{evaluate_alone, Alone, Bounds, Context, Evaluated, EvaluatorParams};
 use crate::evaluate::{Hypothesis, OcclusionExcuse};
 use crate::view::View;
 use std::collections::HashMap;
@@ -45,7 +45,7 @@ impl Memo {
         params: EvaluatorParams,
         context: &impl Context,
         bounds: Bounds,
-    ) -> Option<Evaluation> {
+    ) -> Option<Evaluated> {
         self.key.clear();
         self.key.extend_from_slice(hypothesis.left);
         self.key.push(u32::MAX);

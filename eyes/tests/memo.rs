@@ -74,7 +74,9 @@ proptest! {
             let bounds = Bounds { local, total };
             let context = Striped { matches, doubt };
             let expected = evaluate(&lv, &rv, hypothesis, params, &context, bounds);
-            let remembered = memo.evaluate(&lv, &rv, hypothesis, params, &context, bounds);
+            let remembered = memo
+                .evaluate(&lv, &rv, hypothesis, params, &context, bounds)
+                .map(eyes::evaluate::Evaluated::into_evaluation);
             prop_assert_eq!(remembered, expected);
         }
     }
