@@ -23,7 +23,7 @@
 //!   fusing disordered features defines illusionary surfaces).
 
 use crate::evaluate::{
-    contextual_doubt, Bounds, Context, Evaluated, EvaluatorParams, Hypothesis, MatchId,
+    contextual_doubt, Alone, Bounds, Context, Evaluated, EvaluatorParams, Hypothesis, MatchId,
 };
 use crate::memo::Memo;
 use crate::state::{side_index, SuperNetwork};
@@ -148,7 +148,8 @@ impl Context for Hypothetical<'_> {
         } else {
             self.right
         };
-        if parts.contains(&region) {
+        // Parts are ascending, as a steregion's are.
+        if parts.binary_search(&region).is_ok() {
             return Some(NEW);
         }
         self.base
@@ -193,6 +194,9 @@ pub struct Fuser<'a> {
     rng: SplitMix64,
     stats: FusionStats,
     memo: Memo,
+    /// Per match, once growth was tried: the expansions by one neighbour whose local doubt is
+    /// below the match's (the only ones a later attempt can make).
+    growable: Vec<Option<Vec<(Side, u32)>>>,
 }
 
 impl<'a> Fuser<'a> {
@@ -213,6 +217,7 @@ impl<'a> Fuser<'a> {
             rng: SplitMix64(params.seed),
             stats: FusionStats::default(),
             memo: Memo::default(),
+            growable: Vec::new(),
         };
         for side in [Side::Left, Side::Right] {
             let count = fuser.view(side).network.regions.len() as u32;
@@ -884,6 +889,27 @@ impl<'a> Fuser<'a> {
         }
     }
 
+    /// The exterior, non-enclosing neighbours of a match's parts (an outsider that does not
+    /// enclose the part), left image first, each ascending: the regions growth may add.
+    fn exterior_neighbours(&self, s: &Steregion) -> Vec<(Side, u32)> {
+        let mut found = Vec::new();
+        for (side, parts) in [(Side::Left, &s.left_parts), (Side::Right, &s.right_parts)] {
+            let net = self.view(side).network;
+            let mut candidates = BTreeSet::new();
+            for &p in parts {
+                for o in net.outsiders_of(p as usize) {
+                    if !net.insiders_of(o.region as usize).contains(&p)
+                        && parts.binary_search(&o.region).is_err()
+                    {
+                        candidates.insert(o.region);
+                    }
+                }
+            }
+            found.extend(candidates.into_iter().map(|q| (side, q)));
+        }
+        found
+    }
+
     /// Tries to expand `m` with one exterior, non-enclosing neighbour; returns the new match.
     fn try_grow(&mut self, m: MatchId) -> Option<MatchId> {
         let s = self.net.get(m).clone();
@@ -894,64 +920,76 @@ impl<'a> Fuser<'a> {
         } else {
             f64::INFINITY
         };
-        for side in [Side::Left, Side::Right] {
-            let parts = if side == Side::Left {
-                &s.left_parts
+        let local_bound = s.local_doubt - TIE;
+        let candidates = match self.growable.get_mut(m.0 as usize).and_then(Option::take) {
+            Some(known) => known,
+            None => self.exterior_neighbours(&s),
+        };
+        let mut kept = Vec::with_capacity(candidates.len());
+        for (side, q) in candidates {
+            let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
+            let own = if side == Side::Left {
+                &mut left
             } else {
-                &s.right_parts
+                &mut right
             };
-            let net = self.view(side).network;
-            let mut candidates = BTreeSet::new();
-            for &p in parts {
-                for o in net.outsiders_of(p as usize) {
-                    // Exterior and non-enclosing: an outsider that does not enclose the part.
-                    if !net.insiders_of(o.region as usize).contains(&p)
-                        && !parts.contains(&o.region)
-                    {
-                        candidates.insert(o.region);
-                    }
-                }
+            own.push(q);
+            own.sort_unstable();
+            let bounds = Bounds {
+                local: local_bound,
+                total: total_bound,
+            };
+            self.stats.evaluations += 1;
+            self.stats.growth_evaluations += 1;
+            let hypothesis = Hypothesis {
+                left: &left,
+                right: &right,
+            };
+            let alone = self.memo.alone(
+                self.left,
+                self.right,
+                hypothesis,
+                self.evaluator(),
+                local_bound,
+            );
+            // Local doubt is context-free: an expansion that does not lower it now never
+            // will, and is not tried again for this match.
+            let Alone::Possible(alone) = alone else {
+                continue;
+            };
+            if alone.least_local_bound() > local_bound {
+                continue;
             }
-            for q in candidates {
-                let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
-                let own = if side == Side::Left {
-                    &mut left
-                } else {
-                    &mut right
-                };
-                own.push(q);
-                own.sort_unstable();
-                let bounds = Bounds {
-                    local: s.local_doubt - TIE,
-                    total: total_bound,
-                };
-                self.stats.growth_evaluations += 1;
-                let Some(evaluation) = self.eval(&left, &right, bounds) else {
-                    continue;
-                };
-                local_improves = true;
-                if evaluation.total_doubt >= s.total_doubt - TIE {
-                    continue;
-                }
-                let mut breaks = vec![m];
-                if let Some(other) = self.net.bound[side_index(side)][q as usize] {
-                    breaks.push(other);
-                }
-                breaks.extend(self.disordered_with(&evaluation, &breaks));
-                if breaks.len() > 1 && !self.breakable(&left, &right, &evaluation, &breaks) {
-                    continue;
-                }
-                total_bound = evaluation.total_doubt;
-                best = Some(Candidate {
-                    left,
-                    right,
-                    evaluation,
-                    breaks,
-                    partner: None,
-                });
+            kept.push((side, q));
+            let Some(evaluation) = alone.in_context(&self.net, bounds) else {
+                continue;
+            };
+            local_improves = true;
+            if evaluation.total_doubt >= s.total_doubt - TIE {
+                continue;
             }
+            let mut breaks = vec![m];
+            if let Some(other) = self.net.bound[side_index(side)][q as usize] {
+                breaks.push(other);
+            }
+            breaks.extend(self.disordered_with(&evaluation, &breaks));
+            if breaks.len() > 1 && !self.breakable(&left, &right, &evaluation, &breaks) {
+                continue;
+            }
+            total_bound = evaluation.total_doubt;
+            best = Some(Candidate {
+                left,
+                right,
+                evaluation,
+                breaks,
+                partner: None,
+            });
+        }
+        if self.growable.len() <= m.0 as usize {
+            self.growable.resize(m.0 as usize + 1, None);
         }
         let Some(candidate) = best else {
+            self.growable[m.0 as usize] = Some(kept);
             self.net.get_mut(m).needs = if local_improves {
                 Needs::Exists
             } else {

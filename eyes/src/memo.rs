@@ -46,31 +46,40 @@ impl Memo {
         context: &impl Context,
         bounds: Bounds,
     ) -> Option<Evaluated> {
+        match self.alone(left, right, hypothesis, params, bounds.local) {
+            Alone::Possible(alone) => alone.in_context(context, bounds),
+            Alone::Impossible | Alone::Exceeds(_) => None,
+        }
+    }
+
+    /// [`evaluate_alone`] under `local_bound`, from memory where possible. A `Possible` answer
+    /// may come from an evaluation under a looser bound: its [`AloneEvaluation::in_context`]
+    /// applies the bound.
+    ///
+    /// [`AloneEvaluation::in_context`]: crate::evaluate::AloneEvaluation::in_context
+    pub fn alone(
+        &mut self,
+        left: &View,
+        right: &View,
+        hypothesis: Hypothesis,
+        params: EvaluatorParams,
+        local_bound: f64,
+    ) -> Alone {
         self.key.clear();
         self.key.extend_from_slice(hypothesis.left);
         self.key.push(u32::MAX);
         self.key.extend_from_slice(hypothesis.right);
         match self.entries.get(self.key.as_slice()) {
-            Some(Alone::Impossible) => {
-                self.hits += 1;
-                return None;
+            Some(Alone::Exceeds(x)) if local_bound >= *x => {
+                // Stopped early under a tighter bound than this one: evaluate again, further.
             }
-            Some(Alone::Exceeds(x)) if bounds.local < *x => {
+            Some(known) => {
                 self.hits += 1;
-                return None;
+                return known.clone();
             }
-            Some(Alone::Possible(alone)) => {
-                self.hits += 1;
-                return alone.in_context(context, bounds);
-            }
-            // Stopped early under a tighter bound than this one: evaluate again, further.
-            Some(Alone::Exceeds(_)) | None => {}
+            None => {}
         }
-        let alone = evaluate_alone(left, right, hypothesis, params, bounds.local);
-        let answer = match &alone {
-            Alone::Possible(a) => a.in_context(context, bounds),
-            Alone::Impossible | Alone::Exceeds(_) => None,
-        };
+        let alone = evaluate_alone(left, right, hypothesis, params, local_bound);
         let size = entry_bytes(&self.key, &alone);
         if self.bytes + size > MEMO_BYTES {
             self.entries.clear();
@@ -78,10 +87,10 @@ impl Memo {
             self.resets += 1;
         }
         self.bytes += size;
-        if let Some(old) = self.entries.insert(self.key.clone(), alone) {
+        if let Some(old) = self.entries.insert(self.key.clone(), alone.clone()) {
             self.bytes = self.bytes.saturating_sub(entry_bytes(&self.key, &old));
         }
-        answer
+        alone
     }
 }
 
