@@ -439,10 +439,11 @@ impl AloneEvaluation {
         context: &impl Context,
         bounds: Bounds,
     ) -> Option<Evaluated> {
-        if bounds.local < self.least_local_bound() {
+        let e = &self.evaluation;
+        // Contextual doubt is never negative: past the total bound already.
+        if bounds.local < self.least_local_bound() || e.local_doubt > bounds.total {
             return None;
         }
-        let e = &self.evaluation;
         let contextual = contextual_doubt(
             &e.neighbor_pairs,
             &e.occlusion_excuses,

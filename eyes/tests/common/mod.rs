@@ -12,7 +12,7 @@ pub fn network(
     rows: &[&str],
     intensity: impl Fn(char) -> f32,
 ) -> (RegionNetwork, HashMap<char, u32>) {
-    let (w, h) = (rows[0].len() as u32, rows.len() as u32);
+    let (w, h) = (rows[0].chars().count() as u32, rows.len() as u32);
     let mut ids: HashMap<char, u32> = HashMap::new();
     let mut order = Vec::new();
     let mut runs: Vec<Vec<Interval>> = Vec::new();
