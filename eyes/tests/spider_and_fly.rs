@@ -28,7 +28,7 @@ fn intensity(c: char) -> f32 {
         'O' => 240.0,
         _ => {
             let k = c as u32 - 0x4E00;
-            if (k / 64 + k % 64) % 2 == 0 {
+            if (k / 64 + k % 64).is_multiple_of(2) {
                 70.0
             } else {
                 170.0
