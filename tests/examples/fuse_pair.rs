@@ -60,40 +60,8 @@ fn main() {
     )
     .unwrap();
     let fuse_ms = t.elapsed().as_secs_f64() * 1e3;
-    let w = left.width() as usize;
-    let mut matched = vec![false; ln.regions.len()];
-    for s in &fusion.steregions {
-        for &p in &s.left_parts {
-            matched[p as usize] = true;
-        }
-    }
-    let (mut gt_pixels, mut gt_matched) = (0u64, 0u64);
-    for (r, &m) in matched.iter().enumerate() {
-        for iv in ln.intervals_of(r) {
-            for x in iv.start..=iv.end {
-                if gt.get_pixel(x, iv.line)[0] > 0 {
-                    gt_pixels += 1;
-                    gt_matched += m as u64;
-                }
-            }
-        }
-    }
-    let (mut points, mut good, mut with_gt) = (0u64, 0u64, 0u64);
-    for s in &fusion.steregions {
-        for p in &s.points {
-            points += 1;
-            let g = gt.get_pixel(p.column_left, p.line)[0];
-            if g == 0 {
-                continue;
-            }
-            with_gt += 1;
-            let d = p.column_left as f32 - p.column_right as f32;
-            if (d - g as f32 / scale).abs() <= 1.0 {
-                good += 1;
-            }
-        }
-    }
-    let _ = w;
+    let score = tests::fusion_score(&ln, &fusion, &gt, scale);
+    let points: usize = fusion.steregions.iter().map(|s| s.points.len()).sum();
     let mut sizes: Vec<usize> = fusion
         .steregions
         .iter()
@@ -113,8 +81,9 @@ fn main() {
         fusion.stats
     );
     println!(
-        "ground-truth pixels whose region was matched: {:.1} %; fused boundary points within 1 px: {:.1} % of {with_gt} with ground truth ({points} points)",
-        100.0 * gt_matched as f64 / gt_pixels as f64,
-        100.0 * good as f64 / with_gt.max(1) as f64
+        "ground-truth pixels whose region was matched: {:.1} %; fused boundary points within 1 px: {:.1} % of {} with ground truth ({points} points)",
+        100.0 * score.matched,
+        100.0 * score.within_1px,
+        score.points_with_truth
     );
 }

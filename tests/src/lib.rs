@@ -60,6 +60,58 @@ pub fn fuse_images(
     (ln, fusion)
 }
 
+/// How a fusion of a real pair scores against its ground truth (issue 3): `gt` is the left
+/// ground-truth image as prepared with the images (windowed, block-averaged), whose grey level
+/// is `scale` times the disparity in the fused image's pixels (0: unknown).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FusionScore {
+    /// The share of ground-truth pixels whose region is a part of some steregion.
+    pub matched: f64,
+    /// The share of fused boundary points (with ground truth) within 1 px of it.
+    pub within_1px: f64,
+    pub points_with_truth: u64,
+}
+
+pub fn fusion_score(
+    left: &protocol::RegionNetwork,
+    fusion: &eyes::Fusion,
+    gt: &image::GrayImage,
+    scale: f32,
+) -> FusionScore {
+    let mut matched = vec![false; left.regions.len()];
+    for s in &fusion.steregions {
+        for &p in &s.left_parts {
+            matched[p as usize] = true;
+        }
+    }
+    let (mut gt_pixels, mut gt_matched) = (0u64, 0u64);
+    for (r, &m) in matched.iter().enumerate() {
+        for iv in left.intervals_of(r) {
+            for x in iv.start..=iv.end {
+                if gt.get_pixel(x, iv.line)[0] > 0 {
+                    gt_pixels += 1;
+                    gt_matched += m as u64;
+                }
+            }
+        }
+    }
+    let (mut good, mut with_gt) = (0u64, 0u64);
+    for p in fusion.steregions.iter().flat_map(|s| &s.points) {
+        let g = gt.get_pixel(p.column_left, p.line)[0];
+        if g == 0 {
+            continue;
+        }
+        with_gt += 1;
+        let d = p.column_left as f32 - p.column_right as f32;
+        good += ((d - g as f32 / scale).abs() <= 1.0) as u64;
+    }
+    FusionScore {
+        matched: gt_matched as f64 / gt_pixels.max(1) as f64,
+        within_1px: good as f64 / with_gt.max(1) as f64,
+        points_with_truth: with_gt,
+    }
+}
+
 /// A file of the repository's `data/` directory.
 pub fn data(relative: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -1,7 +1,8 @@
 //! Issues 4 and 6: 3-BUILD on the committed fusions of the real Middlebury pairs (block 4,
 //! `data/fusions/`), scored against their ground truth with accuracy floors the current code
 //! meets (block-4 pixels; non-occluded from the left-right check), and the refinements shown to
-//! beat the thesis's own ordering on both scenes. Milliseconds: the fusions are not redone.
+//! beat the thesis's own ordering on both scenes; and EYES itself on the same pairs, whose fusions
+must be the committed ones (a few seconds).
 
 use build3d::{build, disparity::disparity_map, BuildParams, OrderRule, Rig, ScopeParams};
 use features::input::{prepare, InputOptions};
@@ -56,6 +57,51 @@ fn the_molds_of_cones_and_teddy_meet_their_floors() {
         assert!(
             s.bad1 < t.bad1 && s.density > t.density,
             "{scene}: refinements {s:?} vs thesis {t:?}"
+        );
+    }
+}
+
+/// Issues 3 and 6: EYES on the real pairs, fused afresh at block 4 (maximum disparity a quarter
+/// of the width, as `build_pair` fuses them): the fusion is the committed one, byte for byte (so
+/// the floors above judge today's EYES; `REGENERATE=1` rewrites the files after a deliberate
+/// change), and its accuracy meets floors the current code meets.
+#[test]
+fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
+    // (scene, least share of ground-truth pixels in matched regions, least share of fused
+    // boundary points within 1 px)
+    for (scene, matched, within) in [("cones", 0.89, 0.48), ("teddy", 0.92, 0.52)] {
+        let options = InputOptions {
+            window: None,
+            block: 4,
+        };
+        let open = |name: &str| {
+            let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
+                .unwrap()
+                .into_luma8();
+            prepare(&image, options).unwrap()
+        };
+        let (left, right) = (open("im2.png"), open("im6.png"));
+        let max_disparity = left.width() / 4;
+        let (network, fusion) = tests::fuse_images(&left, &right, max_disparity);
+        let s = tests::fusion_score(&network, &fusion, &open("disp2.png"), 16.0);
+        eprintln!(
+            "{scene}: {:.1} % of ground-truth pixels matched, {:.1} % of {} points within 1 px",
+            100.0 * s.matched,
+            100.0 * s.within_1px,
+            s.points_with_truth
+        );
+        assert!(s.matched >= matched && s.within_1px >= within, "{scene}: {s:?}");
+
+        let message = fusion.to_message(0, left.width(), left.height(), max_disparity);
+        let bytes = protocol::encode_to_vec(&message, 0).unwrap();
+        let path = data(&format!("fusions/{scene}_block4.fusion"));
+        if std::env::var_os("REGENERATE").is_some() {
+            std::fs::write(&path, &bytes).unwrap();
+        }
+        assert!(
+            std::fs::read(&path).unwrap() == bytes,
+            "{} is not what EYES fuses today: rerun with REGENERATE=1 if the change is meant",
+            path.display()
         );
     }
 }
