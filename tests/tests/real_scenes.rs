@@ -2,7 +2,7 @@
 //! `data/fusions/`), scored against their ground truth with accuracy floors the current code
 //! meets (block-4 pixels; non-occluded from the left-right check), and the refinements shown to
 //! beat the thesis's own ordering on both scenes; and EYES itself on the same pairs, whose fusions
-must be the committed ones (a few seconds).
+//! must be the committed ones (a few seconds).
 
 use build3d::{build, disparity::disparity_map, BuildParams, OrderRule, Rig, ScopeParams};
 use features::input::{prepare, InputOptions};
@@ -90,7 +90,10 @@ fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
             100.0 * s.within_1px,
             s.points_with_truth
         );
-        assert!(s.matched >= matched && s.within_1px >= within, "{scene}: {s:?}");
+        assert!(
+            s.matched >= matched && s.within_1px >= within,
+            "{scene}: {s:?}"
+        );
 
         let message = fusion.to_message(0, left.width(), left.height(), max_disparity);
         let bytes = protocol::encode_to_vec(&message, 0).unwrap();
