@@ -8,6 +8,7 @@
 
 pub mod arrows;
 pub mod characterize;
+pub mod fuzzing;
 pub mod grouping;
 pub mod input;
 pub mod nearest;

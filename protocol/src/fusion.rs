@@ -60,6 +60,14 @@ impl Fusion {
     /// Every span inside its pool, every point inside the image with a disparity in range.
     pub fn check(&self) -> Result<(), String> {
         for (k, s) in self.steregions.iter().enumerate() {
+            // Doubts lie in [0, 20] (local in [0, 10]); NaN would disorder every ranking.
+            let doubt = |v: f32, most: f32| (0.0..=most).contains(&v);
+            if !doubt(s.local_doubt, 10.0) || !doubt(s.total_doubt, 20.0) {
+                return Err(format!(
+                    "steregion {k}: doubts {} / {} outside [0, 10] / [0, 20]",
+                    s.local_doubt, s.total_doubt
+                ));
+            }
             for (span, pool, name) in [
                 (s.left_parts, self.parts.len(), "left parts"),
                 (s.right_parts, self.parts.len(), "right parts"),

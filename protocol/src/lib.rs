@@ -7,6 +7,7 @@
 mod codec;
 mod envelope;
 mod fusion;
+pub mod fuzzing;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 mod mesh;

@@ -351,7 +351,7 @@ impl RegionNetwork {
 
     /// Checks the invariants a consumer indexes by: every span inside its pool, every
     /// reference in range, every coordinate inside the image, intervals ordered and summing to
-    /// AREA. After this the accessors cannot panic.
+    /// AREA, every intensity a grey level. After this the accessors cannot panic.
     pub fn check(&self) -> Result<(), InvalidNetwork> {
         let fail = |region: usize, problem: String| Err(InvalidNetwork { region, problem });
         if let Some(image) = &self.intensity_image {
@@ -379,6 +379,21 @@ impl RegionNetwork {
                         format!("{name} span {span:?} outside its pool of {pool}"),
                     );
                 }
+            }
+            // Intensities are means and differences of 8-bit pixels: NaN or out of range
+            // would poison every doubt computed from them.
+            let grey = |v: f32| (0.0..=255.0).contains(&v);
+            if !grey(region.intensity) {
+                return fail(
+                    index,
+                    format!("intensity {} not in 0..=255", region.intensity),
+                );
+            }
+            if let Some(e) = region.shade_vector.0.iter().find(|e| !grey(e.intensity)) {
+                return fail(
+                    index,
+                    format!("shade-vector intensity {} not in 0..=255", e.intensity),
+                );
             }
             let loc = region.location;
             if loc.line >= self.height || loc.column >= self.width {

@@ -158,6 +158,31 @@ fn a_frame_mismatch_and_an_inconsistent_network_are_rejected() {
     ));
 }
 
+/// Found by the mutation replay of the fuzz corpus: a NaN intensity decoded, passed the checks
+/// and could not round-trip (NaN ≠ NaN); every doubt EYES computed from it would be NaN.
+#[test]
+fn a_non_finite_or_out_of_range_intensity_is_rejected() {
+    for bad in [f32::NAN, f32::INFINITY, -1.0, 256.0] {
+        let mut net = network(4, 2);
+        net.regions[1].intensity = bad;
+        let bytes = encode_to_vec(&net, 0).unwrap();
+        assert!(
+            matches!(decode::<RegionNetwork>(&bytes), Err(DecodeError::Invalid(e)) if e.contains("intensity")),
+            "{bad}"
+        );
+        let mut net = network(4, 2);
+        net.regions[0].shade_vector.0[2].intensity = bad;
+        let bytes = encode_to_vec(&net, 0).unwrap();
+        assert!(
+            matches!(
+                decode::<RegionNetwork>(&bytes),
+                Err(DecodeError::Invalid(_))
+            ),
+            "{bad}"
+        );
+    }
+}
+
 #[test]
 fn encode_into_a_short_buffer_says_how_much_is_needed() {
     let net = network(1, 2);
