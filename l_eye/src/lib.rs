@@ -140,6 +140,17 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             extraction.network.intensity_image = Some(image.as_raw().clone());
         }
         let net = &extraction.network;
+        // The network must fit one message (protocol::MAX_BODY_LEN): say so before anything
+        // is published or written, naming the image and the way out.
+        if let Err(protocol::EncodeError::Oversized { len }) = protocol::encoded_len(net) {
+            bail!(
+                "{}: its network of {} regions needs {len} bytes, above the message limit of \
+                 {} bytes: average blocks (--block 2) or take a window (--window)",
+                path.display(),
+                net.regions.len(),
+                protocol::MAX_BODY_LEN
+            );
+        }
         let points = net
             .regions
             .iter()
