@@ -33,6 +33,10 @@ use crate::view::View;
 use protocol::Side;
 use std::collections::BTreeSet;
 
+/// Whether the intermatch disparity smoothness test is on unless asked otherwise (chosen by
+/// measurement: ARCHITECTURE.md, "EYES").
+pub const DEFAULT_SMOOTHNESS: bool = true;
+
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
 
@@ -40,6 +44,8 @@ pub const TIE: f64 = 1e-9;
 pub struct FusionParams {
     pub max_disparity: u32,
     pub intensity: crate::evaluate::IntensityComparison,
+    /// The intermatch disparity smoothness test (see [`EvaluatorParams::smoothness`]).
+    pub smoothness: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -109,6 +115,8 @@ struct Hypothetical<'a> {
     right: &'a [u32],
     local: f64,
     minimum_disparity: u32,
+    /// The new match's fused points.
+    points: &'a [crate::evaluate::FusedPoint],
 }
 
 /// A match's west-most fused point on one line.
@@ -126,6 +134,8 @@ struct Doubts<'e> {
     minimum_disparity: u32,
     pairs: &'e [crate::evaluate::NeighborPair],
     excuses: &'e [crate::evaluate::OcclusionExcuse],
+    facings: &'e [crate::evaluate::Facing],
+    points: &'e [crate::evaluate::FusedPoint],
 }
 
 impl<'e> Doubts<'e> {
@@ -135,6 +145,8 @@ impl<'e> Doubts<'e> {
             minimum_disparity: e.minimum_disparity(),
             pairs: e.neighbor_pairs(),
             excuses: e.occlusion_excuses(),
+            facings: e.facings(),
+            points: e.points(),
         }
     }
 }
@@ -168,6 +180,13 @@ impl Context for Hypothetical<'_> {
             self.minimum_disparity
         } else {
             self.base.minimum_disparity(m)
+        }
+    }
+    fn points_on(&self, m: MatchId, line: u32) -> &[crate::evaluate::FusedPoint] {
+        if m == NEW {
+            crate::evaluate::points_on_line(self.points, line)
+        } else {
+            self.base.points_on(m, line)
         }
     }
 }
@@ -282,6 +301,7 @@ impl<'a> Fuser<'a> {
         EvaluatorParams {
             max_disparity: self.params.max_disparity,
             intensity: self.params.intensity,
+            smoothness: self.params.smoothness,
         }
     }
 
@@ -451,11 +471,13 @@ impl<'a> Fuser<'a> {
             right,
             local: evaluation.local,
             minimum_disparity: evaluation.minimum_disparity,
+            points: evaluation.points,
         };
         let new_total = evaluation.local
             + contextual_doubt(
                 evaluation.pairs,
                 evaluation.excuses,
+                evaluation.facings,
                 evaluation.minimum_disparity,
                 &after,
             );
@@ -480,6 +502,7 @@ impl<'a> Fuser<'a> {
                 + contextual_doubt(
                     &s.neighbor_pairs,
                     &s.occlusion_excuses,
+                    &s.facings,
                     s.minimum_disparity,
                     &after,
                 );
@@ -841,6 +864,8 @@ impl<'a> Fuser<'a> {
                 minimum_disparity: s.minimum_disparity,
                 pairs: &s.neighbor_pairs,
                 excuses: &s.occlusion_excuses,
+                facings: &s.facings,
+                points: &s.points,
             };
             // The dual change "make m, break n", with m already made: m is the improved match.
             if self.breakable_as(&s.left_parts, &s.right_parts, doubts, &[n], Some(m)) {
@@ -973,6 +998,10 @@ impl<'a> Fuser<'a> {
                 breaks.push(other);
             }
             breaks.extend(self.disordered_with(&evaluation, &breaks));
+            // Absorbing an unfused region lowers local doubt and replaces no context (III E,
+            // change 2a): no check. (With the smoothness test the grown boundary may roughen a
+            // neighbour's trend; checking that here measured worse, and halting held without
+            // it on every property-test case and real pair; the progress guard stays.)
             if breaks.len() > 1 && !self.breakable(&left, &right, &evaluation, &breaks) {
                 continue;
             }

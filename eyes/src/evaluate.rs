@@ -49,6 +49,18 @@ pub trait Context {
     fn match_of(&self, side: Side, region: u32) -> Option<MatchId>;
     fn local_doubt(&self, m: MatchId) -> f64;
     fn minimum_disparity(&self, m: MatchId) -> u32;
+    /// The fused boundary points of `m` on `line`, west to east (for the smoothness test; a
+    /// context that does not know them answers none, and smoothness is not measured).
+    fn points_on(&self, _m: MatchId, _line: u32) -> &[FusedPoint] {
+        &[]
+    }
+}
+
+/// The fused points of one line among points ordered by line.
+pub fn points_on_line(points: &[FusedPoint], line: u32) -> &[FusedPoint] {
+    let from = points.partition_point(|p| p.line < line);
+    let to = from + points[from..].partition_point(|p| p.line == line);
+    &points[from..to]
 }
 
 /// The context in which nothing is matched yet.
@@ -73,6 +85,10 @@ pub struct EvaluatorParams {
     /// How INT_DIF compares intensities: line by line over the fusible groups (the thesis's
     /// recommendation, "the best way"), or area to area (its implementation).
     pub intensity: IntensityComparison,
+    /// The contextual criterion of intermatch disparity smoothness (III D, which the thesis
+    /// describes but did not build): cohesion across a vertical boundary counts as much less
+    /// when the disparity does not change nearly linearly across it.
+    pub smoothness: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -127,6 +143,27 @@ pub struct OcclusionExcuse {
     pub doubt_factor: f64,
 }
 
+/// One side of one line of a match where its boundary is fused and faces a neighbour pair: the
+/// unit of the intermatch smoothness test (recorded only when it is on).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Facing {
+    pub line: u32,
+    /// The match's east boundary (else its west one).
+    pub east: bool,
+    /// The boundary's column in the left image and its disparity.
+    pub column: u32,
+    pub disparity: u32,
+    /// The match's opposite boundary on the same line (same group), if fused.
+    pub other: Option<(u32, u32)>,
+    /// Index of the neighbour pair in `neighbor_pairs`.
+    pub pair: u32,
+    /// Its share of the match's vertical boundaries (the pair's doubt factor is the sum).
+    pub weight: f64,
+    /// The last column of the images: a boundary on the image frame is no surface boundary,
+    /// and its disparity joins no trend.
+    pub last_column: u32,
+}
+
 /// One fused boundary point (the wire type: EYES's points go to 3-BUILD as they are).
 pub use protocol::FusedPoint;
 
@@ -140,6 +177,8 @@ pub struct Evaluation {
     pub minimum_disparity: u32,
     pub neighbor_pairs: Vec<NeighborPair>,
     pub occlusion_excuses: Vec<OcclusionExcuse>,
+    /// Where the boundary faces a pair, line by line (empty unless smoothness is tested).
+    pub facings: Vec<Facing>,
     /// Fused boundary points, by line then west to east.
     pub points: Vec<FusedPoint>,
     /// H, in lines.
@@ -447,6 +486,7 @@ impl AloneEvaluation {
         let contextual = contextual_doubt(
             &e.neighbor_pairs,
             &e.occlusion_excuses,
+            &e.facings,
             e.minimum_disparity,
             context,
         );
@@ -483,6 +523,9 @@ impl Evaluated {
     }
     pub fn occlusion_excuses(&self) -> &[OcclusionExcuse] {
         &self.alone.evaluation.occlusion_excuses
+    }
+    pub fn facings(&self) -> &[Facing] {
+        &self.alone.evaluation.facings
     }
     pub fn points(&self) -> &[FusedPoint] {
         &self.alone.evaluation.points
@@ -647,12 +690,19 @@ pub fn evaluate_alone(
     type Pair = (Option<u32>, Option<u32>);
     let mut pairs: Vec<(Pair, f64)> = Vec::new();
     let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
-    fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) {
-        match list.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, f)) => *f += factor,
-            None => list.push((key, factor)),
+    fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
+        match list.iter().position(|(k, _)| *k == key) {
+            Some(k) => {
+                list[k].1 += factor;
+                k as u32
+            }
+            None => {
+                list.push((key, factor));
+                list.len() as u32 - 1
+            }
         }
     }
+    let mut facings = Vec::new();
     let occluders = |view: &View, parts: &[u32], y: u32, from: i64, to: i64| -> Vec<u32> {
         // A run of pixels is mostly one region: keep each run once, then sort.
         let mut found: Vec<u32> = Vec::new();
@@ -693,7 +743,7 @@ pub fn evaluate_alone(
         for g in &line.groups {
             let (l, r) = (g.left, g.right);
             if let Some(dw) = g.west {
-                add(
+                let pair = add(
                     &mut pairs,
                     (
                         left.region_at(yi, l.west - 1),
@@ -701,6 +751,18 @@ pub fn evaluate_alone(
                     ),
                     half,
                 );
+                if params.smoothness {
+                    facings.push(Facing {
+                        line: y,
+                        east: false,
+                        column: l.west as u32,
+                        disparity: dw as u32,
+                        other: g.east.map(|de| (l.east as u32, de as u32)),
+                        pair,
+                        weight: half,
+                        last_column: left.width() - 1,
+                    });
+                }
                 points.push(FusedPoint {
                     line: y,
                     column_left: l.west as u32,
@@ -727,7 +789,7 @@ pub fn evaluate_alone(
                 );
             }
             if let Some(de) = g.east {
-                add(
+                let pair = add(
                     &mut pairs,
                     (
                         left.region_at(yi, l.east + 1),
@@ -735,6 +797,18 @@ pub fn evaluate_alone(
                     ),
                     half,
                 );
+                if params.smoothness {
+                    facings.push(Facing {
+                        line: y,
+                        east: true,
+                        column: l.east as u32,
+                        disparity: de as u32,
+                        other: g.west.map(|dw| (l.west as u32, dw as u32)),
+                        pair,
+                        weight: half,
+                        last_column: left.width() - 1,
+                    });
+                }
                 points.push(FusedPoint {
                     line: y,
                     column_left: l.east as u32,
@@ -787,6 +861,7 @@ pub fn evaluate_alone(
             minimum_disparity,
             neighbor_pairs,
             occlusion_excuses,
+            facings,
             points,
             height,
         },
@@ -849,29 +924,47 @@ fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64);
 
 /// Contextual doubt (III D) of a match with these neighbour pairs and excuses, in the current
 /// context. Skeptical: an unmatched neighbour is as bad as the worst context, so making a
-/// match never raises a neighbour's doubt and breaking one never lowers it.
+/// match never raises a neighbour's doubt and breaking one never lowers it. With `facings`
+/// (the smoothness test on), cohesion is weighed line by line and a cohesive neighbour counts
+/// its match's local doubt plus the roughness of the disparity trend across the boundary,
+/// never more than an unmatched neighbour.
 pub fn contextual_doubt(
     pairs: &[NeighborPair],
     excuses: &[OcclusionExcuse],
+    facings: &[Facing],
     minimum_disparity: u32,
     context: &impl Context,
 ) -> f64 {
-    let cohesion: f64 = pairs
-        .iter()
-        .map(|pair| {
-            let bound = match (pair.left, pair.right) {
-                (Some(l), Some(r)) => match (
-                    context.match_of(Side::Left, l),
-                    context.match_of(Side::Right, r),
-                ) {
-                    (Some(a), Some(b)) if a == b => Some(context.local_doubt(a)),
-                    _ => None,
-                },
-                _ => None,
-            };
-            pair.doubt_factor * bound.unwrap_or(MAX_DOUBT)
-        })
-        .sum();
+    let cohesive = |pair: &NeighborPair| match (pair.left, pair.right) {
+        (Some(l), Some(r)) => match (
+            context.match_of(Side::Left, l),
+            context.match_of(Side::Right, r),
+        ) {
+            (Some(a), Some(b)) if a == b => Some(a),
+            _ => None,
+        },
+        _ => None,
+    };
+    let cohesion: f64 = if facings.is_empty() {
+        pairs
+            .iter()
+            .map(|pair| {
+                let bound = cohesive(pair).map(|m| context.local_doubt(m));
+                pair.doubt_factor * bound.unwrap_or(MAX_DOUBT)
+            })
+            .sum()
+    } else {
+        facings
+            .iter()
+            .map(|f| {
+                let doubt = cohesive(&pairs[f.pair as usize]).map(|m| {
+                    let trend = roughness(f, context.points_on(m, f.line));
+                    (context.local_doubt(m) + MAX_DOUBT * trend).min(MAX_DOUBT)
+                });
+                f.weight * doubt.unwrap_or(MAX_DOUBT)
+            })
+            .sum()
+    };
     let occlusion: f64 = excuses
         .iter()
         .map(|excuse| {
@@ -888,4 +981,64 @@ pub fn contextual_doubt(
         })
         .sum();
     (cohesion + occlusion).min(MAX_DOUBT)
+}
+
+/// The roughness of the disparity trend across one facing, in [0, 1]: the trend runs along the
+/// line through the cohesive neighbour's far and near boundaries, the match's facing boundary
+/// and its opposite one (up to four disparities on each side, so one line gives the thesis's
+/// trends of 4 to 6); each interior disparity's distance from the straight line through its
+/// two neighbours in the trend (linear in the column, so a slanted plane is smooth) is summed,
+/// and taken relative to the trend's length in pixels: a deviation as long as the trend (a
+/// disparity gradient of 1, Pollard–Mayhew–Frisby's limit) is maximally doubtful. Reading: a
+/// neighbour with an insider on the line has its nearest border there, as the thesis asks.
+fn roughness(f: &Facing, neighbour: &[FusedPoint]) -> f64 {
+    let inside = |x: u32, d: u32| x != 0 && x != f.last_column && x - d != 0;
+    // The neighbour's boundaries beyond the match's facing one, nearest first, off the frame.
+    let beyond: Vec<(u32, u32)> = if f.east {
+        neighbour
+            .iter()
+            .filter(|p| p.column_left > f.column)
+            .take(2)
+            .map(|p| (p.column_left, p.column_left - p.column_right))
+            .filter(|&(x, d)| inside(x, d))
+            .collect()
+    } else {
+        neighbour
+            .iter()
+            .rev()
+            .filter(|p| p.column_left < f.column)
+            .take(2)
+            .map(|p| (p.column_left, p.column_left - p.column_right))
+            .filter(|&(x, d)| inside(x, d))
+            .collect()
+    };
+    if beyond.is_empty() {
+        return 0.0;
+    }
+    // West to east: the match's opposite boundary, its facing one, then the neighbour's.
+    let mut trend: Vec<(f64, f64)> = f
+        .other
+        .filter(|&(x, d)| inside(x, d))
+        .into_iter()
+        .chain(std::iter::once((f.column, f.disparity)))
+        .chain(beyond)
+        .map(|(x, d)| (x as f64, d as f64))
+        .collect();
+    if !f.east {
+        trend.reverse();
+    }
+    let span = trend.last().expect("two").0 - trend[0].0 + 1.0;
+    let deviation: f64 = trend
+        .windows(3)
+        .map(|w| {
+            let ((x0, d0), (x1, d1), (x2, d2)) = (w[0], w[1], w[2]);
+            let expected = if x2 > x0 {
+                d0 + (d2 - d0) * (x1 - x0) / (x2 - x0)
+            } else {
+                (d0 + d2) / 2.0
+            };
+            (d1 - expected).abs()
+        })
+        .sum();
+    (deviation / span).min(1.0)
 }

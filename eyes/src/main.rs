@@ -18,6 +18,9 @@ struct Args {
     /// Compare intensities area to area (the thesis's implementation) instead of line by line.
     #[arg(long)]
     area_to_area: bool,
+    /// The intermatch disparity smoothness test (III D, contextual): true or false.
+    #[arg(long, default_value_t = eyes::DEFAULT_SMOOTHNESS, action = clap::ArgAction::Set)]
+    smoothness: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -135,6 +138,7 @@ fn publish_fusion(
             max_disparity,
             seed: args.seed,
             intensity,
+            smoothness: args.smoothness,
             stop_after: None,
         },
     )
@@ -187,6 +191,7 @@ fn publish_fusion(
                         max_disparity,
                         seed: args.seed,
                         intensity,
+                        smoothness: args.smoothness,
                         stop_after: Some(n),
                     };
                     let partial = fuse(&lv, &rv, params).context("fusing")?;

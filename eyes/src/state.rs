@@ -2,7 +2,7 @@
 //! two spatial networks, the REGION fields EYES adds (STEREGION, TOUCHED_TIME) and the clock
 //! *now*.
 
-use crate::evaluate::{contextual_doubt, Context, MatchId};
+use crate::evaluate::{contextual_doubt, points_on_line, Context, FusedPoint, MatchId};
 use crate::steregion::Steregion;
 use protocol::Side;
 
@@ -84,6 +84,7 @@ impl SuperNetwork {
         let contextual = contextual_doubt(
             &s.neighbor_pairs,
             &s.occlusion_excuses,
+            &s.facings,
             s.minimum_disparity,
             self,
         );
@@ -103,5 +104,9 @@ impl Context for SuperNetwork {
 
     fn minimum_disparity(&self, m: MatchId) -> u32 {
         self.get(m).minimum_disparity
+    }
+
+    fn points_on(&self, m: MatchId, line: u32) -> &[FusedPoint] {
+        points_on_line(&self.get(m).points, line)
     }
 }

@@ -1,6 +1,6 @@
 //! Thesis III D, "The match's data structure": STEREGION, and the NEEDS of III E.
 
-use crate::evaluate::{Evaluation, FusedPoint, NeighborPair, OcclusionExcuse};
+use crate::evaluate::{Evaluation, Facing, FusedPoint, NeighborPair, OcclusionExcuse};
 
 /// NEEDS (III E): a match's need to grow.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,6 +26,8 @@ pub struct Steregion {
     pub minimum_disparity: u32,
     pub neighbor_pairs: Vec<NeighborPair>,
     pub occlusion_excuses: Vec<OcclusionExcuse>,
+    /// Where the boundary faces a neighbour pair (the smoothness test; empty when it is off).
+    pub facings: Vec<Facing>,
     pub needs: Needs,
     /// The fused boundary points, by line then west to east.
     pub points: Vec<FusedPoint>,
@@ -43,6 +45,7 @@ impl Steregion {
             minimum_disparity: evaluation.minimum_disparity,
             neighbor_pairs: evaluation.neighbor_pairs,
             occlusion_excuses: evaluation.occlusion_excuses,
+            facings: evaluation.facings,
             needs: Needs::Unknown,
             points: evaluation.points,
             alive: true,

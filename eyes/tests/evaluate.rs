@@ -19,6 +19,7 @@ fn grey(c: char) -> f32 {
 const PARAMS: EvaluatorParams = EvaluatorParams {
     max_disparity: 6,
     intensity: eyes::IntensityComparison::LineByLine,
+    smoothness: false,
 };
 
 /// A context in which some regions are bound to matches.

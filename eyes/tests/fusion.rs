@@ -21,6 +21,7 @@ const PARAMS: FusionParams = FusionParams {
     max_disparity: 6,
     seed: 1,
     intensity: eyes::IntensityComparison::LineByLine,
+    smoothness: eyes::DEFAULT_SMOOTHNESS,
     stop_after: None,
 };
 
@@ -152,6 +153,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         max_disparity: 16,
         seed: 3,
         intensity: eyes::IntensityComparison::LineByLine,
+        smoothness: eyes::DEFAULT_SMOOTHNESS,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -41,8 +41,8 @@ proptest! {
         let r_refs: Vec<&str> = right.iter().map(String::as_str).collect();
         let (l, _) = network(Side::Left, &l_refs, shade);
         let (r, _) = network(Side::Right, &r_refs, shade);
-        for intensity in [IntensityComparison::LineByLine, IntensityComparison::AreaToArea] {
-            let fusion = fuse(&View::new(&l), &View::new(&r), FusionParams { max_disparity, seed, intensity, stop_after: None })
+        for (intensity, smoothness) in [(IntensityComparison::LineByLine, true), (IntensityComparison::AreaToArea, false)] {
+            let fusion = fuse(&View::new(&l), &View::new(&r), FusionParams { max_disparity, seed, intensity, smoothness, stop_after: None })
                 .map_err(|e| TestCaseError::fail(e.to_string()))?;
             // Every region is in at most one steregion, and unfused exactly when in none.
             let mut seen = [vec![false; l.regions.len()], vec![false; r.regions.len()]];

@@ -12,6 +12,7 @@ use protocol::Side;
 struct Striped {
     matches: u32,
     doubt: f64,
+    points: Vec<eyes::FusedPoint>,
 }
 
 impl Context for Striped {
@@ -24,6 +25,9 @@ impl Context for Striped {
     }
     fn minimum_disparity(&self, m: MatchId) -> u32 {
         m.0 % 4
+    }
+    fn points_on(&self, _: MatchId, line: u32) -> &[eyes::FusedPoint] {
+        eyes::evaluate::points_on_line(&self.points, line)
     }
 }
 
@@ -51,6 +55,7 @@ proptest! {
              0u32..5, 0.0f64..10.0),
             1..60),
         max_disparity in 0u32..6,
+        smoothness in any::<bool>(),
     ) {
         let shade = |c: char| 20.0 + 41.0 * (c as u32 - 'a' as u32) as f32;
         let rows = |cells: &[u8]| picture(w, cells);
@@ -60,7 +65,7 @@ proptest! {
         let (l, _) = network(Side::Left, &l_refs, shade);
         let (r, _) = network(Side::Right, &r_refs, shade);
         let (lv, rv) = (View::new(&l), View::new(&r));
-        let params = EvaluatorParams { max_disparity, intensity: eyes::IntensityComparison::LineByLine };
+        let params = EvaluatorParams { max_disparity, intensity: eyes::IntensityComparison::LineByLine, smoothness };
         let mut memo = Memo::default();
         for (lp, rp, local, total, matches, doubt) in queries {
             let parts = |p: Vec<u32>, n: usize| {
@@ -72,7 +77,16 @@ proptest! {
             let (lp, rp) = (parts(lp, l.regions.len()), parts(rp, r.regions.len()));
             let hypothesis = Hypothesis { left: &lp, right: &rp };
             let bounds = Bounds { local, total };
-            let context = Striped { matches, doubt };
+            // Every match has a boundary point in every other column of every line.
+            let points = (0..6u32)
+                .flat_map(|line| (0..w as u32).step_by(2).map(move |x| eyes::FusedPoint {
+                    line,
+                    column_left: x,
+                    column_right: x.saturating_sub(line % 3),
+                    east: x % 4 == 2,
+                }))
+                .collect();
+            let context = Striped { matches, doubt, points };
             let expected = evaluate(&lv, &rv, hypothesis, params, &context, bounds);
             let remembered = memo
                 .evaluate(&lv, &rv, hypothesis, params, &context, bounds)

@@ -125,6 +125,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         max_disparity: SPIDER_D as u32,
         seed: 1,
         intensity: eyes::IntensityComparison::LineByLine,
+        smoothness: eyes::DEFAULT_SMOOTHNESS,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -25,6 +25,7 @@ fn fusion(c: &mut Criterion) {
             max_disparity: 10,
             seed: 1,
             intensity: IntensityComparison::LineByLine,
+            smoothness: eyes::DEFAULT_SMOOTHNESS,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -77,6 +78,7 @@ fn fusion_real(c: &mut Criterion) {
             max_disparity: 16,
             seed: 1,
             intensity: IntensityComparison::LineByLine,
+            smoothness: eyes::DEFAULT_SMOOTHNESS,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;

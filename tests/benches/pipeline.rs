@@ -15,6 +15,7 @@ const FUSION: FusionParams = FusionParams {
     max_disparity: 10,
     seed: 1,
     intensity: IntensityComparison::LineByLine,
+    smoothness: eyes::DEFAULT_SMOOTHNESS,
     stop_after: None,
 };
 

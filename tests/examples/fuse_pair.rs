@@ -55,6 +55,8 @@ fn main() {
             } else {
                 IntensityComparison::LineByLine
             },
+            // SMOOTHNESS=1 or 0 overrides the default of the intermatch smoothness test.
+            smoothness: std::env::var("SMOOTHNESS").map_or(eyes::DEFAULT_SMOOTHNESS, |v| v == "1"),
             stop_after: None,
         },
     )

@@ -42,6 +42,16 @@ pub fn fuse_images(
     right: &image::GrayImage,
     max_disparity: u32,
 ) -> (protocol::RegionNetwork, eyes::Fusion) {
+    fuse_images_with(left, right, max_disparity, eyes::DEFAULT_SMOOTHNESS)
+}
+
+/// [`fuse_images`] with the intermatch smoothness test on or off.
+pub fn fuse_images_with(
+    left: &image::GrayImage,
+    right: &image::GrayImage,
+    max_disparity: u32,
+    smoothness: bool,
+) -> (protocol::RegionNetwork, eyes::Fusion) {
     use eyes::{fuse, FusionParams, IntensityComparison, View};
     let params = features::default_params();
     let ln = features::extract(left, protocol::Side::Left, 0, &params).network;
@@ -53,6 +63,7 @@ pub fn fuse_images(
             max_disparity,
             seed: 1,
             intensity: IntensityComparison::LineByLine,
+            smoothness,
             stop_after: None,
         },
     )

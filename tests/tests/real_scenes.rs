@@ -32,7 +32,7 @@ fn scored(scene: &str, params: &BuildParams) -> Score {
 #[test]
 fn the_molds_of_cones_and_teddy_meet_their_floors() {
     // (scene, least density, most bad-1 among estimated pixels)
-    for (scene, density, bad) in [("cones", 0.68, 0.42), ("teddy", 0.83, 0.34)] {
+    for (scene, density, bad) in [("cones", 0.73, 0.42), ("teddy", 0.83, 0.32)] {
         let s = scored(scene, &BuildParams::default());
         eprintln!(
             "{scene}: density {:.1} %, bad-1 {:.1} %, bad-1 among estimated {:.1} %",
@@ -69,7 +69,7 @@ fn the_molds_of_cones_and_teddy_meet_their_floors() {
 fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
     // (scene, least share of ground-truth pixels in matched regions, least share of fused
     // boundary points within 1 px)
-    for (scene, matched, within) in [("cones", 0.89, 0.48), ("teddy", 0.92, 0.52)] {
+    for (scene, matched, within) in [("cones", 0.88, 0.50), ("teddy", 0.92, 0.55)] {
         let options = InputOptions {
             window: None,
             block: 4,

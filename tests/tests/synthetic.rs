@@ -7,7 +7,12 @@ use build3d::{build, disparity::disparity_map, BuildParams, Rig};
 use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
 
 fn run(scene: &Scene) -> (f64, f64) {
-    let (_, fusion) = tests::fuse_images(&scene.left, &scene.right, scene.max_disparity);
+    run_with(scene, eyes::DEFAULT_SMOOTHNESS)
+}
+
+fn run_with(scene: &Scene, smoothness: bool) -> (f64, f64) {
+    let (_, fusion) =
+        tests::fuse_images_with(&scene.left, &scene.right, scene.max_disparity, smoothness);
     let (w, h) = scene.left.dimensions();
     let message = fusion.to_message(0, w, h, scene.max_disparity);
     let camera = Rig::nominal(w).camera(w, h);
@@ -21,7 +26,7 @@ fn synthetic_scenes_meet_their_floors() {
     for (scene, floor) in [
         (wedding_cake(64, 1), 0.81),
         (slanted_plane(64, 2), 0.90),
-        (random_bar(64, 3), 0.49),
+        (random_bar(64, 3), 0.58),
         (rocks(64, 4), 0.77),
     ] {
         if let Some(dir) = std::env::var_os("STEREOPSIS_SCENES") {
@@ -43,4 +48,25 @@ fn synthetic_scenes_meet_their_floors() {
         }
     }
     assert!(failures.is_empty(), "below their floors: {failures:?}");
+}
+
+/// Issue 3, item 3: "a random bar stereogram can be correctly fused only by using the
+/// smoothness test" (III D). Measured on five of them (seeds 3–7): with the test, 56.1 % of the
+/// pixels within 1 px on average, without it 53.3 %, better on three of five: it helps, but does
+/// not by itself fuse them (see ARCHITECTURE.md, "EYES"). The test guards the average.
+#[test]
+fn the_smoothness_test_helps_fuse_random_bar_stereograms() {
+    let (mut with, mut without) = (0.0, 0.0);
+    for seed in 3..8 {
+        let scene = random_bar(64, seed);
+        let (on, off) = (run_with(&scene, true).1, run_with(&scene, false).1);
+        eprintln!(
+            "random bar, seed {seed}: {:.1} % within 1 px with the smoothness test, {:.1} % without",
+            100.0 * on,
+            100.0 * off
+        );
+        with += on / 5.0;
+        without += off / 5.0;
+    }
+    assert!(with > without + 0.01, "{with} vs {without}");
 }
