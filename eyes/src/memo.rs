@@ -24,17 +24,35 @@ use std::hash::{BuildHasherDefault, Hasher};
 pub const MEMO_BYTES: usize = 256 << 20;
 
 /// Remembered evaluations, keyed by the left parts, a separator and the right parts.
-#[derive(Default)]
 pub struct Memo {
     entries: HashMap<Vec<u32>, Alone, BuildHasherDefault<FxHasher>>,
     key: Vec<u32>,
     bytes: usize,
+    budget: usize,
     /// Evaluations answered from memory, and the times the memo was emptied.
     pub hits: u64,
     pub resets: u64,
 }
 
+impl Default for Memo {
+    fn default() -> Self {
+        Memo::with_budget(MEMO_BYTES)
+    }
+}
+
 impl Memo {
+    /// A memo that forgets everything whenever its entries would pass `budget` bytes.
+    pub fn with_budget(budget: usize) -> Self {
+        Memo {
+            entries: HashMap::default(),
+            key: Vec::new(),
+            bytes: 0,
+            budget,
+            hits: 0,
+            resets: 0,
+        }
+    }
+
     /// [`crate::evaluate::evaluate`], answered from memory where the hypothesis was evaluated
     /// before far enough.
     pub fn evaluate(
@@ -81,7 +99,7 @@ impl Memo {
         }
         let alone = evaluate_alone(left, right, hypothesis, params, local_bound);
         let size = entry_bytes(&self.key, &alone);
-        if self.bytes + size > MEMO_BYTES {
+        if self.bytes + size > self.budget {
             self.entries.clear();
             self.bytes = 0;
             self.resets += 1;

@@ -56,6 +56,7 @@ proptest! {
             1..60),
         max_disparity in 0u32..6,
         smoothness in any::<bool>(),
+        tiny in any::<bool>(),
     ) {
         let shade = |c: char| 20.0 + 41.0 * (c as u32 - 'a' as u32) as f32;
         let rows = |cells: &[u8]| picture(w, cells);
@@ -66,7 +67,8 @@ proptest! {
         let (r, _) = network(Side::Right, &r_refs, shade);
         let (lv, rv) = (View::new(&l), View::new(&r));
         let params = EvaluatorParams { max_disparity, intensity: eyes::IntensityComparison::LineByLine, smoothness };
-        let mut memo = Memo::default();
+        // A budget of a few entries makes the memo forget again and again.
+        let mut memo = if tiny { Memo::with_budget(2_000) } else { Memo::default() };
         for (lp, rp, local, total, matches, doubt) in queries {
             let parts = |p: Vec<u32>, n: usize| {
                 let mut p: Vec<u32> = p.into_iter().map(|q| q % n as u32).collect();
