@@ -9,8 +9,9 @@
 //! only the contextual doubt is recomputed. Answers are exactly those of [`evaluate`]: early
 //! termination is replayed from the bound it happened at (see [`Alone`]).
 //!
-//! Memory is bounded: past [`MEMO_BYTES`] the memo forgets everything and starts again, which
-//! changes the time taken, never the fusion.
+//! Memory is bounded, in two generations: when the entries made since the last turn reach half
+//! of [`MEMO_BYTES`], the older generation is forgotten and the newer becomes the older (an
+//! entry found there is brought back). Forgetting changes the time taken, never the fusion.
 //!
 //! [`evaluate`]: crate::evaluate::evaluate
 
@@ -20,16 +21,22 @@ use crate::view::View;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-/// The most the memo may hold, in (estimated) bytes of its entries.
-pub const MEMO_BYTES: usize = 256 << 20;
+type Table = HashMap<Vec<u32>, Alone, BuildHasherDefault<FxHasher>>;
+
+/// The most the memo may hold, in (estimated) bytes of its entries: the process's heap for it is
+/// about twice as much (allocator and table overheads).
+pub const MEMO_BYTES: usize = 32 << 20;
 
 /// Remembered evaluations, keyed by the left parts, a separator and the right parts.
 pub struct Memo {
-    entries: HashMap<Vec<u32>, Alone, BuildHasherDefault<FxHasher>>,
+    /// The newer generation and the older one.
+    entries: Table,
+    older: Table,
     key: Vec<u32>,
+    /// Estimated bytes of the newer generation.
     bytes: usize,
     budget: usize,
-    /// Evaluations answered from memory, and the times the memo was emptied.
+    /// Evaluations answered from memory, and the times a generation was forgotten.
     pub hits: u64,
     pub resets: u64,
 }
@@ -41,10 +48,11 @@ impl Default for Memo {
 }
 
 impl Memo {
-    /// A memo that forgets everything whenever its entries would pass `budget` bytes.
+    /// A memo whose two generations hold at most about `budget` bytes.
     pub fn with_budget(budget: usize) -> Self {
         Memo {
             entries: HashMap::default(),
+            older: HashMap::default(),
             key: Vec::new(),
             bytes: 0,
             budget,
@@ -88,27 +96,41 @@ impl Memo {
         self.key.push(u32::MAX);
         self.key.extend_from_slice(hypothesis.right);
         match self.entries.get(self.key.as_slice()) {
-            Some(Alone::Exceeds(x)) if local_bound >= *x => {
-                // Stopped early under a tighter bound than this one: evaluate again, further.
-            }
+            // Stopped early under a tighter bound than this one: evaluate again, further.
+            Some(Alone::Exceeds(x)) if local_bound >= *x => {}
             Some(known) => {
                 self.hits += 1;
                 return known.clone();
             }
             None => {}
         }
-        let alone = evaluate_alone(left, right, hypothesis, params, local_bound);
+        let alone = match self.older.remove(self.key.as_slice()) {
+            Some(Alone::Exceeds(x)) if local_bound >= x => {
+                evaluate_alone(left, right, hypothesis, params, local_bound)
+            }
+            Some(known) => {
+                self.hits += 1;
+                known
+            }
+            None => evaluate_alone(left, right, hypothesis, params, local_bound),
+        };
+        self.remember(alone.clone());
+        alone
+    }
+
+    /// Puts `alone` under the current key in the newer generation, turning generations when
+    /// it is full.
+    fn remember(&mut self, alone: Alone) {
         let size = entry_bytes(&self.key, &alone);
-        if self.bytes + size > self.budget {
-            self.entries.clear();
+        if let Some(old) = self.entries.insert(self.key.clone(), alone) {
+            self.bytes = self.bytes.saturating_sub(entry_bytes(&self.key, &old));
+        }
+        self.bytes += size;
+        if self.bytes > self.budget / 2 {
+            self.older = std::mem::take(&mut self.entries);
             self.bytes = 0;
             self.resets += 1;
         }
-        self.bytes += size;
-        if let Some(old) = self.entries.insert(self.key.clone(), alone.clone()) {
-            self.bytes = self.bytes.saturating_sub(entry_bytes(&self.key, &old));
-        }
-        alone
     }
 }
 
