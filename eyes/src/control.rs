@@ -37,6 +37,11 @@ use std::collections::BTreeSet;
 /// measurement: ARCHITECTURE.md, "EYES").
 pub const DEFAULT_SMOOTHNESS: bool = true;
 
+/// How intensities are compared unless asked otherwise (chosen by measurement: ARCHITECTURE.md,
+/// "EYES").
+pub const DEFAULT_INTENSITY: crate::evaluate::IntensityComparison =
+    crate::evaluate::IntensityComparison::LineByLine;
+
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
 

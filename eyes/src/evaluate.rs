@@ -99,6 +99,11 @@ pub enum IntensityComparison {
     LineByLine,
     /// The parts' average intensities, area to area.
     AreaToArea,
+    /// The thesis's "stereo correlation of intensity" over the intensity images the eyes pass
+    /// (II D, III D): per fusible group of each line, the actual pixels' mean intensity and
+    /// their west-to-east trend (least-squares slope), left against right. Without the
+    /// images it is [`IntensityComparison::LineByLine`].
+    Correlation,
 }
 
 /// The parts of a hypothetical match: region identifiers of the left and right networks.
@@ -195,17 +200,33 @@ struct Span {
     west: i64,
     east: i64,
     covered: i64,
-    /// Sum of the covered pixels' intensities (each pixel at its region's mean intensity).
+    /// Sum of the covered pixels' intensities (each pixel at its region's mean intensity, or
+    /// its own for the correlation of intensity).
     light: f64,
+    /// For the correlation: sums over the covered pixels of x·I, x and x².
+    moments: [f64; 3],
 }
 
 impl Span {
+    /// The least-squares slope of intensity along the line over the covered pixels (0 for one
+    /// column or without the moments).
+    fn slope(&self) -> f64 {
+        let n = self.covered as f64;
+        let [sxi, sx, sxx] = self.moments;
+        let det = n * sxx - sx * sx;
+        if det <= 0.5 {
+            return 0.0;
+        }
+        (n * sxi - sx * self.light) / det
+    }
+
     fn join(spans: &[Span]) -> Span {
         Span {
             west: spans[0].west,
             east: spans[spans.len() - 1].east,
             covered: spans.iter().map(|s| s.covered).sum(),
             light: spans.iter().map(|s| s.light).sum(),
+            moments: [0, 1, 2].map(|k| spans.iter().map(|s| s.moments[k]).sum()),
         }
     }
 }
@@ -220,18 +241,37 @@ struct LineSpans {
 }
 
 impl LineSpans {
-    fn new(view: &View, parts: &[u32], top: u32, bottom: u32) -> Self {
+    /// `pixels`: take each pixel's own intensity (and the moments of the correlation) where the
+    /// view has its intensity image.
+    fn new(view: &View, parts: &[u32], top: u32, bottom: u32, pixels: bool) -> Self {
         let mut raw: Vec<(u32, Span)> = Vec::new();
         for &r in parts {
             let light = view.region(r).intensity as f64;
             raw.extend(view.network.intervals_of(r as usize).iter().map(|iv| {
+                let n = iv.len() as f64;
+                let (a, b) = (iv.start as f64, iv.end as f64);
+                let (sum, moments) = match pixels
+                    .then(|| view.intensity_sums(iv.line, iv.start, iv.end))
+                    .flatten()
+                {
+                    Some([i, xi]) => {
+                        // Σx and Σx² over a..=b, in closed form.
+                        let sx = (a + b) * n / 2.0;
+                        let sxx = (b * (b + 1.0) * (2.0 * b + 1.0)
+                            - (a - 1.0) * a * (2.0 * a - 1.0))
+                            / 6.0;
+                        (i, [xi, sx, sxx])
+                    }
+                    None => (light * n, [0.0; 3]),
+                };
                 (
                     iv.line,
                     Span {
                         west: iv.start as i64,
                         east: iv.end as i64,
                         covered: iv.len() as i64,
-                        light: light * iv.len() as f64,
+                        light: sum,
+                        moments,
                     },
                 )
             }));
@@ -248,6 +288,9 @@ impl LineSpans {
                     m.east = s.east;
                     m.covered += s.covered;
                     m.light += s.light;
+                    for k in 0..3 {
+                        m.moments[k] += s.moments[k];
+                    }
                 }
                 _ => {
                     spans.push(s);
@@ -575,12 +618,16 @@ pub fn evaluate_alone(
     let per_line = MAX_DOUBT / height as f64;
     let max_d = params.max_disparity as i64;
 
+    // The correlation of intensity needs both intensity images; without them, region means.
+    let pixels = params.intensity == IntensityComparison::Correlation
+        && left.has_intensity()
+        && right.has_intensity();
     // Geometric invariance, line by line, with early termination.
     let mut lines = Vec::with_capacity(height as usize);
     let mut geometric = 0.0;
     let (left_spans, right_spans) = (
-        LineSpans::new(left, hypothesis.left, top, bottom),
-        LineSpans::new(right, hypothesis.right, top, bottom),
+        LineSpans::new(left, hypothesis.left, top, bottom, pixels),
+        LineSpans::new(right, hypothesis.right, top, bottom, pixels),
     );
     for y in top..=bottom {
         let k = (y - top) as usize;
@@ -656,7 +703,7 @@ pub fn evaluate_alone(
         / (4.0 * total_area * 255.0);
     let int_dif = match params.intensity {
         IntensityComparison::AreaToArea => (il - ir).abs() * MAX_DOUBT / 255.0,
-        IntensityComparison::LineByLine => {
+        IntensityComparison::LineByLine | IntensityComparison::Correlation => {
             // Each line with fusible groups weighs equally; within a line, each group.
             let per_line: Vec<f64> = lines
                 .iter()
@@ -666,9 +713,16 @@ pub fn evaluate_alone(
                     groups
                         .iter()
                         .map(|g| {
-                            (g.left.light / g.left.covered as f64
+                            let mean = (g.left.light / g.left.covered as f64
                                 - g.right.light / g.right.covered as f64)
-                                .abs()
+                                .abs();
+                            if !pixels {
+                                return mean;
+                            }
+                            // The west-to-east trends: the difference of the slopes, as the
+                            // intensity it makes at the group's ends.
+                            let n = g.left.covered.min(g.right.covered) as f64;
+                            mean + (g.left.slope() - g.right.slope()).abs() * (n - 1.0) / 2.0
                         })
                         .sum::<f64>()
                         / groups.len() as f64

@@ -17,7 +17,9 @@ pub mod steregion;
 pub mod unfused;
 pub mod view;
 
-pub use control::{fuse, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_SMOOTHNESS};
+pub use control::{
+    fuse, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY, DEFAULT_SMOOTHNESS,
+};
 pub use evaluate::{
     contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedPoint,
     Hypothesis, IntensityComparison, MatchId, NeighborPair, OcclusionExcuse, MAX_DOUBT,

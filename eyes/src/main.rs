@@ -15,9 +15,12 @@ struct Args {
     /// Largest disparity fused [default: a quarter of the image width].
     #[arg(long)]
     max_disparity: Option<u32>,
-    /// Compare intensities area to area (the thesis's implementation) instead of line by line.
-    #[arg(long)]
-    area_to_area: bool,
+    /// How INT_DIF compares intensities: line by line over the fusible groups at the regions'
+    /// mean intensities (the thesis's "best way"), area to area (its implementation), or by
+    /// correlating the pixels' own intensities and west-to-east trends line by line (needs the
+    /// eyes' intensity images; without them it is line by line).
+    #[arg(long, value_enum, default_value_t = Intensity::LineByLine)]
+    intensity: Intensity,
     /// The intermatch disparity smoothness test (III D, contextual): true or false.
     #[arg(long, default_value_t = eyes::DEFAULT_SMOOTHNESS, action = clap::ArgAction::Set)]
     smoothness: bool,
@@ -42,6 +45,14 @@ struct Args {
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
+}
+
+/// The values of `--intensity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Intensity {
+    LineByLine,
+    AreaToArea,
+    Correlation,
 }
 
 fn main() -> std::process::ExitCode {
@@ -124,10 +135,10 @@ fn publish_fusion(
 ) -> Result<()> {
     let _span = tracing::info_span!("fuse", frame).entered();
     let max_disparity = args.max_disparity.unwrap_or(left.width / 4);
-    let intensity = if args.area_to_area {
-        IntensityComparison::AreaToArea
-    } else {
-        IntensityComparison::LineByLine
+    let intensity = match args.intensity {
+        Intensity::LineByLine => IntensityComparison::LineByLine,
+        Intensity::AreaToArea => IntensityComparison::AreaToArea,
+        Intensity::Correlation => IntensityComparison::Correlation,
     };
     let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
     let (lv, rv) = (View::new(left), View::new(right));

@@ -10,6 +10,9 @@ pub struct View<'a> {
     /// For every pair of touching regions (a < b): the pixel edges between them, as
     /// [a west of b, b west of a, a above b, b above a], sorted by pair.
     interfaces: Vec<((u32, u32), [u32; 4])>,
+    /// When the network carries its intensity image: per line, prefix sums over the columns of
+    /// I and of x·I (`(w + 1)` per line), for the line-by-line correlation of intensity.
+    prefix: Option<Vec<[f64; 2]>>,
 }
 
 impl<'a> View<'a> {
@@ -47,11 +50,39 @@ impl<'a> View<'a> {
         }
         let mut interfaces: Vec<((u32, u32), [u32; 4])> = edges.into_iter().collect();
         interfaces.sort_unstable_by_key(|&(pair, _)| pair);
+        let prefix = network.intensity_image.as_ref().map(|image| {
+            let mut prefix = Vec::with_capacity((w + 1) * h);
+            for row in image.chunks(w) {
+                let mut sum = [0.0f64; 2];
+                prefix.push(sum);
+                for (x, &v) in row.iter().enumerate() {
+                    sum[0] += v as f64;
+                    sum[1] += x as f64 * v as f64;
+                    prefix.push(sum);
+                }
+            }
+            prefix
+        });
         View {
             network,
             labels,
             interfaces,
+            prefix,
         }
+    }
+
+    /// Whether the network carried its intensity image.
+    pub fn has_intensity(&self) -> bool {
+        self.prefix.is_some()
+    }
+
+    /// The sums of I and of x·I over columns `start..=end` of `line` of the intensity image,
+    /// if the network carries it.
+    pub fn intensity_sums(&self, line: u32, start: u32, end: u32) -> Option<[f64; 2]> {
+        let prefix = self.prefix.as_ref()?;
+        let row = line as usize * (self.network.width as usize + 1);
+        let (a, b) = (prefix[row + start as usize], prefix[row + end as usize + 1]);
+        Some([b[0] - a[0], b[1] - a[1]])
     }
 
     /// The pixel edges between regions `a` and `b`: ([a west of b, b west of a], [a above b,

@@ -211,6 +211,67 @@ fn intensity_differences_are_doubtful() {
     );
 }
 
+/// The correlation of intensity (III D, "horizontal, west-to-east trends of intensity change
+/// within fusible lines should be correlated"): two features of one mean intensity whose
+/// pixels run bright to dark in one image and dark to bright in the other are told apart by
+/// it, not by the regions' means; the same trend in both images costs nothing.
+#[test]
+fn the_correlation_of_intensity_sees_opposite_trends() {
+    let (mut l, li) = network(Side::Left, &["..XXXX..", "..XXXX.."], grey);
+    let (mut r, ri) = network(Side::Right, &[".XXXX...", ".XXXX..."], grey);
+    // Ground 200; the feature 45, 55, 65, 75 west to east (mean 60, the region's intensity).
+    let ramp = |start: usize, rising: bool| -> Vec<u8> {
+        (0..2)
+            .flat_map(|_| {
+                (0..8usize).map(move |x| match x.checked_sub(start) {
+                    Some(k) if k < 4 => {
+                        let k = if rising { k } else { 3 - k };
+                        45 + 10 * k as u8
+                    }
+                    _ => 200,
+                })
+            })
+            .collect()
+    };
+    let parts = |li: &std::collections::HashMap<char, u32>,
+                 ri: &std::collections::HashMap<char, u32>| {
+        (vec![li[&'X']], vec![ri[&'X']])
+    };
+    let (lp, rp) = parts(&li, &ri);
+    let doubt = |l: &protocol::RegionNetwork, r: &protocol::RegionNetwork, intensity| {
+        let params = EvaluatorParams {
+            intensity,
+            ..PARAMS
+        };
+        let hypothesis = Hypothesis {
+            left: &lp,
+            right: &rp,
+        };
+        evaluate(
+            &View::new(l),
+            &View::new(r),
+            hypothesis,
+            params,
+            &NoContext,
+            Bounds::NONE,
+        )
+        .unwrap()
+        .local_doubt
+    };
+    use eyes::IntensityComparison::{Correlation, LineByLine};
+    l.intensity_image = Some(ramp(2, true));
+    r.intensity_image = Some(ramp(1, true));
+    assert!(close(doubt(&l, &r, Correlation), 0.0));
+    r.intensity_image = Some(ramp(1, false));
+    assert!(close(doubt(&l, &r, LineByLine), 0.0));
+    // Slopes +10 and −10 per pixel over 4 columns: 20 · 3 / 2 = 30 grey levels at the ends.
+    let opposite = doubt(&l, &r, Correlation);
+    assert!(close(opposite, 30.0 * 10.0 / 255.0), "{opposite}");
+    // Without the images the correlation falls back to the regions' means.
+    r.intensity_image = None;
+    assert!(close(doubt(&l, &r, Correlation), 0.0));
+}
+
 #[test]
 fn bounds_stop_a_losing_evaluation() {
     let (l, li) = network(Side::Left, &["..XX..", "..XX.."], grey);
@@ -431,4 +492,84 @@ fn a_one_to_two_match_splices_the_gap() {
         "{}",
         with_y.local_doubt
     );
+}
+
+/// A context of one match (region 0 of each image) with given fused points.
+struct Neighbour {
+    points: Vec<eyes::FusedPoint>,
+}
+
+impl Context for Neighbour {
+    fn match_of(&self, _: Side, region: u32) -> Option<MatchId> {
+        (region == 0).then_some(MatchId(0))
+    }
+    fn local_doubt(&self, _: MatchId) -> f64 {
+        1.0
+    }
+    fn minimum_disparity(&self, _: MatchId) -> u32 {
+        0
+    }
+    fn points_on(&self, _: MatchId, line: u32) -> &[eyes::FusedPoint] {
+        eyes::evaluate::points_on_line(&self.points, line)
+    }
+}
+
+/// The intermatch smoothness test (III D, contextual): across a cohesive west neighbour, a
+/// disparity trend that runs straight costs only the neighbour's local doubt; one that breaks
+/// costs more, never more than an unmatched neighbour; a boundary on the image frame joins no
+/// trend.
+#[test]
+fn a_rough_context_is_more_doubtful_than_a_smooth_one() {
+    let point = |column_left: u32, disparity: u32, east: bool| eyes::FusedPoint {
+        line: 4,
+        column_left,
+        column_right: column_left - disparity,
+        east,
+    };
+    let pairs = [eyes::NeighborPair {
+        left: Some(0),
+        right: Some(0),
+        doubt_factor: 1.0,
+    }];
+    // The match's west boundary at column 10 (disparity 3), its east one at 15 (disparity 4).
+    let facings = [eyes::evaluate::Facing {
+        line: 4,
+        east: false,
+        column: 10,
+        disparity: 3,
+        other: Some((15, 4)),
+        pair: 0,
+        weight: 1.0,
+        last_column: 39,
+    }];
+    let doubt = |points: Vec<eyes::FusedPoint>| {
+        eyes::contextual_doubt(&pairs, &[], &facings, 0, &Neighbour { points })
+    };
+    // The neighbour from column 5 (disparity 2) to 9 (3): deviations 0.2 at 9 and 1/6 at 10,
+    // over the trend's 11 columns: 1 + 10 · 0.367 / 11.
+    let smooth = doubt(vec![point(5, 2, false), point(9, 3, true)]);
+    assert!(
+        close(smooth, 1.0 + 10.0 * (0.2 + 1.0 / 6.0) / 11.0),
+        "{smooth}"
+    );
+    // Its far boundary at disparity 7: the trend breaks (0.8 at 9).
+    let rough = doubt(vec![point(5, 7, false), point(9, 3, true)]);
+    assert!(
+        close(rough, 1.0 + 10.0 * (0.8 + 1.0 / 6.0) / 11.0),
+        "{rough}"
+    );
+    // On the image frame (column 0) the far boundary's disparity says nothing: the trend is the
+    // near boundary and the match's two, whose deviation at 10 is 1/6 over 7 columns.
+    let framed = doubt(vec![
+        eyes::FusedPoint {
+            column_left: 0,
+            column_right: 0,
+            ..point(0, 0, false)
+        },
+        point(9, 3, true),
+    ]);
+    assert!(close(framed, 1.0 + 10.0 / 6.0 / 7.0), "{framed}");
+    // Unmatched, the neighbour is the worst context.
+    let alone = eyes::contextual_doubt(&pairs, &[], &facings, 0, &NoContext);
+    assert!(close(alone, MAX_DOUBT));
 }

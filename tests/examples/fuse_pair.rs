@@ -39,8 +39,10 @@ fn main() {
     let max_disparity: u32 = args.get(4).map_or(left.width() / 4, |s| s.parse().unwrap());
     let params = features::default_params();
     let t = Instant::now();
-    let ln = features::extract(&left, Side::Left, 0, &params).network;
-    let rn = features::extract(&right, Side::Right, 0, &params).network;
+    let mut ln = features::extract(&left, Side::Left, 0, &params).network;
+    let mut rn = features::extract(&right, Side::Right, 0, &params).network;
+    ln.intensity_image = Some(left.as_raw().clone());
+    rn.intensity_image = Some(right.as_raw().clone());
     let extract_ms = t.elapsed().as_secs_f64() * 1e3;
     let (lv, rv) = (View::new(&ln), View::new(&rn));
     let t = Instant::now();
@@ -50,10 +52,11 @@ fn main() {
         FusionParams {
             max_disparity,
             seed: 1,
-            intensity: if args.get(6).is_some_and(|a| a == "area") {
-                IntensityComparison::AreaToArea
-            } else {
-                IntensityComparison::LineByLine
+            intensity: match args.get(6).map(String::as_str) {
+                Some("area") => IntensityComparison::AreaToArea,
+                Some("line") => IntensityComparison::LineByLine,
+                Some("correlation") => IntensityComparison::Correlation,
+                _ => eyes::DEFAULT_INTENSITY,
             },
             // SMOOTHNESS=1 or 0 overrides the default of the intermatch smoothness test.
             smoothness: std::env::var("SMOOTHNESS").map_or(eyes::DEFAULT_SMOOTHNESS, |v| v == "1"),

@@ -52,17 +52,25 @@ pub fn fuse_images_with(
     max_disparity: u32,
     smoothness: bool,
 ) -> (protocol::RegionNetwork, eyes::Fusion) {
-    use eyes::{fuse, FusionParams, IntensityComparison, View};
+    use eyes::{fuse, FusionParams, View};
     let params = features::default_params();
-    let ln = features::extract(left, protocol::Side::Left, 0, &params).network;
-    let rn = features::extract(right, protocol::Side::Right, 0, &params).network;
+    // With their intensity images, as the eye processes send them by default.
+    let network = |image: &image::GrayImage, side| {
+        let mut network = features::extract(image, side, 0, &params).network;
+        network.intensity_image = Some(image.as_raw().clone());
+        network
+    };
+    let (ln, rn) = (
+        network(left, protocol::Side::Left),
+        network(right, protocol::Side::Right),
+    );
     let fusion = fuse(
         &View::new(&ln),
         &View::new(&rn),
         FusionParams {
             max_disparity,
             seed: 1,
-            intensity: IntensityComparison::LineByLine,
+            intensity: eyes::DEFAULT_INTENSITY,
             smoothness,
             stop_after: None,
         },
