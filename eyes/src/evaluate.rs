@@ -794,35 +794,41 @@ pub fn evaluate_alone(
             continue;
         }
         let half = whole / (2.0 * line.groups.len() as f64);
+        // A fused boundary (column and disparity) facing the regions `beyond` it: its
+        // neighbour pair, its facing for the smoothness test, its fused point.
+        let mut fused = |beyond: (Option<u32>, Option<u32>),
+                         (column, d): (i64, i64),
+                         other: Option<(i64, i64)>,
+                         east: bool| {
+            let pair = add(&mut pairs, beyond, half);
+            if params.smoothness {
+                facings.push(Facing {
+                    line: y,
+                    east,
+                    column: column as u32,
+                    disparity: d as u32,
+                    other: other.map(|(x, d)| (x as u32, d as u32)),
+                    pair,
+                    weight: half,
+                    last_column: left.width() - 1,
+                });
+            }
+            points.push(FusedPoint {
+                line: y,
+                column_left: column as u32,
+                column_right: (column - d) as u32,
+                east,
+            });
+        };
         for g in &line.groups {
             let (l, r) = (g.left, g.right);
             if let Some(dw) = g.west {
-                let pair = add(
-                    &mut pairs,
-                    (
-                        left.region_at(yi, l.west - 1),
-                        right.region_at(yi, r.west - 1),
-                    ),
-                    half,
+                let beyond = (
+                    left.region_at(yi, l.west - 1),
+                    right.region_at(yi, r.west - 1),
                 );
-                if params.smoothness {
-                    facings.push(Facing {
-                        line: y,
-                        east: false,
-                        column: l.west as u32,
-                        disparity: dw as u32,
-                        other: g.east.map(|de| (l.east as u32, de as u32)),
-                        pair,
-                        weight: half,
-                        last_column: left.width() - 1,
-                    });
-                }
-                points.push(FusedPoint {
-                    line: y,
-                    column_left: l.west as u32,
-                    column_right: (l.west - dw) as u32,
-                    east: false,
-                });
+                let other = g.east.map(|de| (l.east, de));
+                fused(beyond, (l.west, dw), other, false);
             } else if l.west < r.west {
                 add(
                     &mut excuses,
@@ -843,32 +849,12 @@ pub fn evaluate_alone(
                 );
             }
             if let Some(de) = g.east {
-                let pair = add(
-                    &mut pairs,
-                    (
-                        left.region_at(yi, l.east + 1),
-                        right.region_at(yi, r.east + 1),
-                    ),
-                    half,
+                let beyond = (
+                    left.region_at(yi, l.east + 1),
+                    right.region_at(yi, r.east + 1),
                 );
-                if params.smoothness {
-                    facings.push(Facing {
-                        line: y,
-                        east: true,
-                        column: l.east as u32,
-                        disparity: de as u32,
-                        other: g.west.map(|dw| (l.west as u32, dw as u32)),
-                        pair,
-                        weight: half,
-                        last_column: left.width() - 1,
-                    });
-                }
-                points.push(FusedPoint {
-                    line: y,
-                    column_left: l.east as u32,
-                    column_right: (l.east - de) as u32,
-                    east: true,
-                });
+                let other = g.west.map(|dw| (l.west, dw));
+                fused(beyond, (l.east, de), other, true);
             } else if l.east < r.east {
                 add(
                     &mut excuses,

@@ -9,19 +9,22 @@ use features::input::{prepare, InputOptions};
 use launch::eval::{non_occluded, score, Score};
 use tests::data;
 
-fn scored(scene: &str, params: &BuildParams) -> Score {
-    let bytes = std::fs::read(data(&format!("fusions/{scene}_block4.fusion"))).unwrap();
-    let fusion = protocol::decode::<protocol::Fusion>(&bytes).unwrap().1;
+/// A file of a Middlebury scene, averaged in blocks of 4 as the fusions were made.
+fn block4(scene: &str, name: &str) -> image::GrayImage {
+    let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
+        .unwrap()
+        .into_luma8();
     let options = InputOptions {
         window: None,
         block: 4,
     };
-    let truth = |name: &str| {
-        let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
-            .unwrap()
-            .into_luma8();
-        prepare(&image, options).unwrap()
-    };
+    prepare(&image, options).unwrap()
+}
+
+fn scored(scene: &str, params: &BuildParams) -> Score {
+    let bytes = std::fs::read(data(&format!("fusions/{scene}_block4.fusion"))).unwrap();
+    let fusion = protocol::decode::<protocol::Fusion>(&bytes).unwrap().1;
+    let truth = |name: &str| block4(scene, name);
     // Ground truth in quarter pixels, averaged 4×4: 16 grey levels per pixel of disparity.
     let truth = non_occluded(&truth("disp2.png"), Some(&truth("disp6.png")), 16.0);
     let camera = Rig::nominal(fusion.width).camera(fusion.width, fusion.height);
@@ -70,16 +73,7 @@ fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
     // (scene, least share of ground-truth pixels in matched regions, least share of fused
     // boundary points within 1 px)
     for (scene, matched, within) in [("cones", 0.88, 0.50), ("teddy", 0.92, 0.55)] {
-        let options = InputOptions {
-            window: None,
-            block: 4,
-        };
-        let open = |name: &str| {
-            let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
-                .unwrap()
-                .into_luma8();
-            prepare(&image, options).unwrap()
-        };
+        let open = |name: &str| block4(scene, name);
         let (left, right) = (open("im2.png"), open("im6.png"));
         let max_disparity = left.width() / 4;
         let (network, fusion) = tests::fuse_images(&left, &right, max_disparity);
