@@ -173,6 +173,7 @@ fn publish_fusion(
             ("unfused_left", fusion.unfused_left.len() as f64),
             ("unfused_right", fusion.unfused_right.len() as f64),
             ("evaluations", s.evaluations as f64),
+            ("evaluations_remembered", s.remembered as f64),
             ("made", s.made as f64),
             ("broken", s.broken as f64),
             ("grown", s.grown as f64),
