@@ -375,27 +375,40 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Vec<Group> {
     // best[i][j]: (cost, groups, next step) from intervals (i, j) to the end.
     let mut best = vec![vec![(f64::INFINITY, usize::MAX, (0usize, 0usize)); m + 1]; n + 1];
     best[n][m] = (0.0, 0, (0, 0));
+    // A group's share needs only its extent and covered pixels: spans grown one interval at
+    // a time, in the order the steps are tried (a left intervals against one right, then one
+    // left against b right).
+    let grow = |s: Span, next: &Span| Span {
+        east: next.east,
+        covered: s.covered + next.covered,
+        ..s
+    };
     for i in (0..n).rev() {
         for j in (0..m).rev() {
-            let mut steps: Vec<(usize, usize)> = (1..=n - i).map(|a| (a, 1)).collect();
-            steps.extend((2..=m - j).map(|b| (1, b)));
-            for (a, b) in steps {
+            let mut consider = |a: usize, b: usize, l: Span, r: Span| {
                 let (rest, count, _) = best[i + a][j + b];
                 if !rest.is_finite() {
-                    continue;
+                    return;
                 }
-                let g = group(
-                    Span::join(&left[i..i + a]),
-                    Span::join(&right[j..j + b]),
-                    max_d,
-                );
-                let candidate = (g.share + rest, count + 1);
+                let candidate = (group(l, r, max_d).share + rest, count + 1);
                 let current = (best[i][j].0, best[i][j].1);
                 if candidate.0 < current.0 - 1e-12
                     || (candidate.0 <= current.0 + 1e-12 && candidate.1 < current.1)
                 {
                     best[i][j] = (candidate.0, candidate.1, (a, b));
                 }
+            };
+            let mut l = left[i];
+            for a in 1..=n - i {
+                if a > 1 {
+                    l = grow(l, &left[i + a - 1]);
+                }
+                consider(a, 1, l, right[j]);
+            }
+            let mut r = right[j];
+            for b in 2..=m - j {
+                r = grow(r, &right[j + b - 1]);
+                consider(1, b, left[i], r);
             }
         }
     }
