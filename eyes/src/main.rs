@@ -152,8 +152,16 @@ fn publish_fusion(
             smoothness: args.smoothness,
             stop_after: None,
         },
-    )
-    .context("fusing")?;
+    );
+    let fusion = match fusion {
+        Ok(fusion) => fusion,
+        // The progress guard tripped (a violation of the breakable condition): this frame has
+        // no fusion, and the process goes on with the next one.
+        Err(error) => {
+            tracing::error!(frame, %error, "fusion failed; frame skipped");
+            return Ok(());
+        }
+    };
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let message = fusion.to_message(frame, left.width, left.height, max_disparity);
     let bytes = publisher
