@@ -1045,53 +1045,64 @@ pub fn contextual_doubt(
 /// disparity gradient of 1, Pollard–Mayhew–Frisby's limit) is maximally doubtful. Reading: a
 /// neighbour with an insider on the line has its nearest border there, as the thesis asks.
 fn roughness(f: &Facing, neighbour: &[FusedPoint]) -> f64 {
-    let inside = |x: u32, d: u32| x != 0 && x != f.last_column && x - d != 0;
-    // The neighbour's boundaries beyond the match's facing one, nearest first, off the frame.
-    let beyond: Vec<(u32, u32)> = if f.east {
-        neighbour
-            .iter()
-            .filter(|p| p.column_left > f.column)
-            .take(2)
-            .map(|p| (p.column_left, p.column_left - p.column_right))
-            .filter(|&(x, d)| inside(x, d))
-            .collect()
-    } else {
-        neighbour
-            .iter()
-            .rev()
-            .filter(|p| p.column_left < f.column)
-            .take(2)
-            .map(|p| (p.column_left, p.column_left - p.column_right))
-            .filter(|&(x, d)| inside(x, d))
-            .collect()
+    let inside = |(x, d): (u32, u32)| x != 0 && x != f.last_column && x - d != 0;
+    // The trend, outward from the match's opposite boundary: at most four points, kept off the
+    // heap (this runs for every facing of every evaluation in context).
+    let mut trend = [(0.0f64, 0.0f64); 4];
+    let mut len = 0;
+    for point in f
+        .other
+        .filter(|&p| inside(p))
+        .into_iter()
+        .chain([(f.column, f.disparity)])
+    {
+        trend[len] = (point.0 as f64, point.1 as f64);
+        len += 1;
+    }
+    let start = len;
+    // The neighbour's two boundaries beyond the match's facing one, nearest first, each kept
+    // if off the image frame.
+    let mut taken = 0;
+    let mut take = |p: &FusedPoint, trend: &mut [(f64, f64); 4], len: &mut usize| {
+        let point = (p.column_left, p.column_left - p.column_right);
+        if inside(point) {
+            trend[*len] = (point.0 as f64, point.1 as f64);
+            *len += 1;
+        }
+        taken += 1;
+        taken == 2
     };
-    if beyond.is_empty() {
+    if f.east {
+        for p in neighbour.iter().filter(|p| p.column_left > f.column) {
+            if take(p, &mut trend, &mut len) {
+                break;
+            }
+        }
+    } else {
+        for p in neighbour.iter().rev().filter(|p| p.column_left < f.column) {
+            if take(p, &mut trend, &mut len) {
+                break;
+            }
+        }
+    }
+    if len == start {
         return 0.0;
     }
-    // West to east: the match's opposite boundary, its facing one, then the neighbour's.
-    let mut trend: Vec<(f64, f64)> = f
-        .other
-        .filter(|&(x, d)| inside(x, d))
-        .into_iter()
-        .chain(std::iter::once((f.column, f.disparity)))
-        .chain(beyond)
-        .map(|(x, d)| (x as f64, d as f64))
-        .collect();
+    let trend = &mut trend[..len];
+    // West to east.
     if !f.east {
         trend.reverse();
     }
-    let span = trend.last().expect("two").0 - trend[0].0 + 1.0;
-    let deviation: f64 = trend
-        .windows(3)
-        .map(|w| {
-            let ((x0, d0), (x1, d1), (x2, d2)) = (w[0], w[1], w[2]);
-            let expected = if x2 > x0 {
-                d0 + (d2 - d0) * (x1 - x0) / (x2 - x0)
-            } else {
-                (d0 + d2) / 2.0
-            };
-            (d1 - expected).abs()
-        })
-        .sum();
+    let span = trend[len - 1].0 - trend[0].0 + 1.0;
+    let mut deviation = 0.0;
+    for w in trend.windows(3) {
+        let ((x0, d0), (x1, d1), (x2, d2)) = (w[0], w[1], w[2]);
+        let expected = if x2 > x0 {
+            d0 + (d2 - d0) * (x1 - x0) / (x2 - x0)
+        } else {
+            (d0 + d2) / 2.0
+        };
+        deviation += (d1 - expected).abs();
+    }
     (deviation / span).min(1.0)
 }
