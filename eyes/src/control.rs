@@ -88,10 +88,10 @@ pub struct Fusion {
 }
 
 /// SplitMix64: the seeded generator behind the random choice (deterministic for a seed).
-struct SplitMix64(u64);
+pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
-    fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -726,7 +726,7 @@ impl<'a> Fuser<'a> {
         if waiting.is_empty() {
             return false;
         }
-        let r = waiting[(self.rng.next() % waiting.len() as u64) as usize];
+        let r = waiting[(self.rng.next_u64() % waiting.len() as u64) as usize];
         let opposing = std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
         let best = self.best_for(r, &opposing, false);
         self.opposing[side_index(r.side)][r.region as usize] = opposing;

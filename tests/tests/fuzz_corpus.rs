@@ -6,16 +6,12 @@
 
 use std::path::{Path, PathBuf};
 
-/// SplitMix64: a small seeded generator.
-struct Rng(u64);
+/// The seeded generator of EYES's random choice (SplitMix64), with a bounded draw.
+struct Rng(eyes::control::SplitMix64);
 
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n.max(1) as u64) as usize
@@ -94,7 +90,7 @@ fn replay(target: &str, mutations: usize, seed: u64, property: fn(&[u8])) {
     for (path, bytes) in &seeds {
         check(&path.display().to_string(), bytes);
     }
-    let mut rng = Rng(seed);
+    let mut rng = Rng(eyes::control::SplitMix64(seed));
     for k in 0..mutations {
         let (_, input) = &seeds[rng.below(seeds.len())];
         let (_, other) = &seeds[rng.below(seeds.len())];
