@@ -21,6 +21,9 @@
 //! - Refinement: a match out of west-to-east order with an existing match on some line (west
 //!   of it in one image, east of it in the other) must break that match to be made (III C:
 //!   fusing disordered features defines illusionary surfaces).
+//! - Economy, never changing a result: every evaluation goes through the memo
+//!   ([`crate::memo`]), and growth retries, for a match, only the expansions whose local doubt
+//!   was below the match's at its first attempt (local doubt is context-free).
 
 use crate::evaluate::{
     contextual_doubt, Alone, Bounds, Context, Evaluated, EvaluatorParams, Hypothesis, MatchId,
