@@ -576,32 +576,27 @@ impl<'a> Fuser<'a> {
                 local: f64::INFINITY,
                 total: best_total + TIE,
             };
-            let pair = |a: u32, b: u32| {
-                if r.side == Side::Left {
-                    (vec![a], vec![b])
-                } else {
-                    (vec![b], vec![a])
-                }
-            };
+            // The part lists and the breaks are copied only for an evaluation that stands.
             let mut consider = |fuser: &mut Self,
-                                left: Vec<u32>,
-                                right: Vec<u32>,
-                                mut breaks: Vec<MatchId>,
+                                left: &[u32],
+                                right: &[u32],
+                                breaks: &[MatchId],
                                 mut partner: Option<RegionRef>,
                                 local_ceiling: f64| {
                 let bounds = Bounds {
                     local: local_ceiling,
                     ..bounds
                 };
-                let Some(evaluation) = fuser.eval(&left, &right, bounds) else {
+                let Some(evaluation) = fuser.eval(left, right, bounds) else {
                     return;
                 };
+                let mut breaks = breaks.to_vec();
                 let disordered = fuser.disordered_with(&evaluation, &breaks);
                 if !disordered.is_empty() {
                     breaks.extend(disordered);
                     partner = None;
                 }
-                if !breaks.is_empty() && !fuser.breakable(&left, &right, &evaluation, &breaks) {
+                if !breaks.is_empty() && !fuser.breakable(left, right, &evaluation, &breaks) {
                     return;
                 }
                 let total = evaluation.total_doubt;
@@ -611,21 +606,25 @@ impl<'a> Fuser<'a> {
                 }
                 if total <= best_total + TIE {
                     best.push(Candidate {
-                        left,
-                        right,
+                        left: left.to_vec(),
+                        right: right.to_vec(),
                         evaluation,
                         breaks,
                         partner,
                     });
                 }
             };
-            let (left, right) = pair(r.region, q);
+            let (left, right) = if r.side == Side::Left {
+                ([r.region], [q])
+            } else {
+                ([q], [r.region])
+            };
             match self.net.bound[side_index(other)][q as usize] {
                 None => consider(
                     self,
-                    left,
-                    right,
-                    Vec::new(),
+                    &left,
+                    &right,
+                    &[],
                     Some(RegionRef {
                         side: other,
                         region: q,
@@ -634,7 +633,7 @@ impl<'a> Fuser<'a> {
                 ),
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
-                    consider(self, left, right, vec![m], None, f64::INFINITY);
+                    consider(self, &left, &right, &[m], None, f64::INFINITY);
                     let s = self.net.get(m);
                     let ceiling = s.local_doubt + TIE;
                     let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
@@ -645,7 +644,7 @@ impl<'a> Fuser<'a> {
                     };
                     own.push(r.region);
                     own.sort_unstable();
-                    consider(self, left, right, vec![m], None, ceiling);
+                    consider(self, &left, &right, &[m], None, ceiling);
                 }
             }
         }
