@@ -58,70 +58,10 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
     let (w, h) = (arrows.width, arrows.height);
     let px = image.as_raw();
     let code = &arrows.cells;
-    let mut sets = UnionFind::new(w * h);
-    // Per root: region of uniform intensity?
-    let mut uniform_root = vec![false; w * h];
-    // Per cell: member of a uniform region (arrowless or claimed by extension).
-    let mut claimed = vec![false; w * h];
-
-    // 1. Arrowless cells with their arrowless neighbours.
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            if !code[i].is_arrowless() {
-                continue;
-            }
-            claimed[i] = true;
-            uniform_root[i] = true;
-            if x + 1 < w && code[i + 1].is_arrowless() {
-                sets.union(i as u32, (i + 1) as u32);
-            }
-            if y + 1 < h && code[i + w].is_arrowless() {
-                sets.union(i as u32, (i + w) as u32);
-            }
-        }
-    }
-    // 2. Extension one cell into arrow cells with an arrow on the opposing edge.
-    let mut extensions = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let cell = code[i];
-            if cell.is_arrowless() {
-                continue;
-            }
-            let mut best: Option<(i16, usize)> = None;
-            for step in [
-                ArrowDirection::North,
-                ArrowDirection::West,
-                ArrowDirection::East,
-                ArrowDirection::South,
-            ] {
-                let Some(u) = neighbour(x, y, w, h, step) else {
-                    continue;
-                };
-                if !code[u].is_arrowless() || !cell.has_arrow(step.opposite()) {
-                    continue;
-                }
-                let diff = (px[i] as i16 - px[u] as i16).abs();
-                if best.is_none_or(|(d, _)| diff < d) {
-                    best = Some((diff, u));
-                }
-            }
-            if let Some((_, u)) = best {
-                extensions.push((i, u));
-            }
-        }
-    }
-    for (i, u) in extensions {
-        claimed[i] = true;
-        if let Some(root) = sets.union(i as u32, u as u32) {
-            uniform_root[root as usize] = true;
-        }
-    }
-
-    // 3. Regions of change: 4-neighbours.
+    let claim = claims(px, code, w, h);
+    let claimed: Vec<bool> = claim.iter().map(|&c| c != UNCLAIMED).collect();
     let contrast = params.contrast as i32;
+    // Step 3's smoothness of the 4-pixel line P1 a b P4 across the arrow between a and b.
     let smooth = |a: usize, b: usize, far_a: Option<usize>, far_b: Option<usize>| -> bool {
         let (Some(p1), Some(p4)) = (far_a, far_b) else {
             return true;
@@ -135,30 +75,66 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
         let monotone = (d1 > 0 && d2 > 0 && d3 > 0) || (d1 < 0 && d2 < 0 && d3 < 0);
         monotone && (d1 + d3 - 2 * d2).abs() < 2 * contrast
     };
+    // Steps 1-3 link 4-neighbours a (west or north) and b: arrowless with arrowless (1), an
+    // arrowless cell with the arrow cell that extends into it (2), two cells of change (3).
+    // Links of the same kind never join cells of different kinds, so a set is uniform exactly
+    // when its cells are claimed, and the sets are the connected components of the links.
+    let linked = |a: usize, b: usize, across: ArrowDirection, far_a, far_b| -> bool {
+        let (ca, cb) = (claim[a], claim[b]);
+        if ca == ARROWLESS {
+            cb == ARROWLESS || cb == EXTENDS + across.opposite() as u8
+        } else if cb == ARROWLESS {
+            ca == EXTENDS + across as u8
+        } else {
+            ca == UNCLAIMED
+                && cb == UNCLAIMED
+                && code[a].hamming(code[b]) <= 1
+                && (!code[a].has_arrow(across) || smooth(a, b, far_a, far_b))
+        }
+    };
+    // One raster scan: a cell joins the region of its west neighbour (whose root the scan
+    // holds) and is united with its north neighbour's. No constraint exists yet.
+    let mut sets = UnionFind::new(w * h);
     for y in 0..h {
+        let mut west_root = 0u32;
         for x in 0..w {
             let i = y * w + x;
-            if claimed[i] {
-                continue;
-            }
-            if x + 1 < w && !claimed[i + 1] && code[i].hamming(code[i + 1]) <= 1 {
-                let across = code[i].has_arrow(ArrowDirection::East);
-                let far_a = (x >= 1).then(|| i - 1);
-                let far_b = (x + 2 < w).then(|| i + 2);
-                if !across || smooth(i, i + 1, far_a, far_b) {
-                    sets.union(i as u32, (i + 1) as u32);
+            let west = x > 0
+                && linked(
+                    i - 1,
+                    i,
+                    ArrowDirection::East,
+                    (x >= 2).then(|| i - 2),
+                    (x + 1 < w).then(|| i + 1),
+                );
+            let north = y > 0
+                && linked(
+                    i - w,
+                    i,
+                    ArrowDirection::South,
+                    (y >= 2).then(|| i - 2 * w),
+                    (y + 1 < h).then(|| i + w),
+                );
+            west_root = match (west, north) {
+                (false, false) => i as u32,
+                (true, false) => {
+                    sets.attach(i as u32, west_root);
+                    west_root
                 }
-            }
-            if y + 1 < h && !claimed[i + w] && code[i].hamming(code[i + w]) <= 1 {
-                let across = code[i].has_arrow(ArrowDirection::South);
-                let far_a = (y >= 1).then(|| i - w);
-                let far_b = (y + 2 < h).then(|| i + 2 * w);
-                if !across || smooth(i, i + w, far_a, far_b) {
-                    sets.union(i as u32, (i + w) as u32);
+                (false, true) => {
+                    let root = sets.find((i - w) as u32);
+                    sets.attach(i as u32, root);
+                    root
                 }
-            }
+                (true, true) => {
+                    sets.attach(i as u32, west_root);
+                    sets.union(i as u32, (i - w) as u32).unwrap_or(west_root)
+                }
+            };
         }
     }
+    // Per root: region of uniform intensity?
+    let mut uniform_root = claimed.clone();
 
     // 4. Diagonal cells, without intersecting regions.
     for y in 0..h.saturating_sub(1) {
@@ -222,18 +198,48 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
     }
 }
 
-/// The cell beyond `(x, y)` in direction `step`, if inside the image.
-pub(crate) fn neighbour(
-    x: usize,
-    y: usize,
-    w: usize,
-    h: usize,
-    step: ArrowDirection,
-) -> Option<usize> {
-    let (dy, dx) = step.delta();
-    let (nx, ny) = (x as i64 + dx as i64, y as i64 + dy as i64);
-    (nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h)
-        .then(|| ny as usize * w + nx as usize)
+/// What claims a cell for a region of uniform intensity: nothing (a cell of change), its own
+/// arrowlessness (step 1), or, `EXTENDS + d`, the arrowless neighbour in direction d that
+/// extends into it (step 2).
+const UNCLAIMED: u8 = 0;
+const ARROWLESS: u8 = 1;
+const EXTENDS: u8 = 2;
+
+/// Step 2's claims: an arrow cell with an arrow on the edge opposing the step from an
+/// arrowless neighbour is claimed by the neighbour closest in intensity (ties: north, west,
+/// east, south).
+fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
+    let mut claim = vec![UNCLAIMED; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let cell = code[i];
+            if cell.is_arrowless() {
+                claim[i] = ARROWLESS;
+                continue;
+            }
+            let mut best: Option<(i16, ArrowDirection)> = None;
+            for (step, u) in [
+                (ArrowDirection::North, (y > 0).then(|| i - w)),
+                (ArrowDirection::West, (x > 0).then(|| i - 1)),
+                (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
+                (ArrowDirection::South, (y + 1 < h).then(|| i + w)),
+            ] {
+                let Some(u) = u else { continue };
+                if !code[u].is_arrowless() || !cell.has_arrow(step.opposite()) {
+                    continue;
+                }
+                let diff = (px[i] as i16 - px[u] as i16).abs();
+                if best.is_none_or(|(d, _)| diff < d) {
+                    best = Some((diff, step));
+                }
+            }
+            if let Some((_, step)) = best {
+                claim[i] = EXTENDS + step as u8;
+            }
+        }
+    }
+    claim
 }
 
 /// Consumption repeats while it makes progress, up to this many rounds: a point next to a
@@ -274,10 +280,13 @@ fn consume(
             let (x, y) = (i % w, i / w);
             // The weakest edge to a neighbouring region of more than one cell.
             let mut best: Option<(i16, usize)> = None;
-            for step in ArrowDirection::ALL {
-                let Some(q) = neighbour(x, y, w, h, step) else {
-                    continue;
-                };
+            for (step, q) in [
+                (ArrowDirection::North, (y > 0).then(|| i - w)),
+                (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
+                (ArrowDirection::South, (y + 1 < h).then(|| i + w)),
+                (ArrowDirection::West, (x > 0).then(|| i - 1)),
+            ] {
+                let Some(q) = q else { continue };
                 // Into a uniform region only across an arrowless edge.
                 if claimed[q] && code[i].has_arrow(step) {
                     continue;

@@ -1,42 +1,25 @@
 //! Disjoint sets of cells, with cannot-link constraints: the bookkeeping under the grouping
 //! of II C. A constraint (u, v) forbids any union that would put u and v in one region; the
 //! diagonal rule uses it so that regions never intersect (see `grouping`).
+//!
+//! A region's root is always its smallest cell (its LOCATION in raster order), so every cell's
+//! parent precedes it and one forward pass resolves all roots. Each root keeps its constraints
+//! as an intrusive list (O(1) concatenation on a union); a constraint sits in the lists of both
+//! its cells' regions, each entry naming the cell at the other end.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
-
-/// A multiplicative hash for cell indices: deterministic and far cheaper than SipHash, which
-/// guards against adversarial keys that cell indices cannot be.
-#[derive(Default)]
-struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-
-    fn write_u32(&mut self, value: u32) {
-        self.0 = (value as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    }
-}
-
-type CellMap<V> = HashMap<u32, V, BuildHasherDefault<CellHasher>>;
+/// "No entry": list entries are numbered from 1, so that zeroed memory is empty lists.
+const NIL: u32 = 0;
 
 pub(crate) struct UnionFind {
     parent: Vec<u32>,
     size: Vec<u32>,
-    /// The constraints, as pairs of cells.
-    constraints: Vec<(u32, u32)>,
-    /// For each root that has any, the indices of its constraints.
-    constrained: CellMap<Vec<u32>>,
-    /// Per root: does `constrained` hold a list for it? (The fast path of every union.)
-    has_constraints: Vec<bool>,
+    /// Per root: first and last entry of its constraint list, and the list's length.
+    head: Vec<u32>,
+    tail: Vec<u32>,
+    count: Vec<u32>,
+    /// Per entry (index − 1): the cell at the other end of the constraint, and the next entry.
+    other: Vec<u32>,
+    next: Vec<u32>,
 }
 
 impl UnionFind {
@@ -44,9 +27,11 @@ impl UnionFind {
         UnionFind {
             parent: (0..n as u32).collect(),
             size: vec![1; n],
-            constraints: Vec::new(),
-            constrained: CellMap::default(),
-            has_constraints: vec![false; n],
+            head: vec![NIL; n],
+            tail: vec![NIL; n],
+            count: vec![0; n],
+            other: Vec::new(),
+            next: Vec::new(),
         }
     }
 
@@ -87,38 +72,52 @@ impl UnionFind {
         self.size[root as usize]
     }
 
-    /// Forbids `u` and `v` from ever sharing a region.
-    pub(crate) fn forbid(&mut self, u: u32, v: u32) {
-        let index = self.constraints.len() as u32;
-        self.constraints.push((u, v));
-        let (ru, rv) = (self.find(u), self.find(v));
-        self.constrained.entry(ru).or_default().push(index);
-        self.constrained.entry(rv).or_default().push(index);
-        self.has_constraints[ru as usize] = true;
-        self.has_constraints[rv as usize] = true;
+    /// Puts the one-cell region `cell` into the region of `root`, which precedes it (the
+    /// raster scan of grouping: a union that needs neither a find nor a constraint check).
+    pub(crate) fn attach(&mut self, cell: u32, root: u32) {
+        debug_assert!(root < cell && self.parent[root as usize] == root);
+        debug_assert!(self.is_singleton(cell) && self.count[cell as usize] == 0);
+        self.parent[cell as usize] = root;
+        self.size[root as usize] += 1;
     }
 
-    /// True if some constraint forbids merging the regions of roots `ra` and `rb`.
-    fn forbidden(&mut self, ra: u32, rb: u32) -> bool {
-        if !self.has_constraints[ra as usize] || !self.has_constraints[rb as usize] {
-            return false;
+    /// Forbids `u` and `v` (in different regions) from ever sharing a region.
+    pub(crate) fn forbid(&mut self, u: u32, v: u32) {
+        let (ru, rv) = (self.find(u), self.find(v));
+        debug_assert_ne!(ru, rv);
+        self.push(ru, v);
+        self.push(rv, u);
+    }
+
+    /// Adds to `root`'s list an entry naming `other_end`.
+    fn push(&mut self, root: u32, other_end: u32) {
+        self.other.push(other_end);
+        self.next.push(self.head[root as usize]);
+        let entry = self.other.len() as u32;
+        if self.head[root as usize] == NIL {
+            self.tail[root as usize] = entry;
         }
-        let (la, lb) = (
-            self.constrained.get(&ra).map_or(0, Vec::len),
-            self.constrained.get(&rb).map_or(0, Vec::len),
-        );
+        self.head[root as usize] = entry;
+        self.count[root as usize] += 1;
+    }
+
+    /// True if some constraint forbids merging the regions of roots `ra` and `rb`: an entry of
+    /// the shorter list whose other end lies in the other region.
+    fn forbidden(&mut self, ra: u32, rb: u32) -> bool {
+        let (la, lb) = (self.count[ra as usize], self.count[rb as usize]);
         if la == 0 || lb == 0 {
             return false;
         }
-        let key = if la <= lb { ra } else { rb };
-        let list = self.constrained.remove(&key).unwrap_or_default();
-        let found = list.iter().any(|&k| {
-            let (u, v) = self.constraints[k as usize];
-            let (fu, fv) = (self.find(u), self.find(v));
-            (fu == ra && fv == rb) || (fu == rb && fv == ra)
-        });
-        self.constrained.insert(key, list);
-        found
+        let (mine, theirs) = if la <= lb { (ra, rb) } else { (rb, ra) };
+        let mut entry = self.head[mine as usize];
+        while entry != NIL {
+            let at = self.other[entry as usize - 1];
+            if self.find(at) == theirs {
+                return true;
+            }
+            entry = self.next[entry as usize - 1];
+        }
+        false
     }
 
     /// Merges the regions of `a` and `b` unless a constraint forbids it; returns the new root,
@@ -128,24 +127,21 @@ impl UnionFind {
         if ra == rb || self.forbidden(ra, rb) {
             return None;
         }
-        // The root is always the smaller cell index, so a region's root is its first cell in
-        // raster order (its LOCATION) and every cell's parent precedes it: `labels` resolves
-        // all cells in one forward pass. Path halving in `find` keeps the trees shallow.
+        // The root is always the smaller cell index (see the module header); path halving in
+        // `find` keeps the trees shallow.
         let (big, small) = if ra < rb { (ra, rb) } else { (rb, ra) };
-        self.parent[small as usize] = big;
-        self.size[big as usize] += self.size[small as usize];
-        if self.has_constraints[small as usize] {
-            if let Some(moved) = self.constrained.remove(&small) {
-                // Append the shorter list to the longer, whichever root keeps it.
-                let mut kept = self.constrained.remove(&big).unwrap_or_default();
-                let mut moved = moved;
-                if kept.len() < moved.len() {
-                    std::mem::swap(&mut kept, &mut moved);
-                }
-                kept.extend(moved);
-                self.constrained.insert(big, kept);
-                self.has_constraints[big as usize] = true;
+        let (big_u, small_u) = (big as usize, small as usize);
+        self.parent[small_u] = big;
+        self.size[big_u] += self.size[small_u];
+        if self.count[small_u] > 0 {
+            if self.count[big_u] == 0 {
+                self.head[big_u] = self.head[small_u];
+            } else {
+                self.next[self.tail[big_u] as usize - 1] = self.head[small_u];
             }
+            self.tail[big_u] = self.tail[small_u];
+            self.count[big_u] += self.count[small_u];
+            self.count[small_u] = 0;
         }
         Some(big)
     }
@@ -168,5 +164,22 @@ mod tests {
         assert_ne!(sets.find(0), sets.find(5));
         let root = sets.find(0);
         assert_eq!(sets.size_of_root(root), 3);
+    }
+
+    #[test]
+    fn constraint_lists_concatenate() {
+        let mut sets = UnionFind::new(8);
+        sets.forbid(0, 7);
+        sets.forbid(2, 6);
+        sets.forbid(3, 5);
+        assert!(sets.union(0, 2).is_some());
+        assert!(sets.union(3, 0).is_some());
+        assert!(sets.union(5, 6).is_some());
+        // {0, 2, 3} against {5, 6}: three constraints on the left, two on the right.
+        assert!(sets.union(2, 6).is_none());
+        assert!(sets.union(1, 7).is_some());
+        assert!(sets.union(7, 3).is_none());
+        assert!(sets.union(4, 3).is_some());
+        assert_eq!(sets.find(4), 0);
     }
 }
