@@ -367,14 +367,15 @@ fn group(l: Span, r: Span, max_d: i64) -> Group {
 
 /// Appendix 3: the distribution of a line's intervals into groups, in west-to-east order, of
 /// least total exclusively virtual share (ties: fewer groups).
-fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Vec<Group> {
+fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Groups {
     let (n, m) = (left.len(), right.len());
     if n == 1 && m == 1 || n * m > MAX_DISTRIBUTION {
-        return vec![group(Span::join(left), Span::join(right), max_d)];
+        return Groups::One(group(Span::join(left), Span::join(right), max_d));
     }
-    // best[i][j]: (cost, groups, next step) from intervals (i, j) to the end.
-    let mut best = vec![vec![(f64::INFINITY, usize::MAX, (0usize, 0usize)); m + 1]; n + 1];
-    best[n][m] = (0.0, 0, (0, 0));
+    // best[i * (m + 1) + j]: (cost, groups, next step) from intervals (i, j) to the end.
+    let at = |i: usize, j: usize| i * (m + 1) + j;
+    let mut best = vec![(f64::INFINITY, usize::MAX, (0usize, 0usize)); (n + 1) * (m + 1)];
+    best[at(n, m)] = (0.0, 0, (0, 0));
     // A group's share needs only its extent and covered pixels: spans grown one interval at
     // a time, in the order the steps are tried (a left intervals against one right, then one
     // left against b right).
@@ -386,16 +387,16 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Vec<Group> {
     for i in (0..n).rev() {
         for j in (0..m).rev() {
             let mut consider = |a: usize, b: usize, l: Span, r: Span| {
-                let (rest, count, _) = best[i + a][j + b];
+                let (rest, count, _) = best[at(i + a, j + b)];
                 if !rest.is_finite() {
                     return;
                 }
                 let candidate = (group(l, r, max_d).share + rest, count + 1);
-                let current = (best[i][j].0, best[i][j].1);
+                let current = (best[at(i, j)].0, best[at(i, j)].1);
                 if candidate.0 < current.0 - 1e-12
                     || (candidate.0 <= current.0 + 1e-12 && candidate.1 < current.1)
                 {
-                    best[i][j] = (candidate.0, candidate.1, (a, b));
+                    best[at(i, j)] = (candidate.0, candidate.1, (a, b));
                 }
             };
             let mut l = left[i];
@@ -415,7 +416,7 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Vec<Group> {
     let mut groups = Vec::new();
     let (mut i, mut j) = (0, 0);
     while i < n || j < m {
-        let (a, b) = best[i][j].2;
+        let (a, b) = best[at(i, j)].2;
         groups.push(group(
             Span::join(&left[i..i + a]),
             Span::join(&right[j..j + b]),
@@ -424,7 +425,27 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Vec<Group> {
         i += a;
         j += b;
     }
-    groups
+    Groups::Many(groups)
+}
+
+/// A line's groups: nearly always one, kept inline (no allocation per line and evaluation).
+#[derive(Debug, Clone)]
+enum Groups {
+    None,
+    One(Group),
+    Many(Vec<Group>),
+}
+
+impl std::ops::Deref for Groups {
+    type Target = [Group];
+
+    fn deref(&self) -> &[Group] {
+        match self {
+            Groups::None => &[],
+            Groups::One(g) => std::slice::from_ref(g),
+            Groups::Many(v) => v,
+        }
+    }
 }
 
 /// The geometry of one line of the match.
@@ -434,7 +455,7 @@ struct Line {
     /// Present in the left / right image.
     in_left: Option<Span>,
     in_right: Option<Span>,
-    groups: Vec<Group>,
+    groups: Groups,
     /// Doubt of this line so far (geometric, then smoothness), within 10/H.
     doubt: f64,
 }
@@ -462,7 +483,7 @@ fn geometry(ls: &[Span], rs: &[Span], y: u32, max_d: i64, per_line: f64) -> Line
             y,
             in_left,
             in_right,
-            groups: Vec::new(),
+            groups: Groups::None,
             doubt: per_line,
         };
     }
@@ -718,13 +739,13 @@ pub fn evaluate_alone(
         IntensityComparison::AreaToArea => (il - ir).abs() * MAX_DOUBT / 255.0,
         IntensityComparison::LineByLine | IntensityComparison::Correlation => {
             // Each line with fusible groups weighs equally; within a line, each group.
-            let per_line: Vec<f64> = lines
-                .iter()
-                .filter(|l| l.groups.iter().any(|g| g.possible))
+            let fusible = lines.iter().filter(|l| l.groups.iter().any(|g| g.possible));
+            let sum: f64 = fusible
+                .clone()
                 .map(|l| {
-                    let groups: Vec<&Group> = l.groups.iter().filter(|g| g.possible).collect();
+                    let groups = l.groups.iter().filter(|g| g.possible);
                     groups
-                        .iter()
+                        .clone()
                         .map(|g| {
                             let mean = (g.left.light / g.left.covered as f64
                                 - g.right.light / g.right.covered as f64)
@@ -738,10 +759,10 @@ pub fn evaluate_alone(
                             mean + (g.left.slope() - g.right.slope()).abs() * (n - 1.0) / 2.0
                         })
                         .sum::<f64>()
-                        / groups.len() as f64
+                        / groups.count() as f64
                 })
-                .collect();
-            per_line.iter().sum::<f64>() / per_line.len() as f64 * MAX_DOUBT / 255.0
+                .sum();
+            sum / fusible.count() as f64 * MAX_DOUBT / 255.0
         }
     };
     let arrows_per_pixel: f64 = (0..4).map(|k| sl[k].0 + sr[k].0).sum::<f64>() / total_area;
@@ -833,7 +854,7 @@ pub fn evaluate_alone(
                 east,
             });
         };
-        for g in &line.groups {
+        for g in line.groups.iter() {
             let (l, r) = (g.left, g.right);
             if let Some(dw) = g.west {
                 let beyond = (
