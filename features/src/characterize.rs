@@ -43,26 +43,23 @@ impl Characterization {
     }
 }
 
-/// The runs of equal labels, line by line: (line, first column, last column, label).
-fn runs(
-    labels: &[u32],
-    w: usize,
-    h: usize,
-) -> impl Iterator<Item = (usize, usize, usize, u32)> + '_ {
-    (0..h).flat_map(move |y| {
+/// One run of equal labels on a line: (line, first column, last column, label).
+type Run = (u32, u32, u32, u32);
+
+/// The runs of equal labels, line by line, in raster order.
+fn runs(labels: &[u32], w: usize, h: usize) -> Vec<Run> {
+    let mut found = Vec::with_capacity(labels.len() / 2);
+    for y in 0..h {
         let row = &labels[y * w..(y + 1) * w];
-        let mut x = 0;
-        std::iter::from_fn(move || {
-            if x >= w {
-                return None;
+        let mut start = 0;
+        for x in 1..=w {
+            if x == w || row[x] != row[start] {
+                found.push((y as u32, start as u32, (x - 1) as u32, row[start]));
+                start = x;
             }
-            let (start, label) = (x, row[x]);
-            while x < w && row[x] == label {
-                x += 1;
-            }
-            Some((y, start, x - 1, label))
-        })
-    })
+        }
+    }
+    found
 }
 
 pub fn characterize(
@@ -87,8 +84,9 @@ pub fn characterize(
     let mut bottom = vec![0u32; n];
     // Per region and direction: (count, sum of gradients).
     let mut shade = vec![[(0u32, 0u64); 4]; n];
-    for (y, start, end, label) in runs(labels, w, h) {
-        let r = label as usize;
+    let runs = runs(labels, w, h);
+    for &(y, start, end, label) in &runs {
+        let (y, start, end, r) = (y as usize, start as usize, end as usize, label as usize);
         sums[r] += px[y * w + start..=y * w + end]
             .iter()
             .map(|&v| v as u64)
@@ -146,13 +144,9 @@ pub fn characterize(
         total as usize
     ];
     let mut cursor: Vec<u32> = interval_spans.iter().map(|s| s.start).collect();
-    for (y, start, end, label) in runs(labels, w, h) {
+    for &(line, start, end, label) in &runs {
         let slot = &mut cursor[label as usize];
-        intervals[*slot as usize] = Interval {
-            line: y as u32,
-            start: start as u32,
-            end: end as u32,
-        };
+        intervals[*slot as usize] = Interval { line, start, end };
         *slot += 1;
     }
     let mut out = Characterization {
