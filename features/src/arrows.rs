@@ -77,31 +77,33 @@ impl GradientArrows {
         let south_in = ArrowCell::in_bit(ArrowDirection::South);
         let north_out = ArrowCell::out_bit(ArrowDirection::North);
         let north_in = ArrowCell::in_bit(ArrowDirection::North);
+        // The bits one edge gives its two cells, by the sign of the difference across it.
+        let edge = |a: u8, b: u8, out_a: u8, in_a: u8, out_b: u8, in_b: u8| -> (u8, u8) {
+            let d = a as i16 - b as i16;
+            let brighter = ((d > c) as u8).wrapping_neg();
+            let darker = ((d < -c) as u8).wrapping_neg();
+            (
+                (brighter & out_a) | (darker & in_a),
+                (brighter & in_b) | (darker & out_b),
+            )
+        };
+        // Row by row, branch-free over slices, so the compiler can vectorise the loops.
         for y in 0..height {
-            let row = y * width;
+            let row = &pixels[y * width..(y + 1) * width];
+            let cells_row = &mut cells[y * width..(y + 1) * width];
+            for x in 0..width.saturating_sub(1) {
+                let (a, b) = edge(row[x], row[x + 1], east_out, east_in, west_out, west_in);
+                cells_row[x].0 |= a;
+                cells_row[x + 1].0 |= b;
+            }
+        }
+        for y in 0..height.saturating_sub(1) {
+            let (upper, lower) = pixels[y * width..(y + 2) * width].split_at(width);
+            let (cells_upper, cells_lower) = cells[y * width..(y + 2) * width].split_at_mut(width);
             for x in 0..width {
-                let i = row + x;
-                let p = pixels[i] as i16;
-                if x + 1 < width {
-                    let d = p - pixels[i + 1] as i16;
-                    if d > c {
-                        cells[i].0 |= east_out;
-                        cells[i + 1].0 |= west_in;
-                    } else if d < -c {
-                        cells[i].0 |= east_in;
-                        cells[i + 1].0 |= west_out;
-                    }
-                }
-                if y + 1 < height {
-                    let d = p - pixels[i + width] as i16;
-                    if d > c {
-                        cells[i].0 |= south_out;
-                        cells[i + width].0 |= north_in;
-                    } else if d < -c {
-                        cells[i].0 |= south_in;
-                        cells[i + width].0 |= north_out;
-                    }
-                }
+                let (a, b) = edge(upper[x], lower[x], south_out, south_in, north_out, north_in);
+                cells_upper[x].0 |= a;
+                cells_lower[x].0 |= b;
             }
         }
         GradientArrows {

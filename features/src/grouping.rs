@@ -209,34 +209,43 @@ const EXTENDS: u8 = 2;
 /// arrowless neighbour is claimed by the neighbour closest in intensity (ties: north, west,
 /// east, south).
 fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
+    // The edge of the arrow cell that must carry an arrow for each step (the opposing edge).
+    let far_edge = |step: ArrowDirection| 3u8 << (2 * step.opposite() as u8);
+    let steps = [
+        ArrowDirection::North,
+        ArrowDirection::West,
+        ArrowDirection::East,
+        ArrowDirection::South,
+    ];
+    let masks = steps.map(far_edge);
     let mut claim = vec![UNCLAIMED; w * h];
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
-            let cell = code[i];
-            if cell.is_arrowless() {
+            let cell = code[i].0;
+            if cell == 0 {
                 claim[i] = ARROWLESS;
                 continue;
             }
-            let mut best: Option<(i16, ArrowDirection)> = None;
-            for (step, u) in [
-                (ArrowDirection::North, (y > 0).then(|| i - w)),
-                (ArrowDirection::West, (x > 0).then(|| i - 1)),
-                (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
-                (ArrowDirection::South, (y + 1 < h).then(|| i + w)),
-            ] {
-                let Some(u) = u else { continue };
-                if !code[u].is_arrowless() || !cell.has_arrow(step.opposite()) {
-                    continue;
-                }
-                let diff = (px[i] as i16 - px[u] as i16).abs();
-                if best.is_none_or(|(d, _)| diff < d) {
-                    best = Some((diff, step));
+            let neighbours = [
+                if y > 0 { i - w } else { i },
+                if x > 0 { i - 1 } else { i },
+                if x + 1 < w { i + 1 } else { i },
+                if y + 1 < h { i + w } else { i },
+            ];
+            // Closest in intensity; ties go to the earlier step. (A missing neighbour is the
+            // cell itself, which has arrows and so never qualifies.)
+            let (mut best, mut best_diff) = (UNCLAIMED, i16::MAX);
+            for k in 0..4 {
+                let u = neighbours[k];
+                if code[u].0 == 0 && cell & masks[k] != 0 {
+                    let diff = (px[i] as i16 - px[u] as i16).abs();
+                    if diff < best_diff {
+                        (best, best_diff) = (EXTENDS + steps[k] as u8, diff);
+                    }
                 }
             }
-            if let Some((_, step)) = best {
-                claim[i] = EXTENDS + step as u8;
-            }
+            claim[i] = best;
         }
     }
     claim
@@ -272,9 +281,7 @@ fn consume(
     let mut joins: Vec<(u32, u32, u32)> = Vec::new();
     for _ in 0..CONSUMPTION_ROUNDS {
         joins.clear();
-        // The joins wait until the scan is over, so one flattening pass serves the whole round.
-        sets.flatten();
-        let roots = sets.parents();
+        // The joins wait until the scan is over: finds within the scan see the round's start.
         for &p in &points {
             let i = p as usize;
             let (x, y) = (i % w, i / w);
@@ -295,12 +302,13 @@ fn consume(
                 if gradient > limit || best.is_some_and(|(g, _)| gradient >= g) {
                     continue;
                 }
-                if sets.size_of_root(roots[q]) >= 2 {
+                let root = sets.find(q as u32);
+                if sets.size_of_root(root) >= 2 {
                     best = Some((gradient, q));
                 }
             }
             if let Some((_, q)) = best {
-                joins.push((p, q as u32, roots[q]));
+                joins.push((p, q as u32, sets.find(q as u32)));
             }
         }
         if joins.is_empty() {

@@ -58,11 +58,6 @@ impl UnionFind {
         }
     }
 
-    /// Every cell's parent: its root, right after [`Self::flatten`].
-    pub(crate) fn parents(&self) -> &[u32] {
-        &self.parent
-    }
-
     /// True if `x` is a region of one cell.
     pub(crate) fn is_singleton(&self, x: u32) -> bool {
         self.parent[x as usize] == x && self.size[x as usize] == 1
