@@ -244,10 +244,31 @@ impl LineSpans {
     /// `pixels`: take each pixel's own intensity (and the moments of the correlation) where the
     /// view has its intensity image.
     fn new(view: &View, parts: &[u32], top: u32, bottom: u32, pixels: bool) -> Self {
-        let mut raw: Vec<(u32, Span)> = Vec::new();
+        let lines = (bottom - top + 1) as usize;
+        let intervals = |r: u32| view.network.intervals_of(r as usize);
+        // A counting sort by line (each part's intervals are already in raster order), then
+        // west to east within each line: no sort of the whole match per evaluation.
+        let mut first = vec![0usize; lines + 1];
+        for &r in parts {
+            for iv in intervals(r) {
+                first[(iv.line - top) as usize + 1] += 1;
+            }
+        }
+        for k in 0..lines {
+            first[k + 1] += first[k];
+        }
+        let empty = Span {
+            west: 0,
+            east: 0,
+            covered: 0,
+            light: 0.0,
+            moments: [0.0; 3],
+        };
+        let mut raw = vec![empty; first[lines]];
+        // `first[k]` is the cursor of line k while placing; afterwards the end of line k.
         for &r in parts {
             let light = view.region(r).intensity as f64;
-            raw.extend(view.network.intervals_of(r as usize).iter().map(|iv| {
+            for iv in intervals(r) {
                 let n = iv.len() as f64;
                 let (a, b) = (iv.start as f64, iv.end as f64);
                 let (sum, moments) = match pixels
@@ -264,45 +285,50 @@ impl LineSpans {
                     }
                     None => (light * n, [0.0; 3]),
                 };
-                (
-                    iv.line,
-                    Span {
-                        west: iv.start as i64,
-                        east: iv.end as i64,
-                        covered: iv.len() as i64,
-                        light: sum,
-                        moments,
-                    },
-                )
-            }));
+                let k = (iv.line - top) as usize;
+                raw[first[k]] = Span {
+                    west: iv.start as i64,
+                    east: iv.end as i64,
+                    covered: iv.len() as i64,
+                    light: sum,
+                    moments,
+                };
+                first[k] += 1;
+            }
         }
-        raw.sort_by_key(|(line, s)| (*line, s.west));
-        let lines = (bottom - top + 1) as usize;
-        let mut spans: Vec<Span> = Vec::with_capacity(raw.len());
+        // Merge touching intervals west to east, compacting in place.
         let mut starts = vec![0usize; lines + 1];
-        let mut previous_line = None;
-        for (line, s) in raw {
-            let k = (line - top) as usize;
-            match spans.last_mut() {
-                Some(m) if previous_line == Some(line) && m.east + 1 == s.west => {
-                    m.east = s.east;
-                    m.covered += s.covered;
-                    m.light += s.light;
-                    for k in 0..3 {
-                        m.moments[k] += s.moments[k];
+        let mut kept = 0;
+        let mut begin = 0;
+        for k in 0..lines {
+            let end = first[k];
+            if end - begin > 1 {
+                raw[begin..end].sort_unstable_by_key(|s| s.west);
+            }
+            let line_start = kept;
+            for i in begin..end {
+                let s = raw[i];
+                match kept > line_start {
+                    true if raw[kept - 1].east + 1 == s.west => {
+                        let m = &mut raw[kept - 1];
+                        m.east = s.east;
+                        m.covered += s.covered;
+                        m.light += s.light;
+                        for k in 0..3 {
+                            m.moments[k] += s.moments[k];
+                        }
+                    }
+                    _ => {
+                        raw[kept] = s;
+                        kept += 1;
                     }
                 }
-                _ => {
-                    spans.push(s);
-                    starts[k + 1] += 1;
-                }
             }
-            previous_line = Some(line);
+            starts[k + 1] = kept;
+            begin = end;
         }
-        for k in 0..lines {
-            starts[k + 1] += starts[k];
-        }
-        LineSpans { spans, starts }
+        raw.truncate(kept);
+        LineSpans { spans: raw, starts }
     }
 
     fn on(&self, k: usize) -> &[Span] {
