@@ -76,10 +76,13 @@ impl UnionFind {
         self.size[root as usize] += 1;
     }
 
-    /// Forbids `u` and `v` (in different regions) from ever sharing a region.
+    /// Forbids `u` and `v` from ever sharing a region. If they already share one (the union
+    /// that asked for the constraint joined them), it could never bind: nothing is kept.
     pub(crate) fn forbid(&mut self, u: u32, v: u32) {
         let (ru, rv) = (self.find(u), self.find(v));
-        debug_assert_ne!(ru, rv);
+        if ru == rv {
+            return;
+        }
         self.push(ru, v);
         self.push(rv, u);
     }
