@@ -1,6 +1,13 @@
 //! EYES (thesis I D, chapter III): subscribes to both eyes' networks, pairs them by frame,
 //! fuses each pair and publishes the `Fusion` on `stereopsis/fusion`.
 
+/// The allocator of every stage process: mimalloc keeps freed pages for the next frame (the
+/// system allocator hands large blocks back to the kernel and faults them in again, about a
+/// tenth of an extraction) and is quicker on EYES's many small allocations. No output depends
+/// on it.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use anyhow::{Context, Result};
 use clap::Parser;
 use eyes::pairing::{Pairer, Pairing};

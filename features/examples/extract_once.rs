@@ -1,5 +1,10 @@
-//! One extraction of one image, for instruction-count profiles (`valgrind --tool=callgrind`).
+//! Extractions of one image, for instruction-count profiles (`valgrind --tool=callgrind`) and
+//! the wall time per extraction.
 //! `cargo run --release -p features --example extract_once -- IMAGE [REPEAT]`
+
+/// The stage processes' allocator, so that the figures are theirs.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use features::input::{load, InputOptions};
 
 fn main() {
@@ -17,11 +22,13 @@ fn main() {
     .expect("a decodable image");
     let params = features::default_params();
     let mut regions = 0;
+    let start = std::time::Instant::now();
     for _ in 0..repeat {
         regions = features::extract(&image, protocol::Side::Left, 0, &params)
             .network
             .regions
             .len();
     }
-    println!("{regions} regions");
+    let each = start.elapsed().as_secs_f64() * 1e3 / repeat.max(1) as f64;
+    println!("{regions} regions, {each:.2} ms per extraction");
 }

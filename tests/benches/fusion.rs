@@ -6,6 +6,10 @@
 //!
 //! `cargo bench -p tests --bench fusion`
 
+/// The stage processes' allocator, so that the figures are theirs.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use eyes::{fuse, FusionParams, IntensityComparison, View};
 use features::input::{prepare, InputOptions};

@@ -5,6 +5,10 @@
 //!
 //! `cargo bench -p tests --bench pipeline`
 
+/// The stage processes' allocator, so that the figures are theirs.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use build3d::{build, disparity::disparity_map, BuildParams, Rig};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use eyes::{fuse, FusionParams, IntensityComparison, View};

@@ -6,6 +6,10 @@
 //! (`area`: compare intensities area to area instead of line by line).
 //! (Middlebury 2003: GT = disp2.png, SCALE = 4).
 
+/// The stage processes' allocator, so that the figures are theirs.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use eyes::{fuse, FusionParams, IntensityComparison, View};
 use features::input::{load, InputOptions};
 use protocol::Side;
