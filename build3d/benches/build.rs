@@ -2,10 +2,6 @@
 //! excluded): the model alone, the model with its disparity map and file encodings, and
 //! the three views separately.
 
-/// The stage processes' allocator, so that the figures are theirs.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 use build3d::{build, disparity, export, views, BuildParams, Rig};
 use criterion::{criterion_group, criterion_main, Criterion};
 

@@ -1,13 +1,6 @@
 //! 3-BUILD (thesis I D, chapter IV): subscribes to `stereopsis/fusion`, builds the mold of each
 //! frame, publishes its `Mesh` on `stereopsis/mesh` and writes the frame's files atomically.
 
-/// The allocator of every stage process: mimalloc keeps freed pages for the next frame (the
-/// system allocator hands large blocks back to the kernel and faults them in again, about a
-/// tenth of an extraction) and is quicker on EYES's many small allocations. No output depends
-/// on it.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 mod files;
 
 use anyhow::{Context, Result};

@@ -1,10 +1,10 @@
 //! EYES (thesis I D, chapter III): subscribes to both eyes' networks, pairs them by frame,
 //! fuses each pair and publishes the `Fusion` on `stereopsis/fusion`.
 
-/// The allocator of every stage process: mimalloc keeps freed pages for the next frame (the
-/// system allocator hands large blocks back to the kernel and faults them in again, about a
-/// tenth of an extraction) and is quicker on EYES's many small allocations. No output depends
-/// on it.
+/// EYES allocates with mimalloc: a fusion makes many small, short-lived allocations per
+/// evaluation, and takes 12 % fewer instructions with it than with the system allocator. (The
+/// other stages keep the system allocator: mimalloc's arenas triple their small footprint.) No
+/// output depends on it.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

@@ -3,10 +3,6 @@
 //!
 //! `cargo bench -p features --bench extract`
 
-/// The stage processes' allocator, so that the figures are theirs.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use features::input::{load, prepare, InputOptions};
 use protocol::{Side, Window};

@@ -1,10 +1,6 @@
 //! Extractions of one image, for instruction-count profiles (`valgrind --tool=callgrind`) and
 //! the wall time per extraction.
 //! `cargo run --release -p features --example extract_once -- IMAGE [REPEAT]`
-
-/// The stage processes' allocator, so that the figures are theirs.
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use features::input::{load, InputOptions};
 
 fn main() {

@@ -5,7 +5,7 @@
 //!
 //! `cargo bench -p tests --bench pipeline`
 
-/// The stage processes' allocator, so that the figures are theirs.
+/// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

@@ -6,7 +6,7 @@
 //! (`area`: compare intensities area to area instead of line by line).
 //! (Middlebury 2003: GT = disp2.png, SCALE = 4).
 
-/// The stage processes' allocator, so that the figures are theirs.
+/// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
