@@ -21,6 +21,10 @@
 //!    against it) and, for a uniform neighbour, their shared edge has no arrow. Points with
 //!    a stronger arrow (a random-dot stereogram's dots) keep their identity.
 //!
+//! Steps 1–3 only link 4-neighbours and no constraint exists before step 4, so their result
+//! cannot depend on the order of the links: they are made in one raster scan. Steps 4 and 5,
+//! whose constraints and sizes do depend on order, follow in the thesis's order.
+//!
 //! The result is a label per pixel: every pixel in exactly one region, regions numbered by
 //! LOCATION (top-down, then left-to-right).
 
