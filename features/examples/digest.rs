@@ -1,5 +1,6 @@
 //! Prints a digest of the encoded network of each image (block 1 and block 4) and of seeded
-//! random images, to check that a change of the extraction code changes no network.
+//! random images, to check that a change of the extraction code changes no network. (The
+//! standard library's hasher: compare digests made with one toolchain.)
 //! `cargo run --release -p features --example digest -- IMAGE...`
 use features::input::{load, InputOptions};
 use image::GrayImage;
