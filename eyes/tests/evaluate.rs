@@ -531,13 +531,13 @@ fn a_rough_context_is_more_doubtful_than_a_smooth_one() {
         right: Some(0),
         doubt_factor: 1.0,
     }];
-    // The match's west boundary at column 10 (disparity 3), its east one at 15 (disparity 4).
+    // The match's west boundary at column 15 (disparity 3), its east one at 20 (disparity 4).
     let facings = [eyes::evaluate::Facing {
         line: 4,
         east: false,
-        column: 10,
+        column: 15,
         disparity: 3,
-        other: Some((15, 4)),
+        other: Some((20, 4)),
         pair: 0,
         weight: 1.0,
         last_column: 39,
@@ -545,28 +545,28 @@ fn a_rough_context_is_more_doubtful_than_a_smooth_one() {
     let doubt = |points: Vec<eyes::FusedPoint>| {
         eyes::contextual_doubt(&pairs, &[], &facings, 0, &Neighbour { points })
     };
-    // The neighbour from column 5 (disparity 2) to 9 (3): deviations 0.2 at 9 and 1/6 at 10,
+    // The neighbour from column 10 (disparity 2) to 14 (3): deviations 0.2 at 14 and 1/6 at 15,
     // over the trend's 11 columns: 1 + 10 · 0.367 / 11.
-    let smooth = doubt(vec![point(5, 2, false), point(9, 3, true)]);
+    let smooth = doubt(vec![point(10, 2, false), point(14, 3, true)]);
     assert!(
         close(smooth, 1.0 + 10.0 * (0.2 + 1.0 / 6.0) / 11.0),
         "{smooth}"
     );
-    // Its far boundary at disparity 7: the trend breaks (0.8 at 9).
-    let rough = doubt(vec![point(5, 7, false), point(9, 3, true)]);
+    // Its far boundary at disparity 7: the trend breaks (0.8 at 14).
+    let rough = doubt(vec![point(10, 7, false), point(14, 3, true)]);
     assert!(
         close(rough, 1.0 + 10.0 * (0.8 + 1.0 / 6.0) / 11.0),
         "{rough}"
     );
     // On the image frame (column 0) the far boundary's disparity says nothing: the trend is the
-    // near boundary and the match's two, whose deviation at 10 is 1/6 over 7 columns.
+    // near boundary and the match's two, whose deviation at 15 is 1/6 over 7 columns.
     let framed = doubt(vec![
         eyes::FusedPoint {
             column_left: 0,
             column_right: 0,
             ..point(0, 0, false)
         },
-        point(9, 3, true),
+        point(14, 3, true),
     ]);
     assert!(close(framed, 1.0 + 10.0 / 6.0 / 7.0), "{framed}");
     // Unmatched, the neighbour is the worst context.
