@@ -290,7 +290,7 @@ fn consume(
             let i = p as usize;
             let (x, y) = (i % w, i / w);
             // The weakest edge to a neighbouring region of more than one cell.
-            let mut best: Option<(i16, usize)> = None;
+            let mut best: Option<(i16, usize, u32)> = None;
             for (step, q) in [
                 (ArrowDirection::North, (y > 0).then(|| i - w)),
                 (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
@@ -303,16 +303,16 @@ fn consume(
                     continue;
                 }
                 let gradient = (px[i] as i16 - px[q] as i16).abs();
-                if gradient > limit || best.is_some_and(|(g, _)| gradient >= g) {
+                if gradient > limit || best.is_some_and(|(g, _, _)| gradient >= g) {
                     continue;
                 }
                 let root = sets.find(q as u32);
                 if sets.size_of_root(root) >= 2 {
-                    best = Some((gradient, q));
+                    best = Some((gradient, q, root));
                 }
             }
-            if let Some((_, q)) = best {
-                joins.push((p, q as u32, sets.find(q as u32)));
+            if let Some((_, q, root)) = best {
+                joins.push((p, q as u32, root));
             }
         }
         if joins.is_empty() {

@@ -44,18 +44,14 @@ impl UnionFind {
         x
     }
 
-    /// Every cell's root, by one forward pass (valid because parents precede their children).
+    /// Every cell's root, by one forward pass that points each cell straight at its root
+    /// (valid because parents precede their children).
     pub(crate) fn roots(&mut self) -> &[u32] {
-        self.flatten();
-        &self.parent
-    }
-
-    /// Points every cell straight at its root (one forward pass: parents precede children).
-    pub(crate) fn flatten(&mut self) {
         for i in 0..self.parent.len() {
             let p = self.parent[i] as usize;
             self.parent[i] = self.parent[p];
         }
+        &self.parent
     }
 
     /// True if `x` is a region of one cell.
