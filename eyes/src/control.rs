@@ -425,6 +425,14 @@ impl<'a> Fuser<'a> {
         ranked
     }
 
+    /// The least total doubt of these matches (infinite for none).
+    fn least_total(&self, matches: &[MatchId]) -> f64 {
+        matches
+            .iter()
+            .map(|&m| self.net.get(m).total_doubt)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The matches touching `m`'s parts (one neighbour-distance), ascending.
     fn neighbour_matches(&self, left: &[u32], right: &[u32]) -> Vec<MatchId> {
         let mut found = BTreeSet::new();
@@ -458,6 +466,13 @@ impl<'a> Fuser<'a> {
         evaluation: &Evaluated,
         breaks: &[MatchId],
     ) -> bool {
+        // What lets the callers bound a change by the doubts of the matches it breaks:
+        // breaking matches never lowers a contextual doubt (cohesion and excuses are lost,
+        // never gained), so the doubt after the change is at least the doubt now.
+        debug_assert!(
+            self.total_after(left, right, Doubts::of(evaluation), breaks) >= evaluation.total_doubt,
+            "a change's doubt fell by breaking matches"
+        );
         self.breakable_as(left, right, Doubts::of(evaluation), breaks, None)
     }
 
@@ -472,6 +487,13 @@ impl<'a> Fuser<'a> {
         made: Option<MatchId>,
     ) -> bool {
         let removed: Vec<MatchId> = breaks.iter().copied().chain(made).collect();
+        let new_total = self.total_after(left, right, evaluation, &removed);
+        if breaks
+            .iter()
+            .any(|&b| new_total >= self.net.get(b).total_doubt - TIE)
+        {
+            return false;
+        }
         let after = Hypothetical {
             base: &self.net,
             removed: &removed,
@@ -481,20 +503,6 @@ impl<'a> Fuser<'a> {
             minimum_disparity: evaluation.minimum_disparity,
             points: evaluation.points,
         };
-        let new_total = evaluation.local
-            + contextual_doubt(
-                evaluation.pairs,
-                evaluation.excuses,
-                evaluation.facings,
-                evaluation.minimum_disparity,
-                &after,
-            );
-        if breaks
-            .iter()
-            .any(|&b| new_total >= self.net.get(b).total_doubt - TIE)
-        {
-            return false;
-        }
         let mut affected: BTreeSet<MatchId> = BTreeSet::new();
         affected.extend(self.neighbour_matches(left, right));
         for &b in breaks {
@@ -519,6 +527,34 @@ impl<'a> Fuser<'a> {
             }
         }
         true
+    }
+
+    /// The total doubt of a new match of `left`/`right` with `evaluation` once `removed` are
+    /// broken and it is made.
+    fn total_after(
+        &self,
+        left: &[u32],
+        right: &[u32],
+        evaluation: Doubts,
+        removed: &[MatchId],
+    ) -> f64 {
+        let after = Hypothetical {
+            base: &self.net,
+            removed,
+            left,
+            right,
+            local: evaluation.local,
+            minimum_disparity: evaluation.minimum_disparity,
+            points: evaluation.points,
+        };
+        evaluation.local
+            + contextual_doubt(
+                evaluation.pairs,
+                evaluation.excuses,
+                evaluation.facings,
+                evaluation.minimum_disparity,
+                &after,
+            )
     }
 
     /// The alive matches (other than `exclude`) with which a match of these fused lines would
@@ -583,16 +619,26 @@ impl<'a> Fuser<'a> {
                                 breaks: &[MatchId],
                                 mut partner: Option<RegionRef>,
                                 local_ceiling: f64| {
+                // A change must beat every match it breaks (the common condition), and its
+                // total doubt in the current context is a lower bound of its doubt after the
+                // change (breaking a match never lowers a contextual doubt): a bound.
+                let below_breaks = fuser.least_total(breaks) - TIE;
                 let bounds = Bounds {
                     local: local_ceiling,
-                    ..bounds
+                    total: bounds.total.min(below_breaks),
                 };
                 let Some(evaluation) = fuser.eval(left, right, bounds) else {
                     return;
                 };
+                if evaluation.total_doubt >= below_breaks {
+                    return;
+                }
                 let mut breaks = breaks.to_vec();
                 let disordered = fuser.disordered_with(&evaluation, &breaks);
                 if !disordered.is_empty() {
+                    if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
+                        return;
+                    }
                     breaks.extend(disordered);
                     partner = None;
                 }
@@ -1005,6 +1051,10 @@ impl<'a> Fuser<'a> {
                 breaks.push(other);
             }
             breaks.extend(self.disordered_with(&evaluation, &breaks));
+            // The common condition, bounded by the doubts now (see `breakable`).
+            if breaks.len() > 1 && evaluation.total_doubt >= self.least_total(&breaks) - TIE {
+                continue;
+            }
             // Absorbing an unfused region lowers local doubt and replaces no context (III E,
             // change 2a): no check. (With the smoothness test the grown boundary may roughen a
             // neighbour's trend; checking that here measured worse, and halting held without

@@ -4,10 +4,12 @@
 //!
 //! Modules: [`view`] (an image of the pair as EYES scans it, line by line), [`evaluate`] (III D,
 //! the match evaluator), [`steregion`] (STEREGION, NEEDS), [`state`] (the super-network, the
-//! clock *now*), [`unfused`] (the unfused list) and [`control`] (III E: find, unsettle, grow).
+//! clock *now*), [`unfused`] (the unfused list) and [`control`] (III E: find, unsettle, grow);
+//! [`memo`] and [`heap`] serve its speed.
 
 pub mod control;
 pub mod evaluate;
+pub mod heap;
 pub mod memo;
 mod message;
 pub mod pairing;

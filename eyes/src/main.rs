@@ -3,8 +3,8 @@
 
 /// EYES allocates with mimalloc: a fusion makes many small, short-lived allocations per
 /// evaluation, and takes 12 % fewer instructions with it than with the system allocator. (The
-/// other stages keep the system allocator: mimalloc's arenas triple their small footprint.) No
-/// output depends on it.
+/// other stages keep the system allocator: mimalloc's arenas triple their small footprint.)
+/// Without transparent huge pages ([`eyes::heap`]). No output depends on it.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
@@ -63,6 +63,7 @@ enum Intensity {
 }
 
 fn main() -> std::process::ExitCode {
+    eyes::heap::without_huge_pages();
     protocol::process::init_logging();
     protocol::process::exit_code("eyes", run(&Args::parse()))
 }

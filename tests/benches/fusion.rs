@@ -17,6 +17,7 @@ use protocol::Side;
 use tests::rds::Stereogram;
 
 fn fusion(c: &mut Criterion) {
+    eyes::heap::without_huge_pages();
     let mut group = c.benchmark_group("fuse");
     group.sample_size(10);
     for size in [32u32, 48, 64, 96] {

@@ -35,6 +35,7 @@ fn end_to_end(sg: &Stereogram) -> usize {
 }
 
 fn pipeline(c: &mut Criterion) {
+    eyes::heap::without_huge_pages();
     let mut group = c.benchmark_group("pipeline");
     group.sample_size(10);
     for size in [32u32, 48, 64, 96] {

@@ -16,6 +16,7 @@ use protocol::Side;
 use std::time::Instant;
 
 fn main() {
+    eyes::heap::without_huge_pages();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let block: u32 = args.get(5).map_or(1, |s| s.parse().unwrap());
     let open = |p: &str| {
