@@ -215,6 +215,9 @@ pub struct Fuser<'a> {
     /// Positions in the unfused list of the regions touched since their last attempt (or never
     /// attempted): the ones the match finder must reconsider, front first.
     dirty: Positions,
+    /// Per image and region: the positions in the unfused list that touching it makes dirty
+    /// (its own and its opposing regions'; the relation is symmetric).
+    touches: [Vec<Box<[u32]>>; 2],
     /// Per line: the alive matches with fused points on it, each with its west-most point
     /// there (for the disorder check).
     line_matches: Vec<Vec<LineEntry>>,
@@ -240,6 +243,7 @@ impl<'a> Fuser<'a> {
             active_key: Vec::new(),
             opposing: [Vec::new(), Vec::new()],
             dirty,
+            touches: [Vec::new(), Vec::new()],
             line_matches: vec![Vec::new(); left.height() as usize],
             rng: SplitMix64(params.seed),
             stats: FusionStats::default(),
@@ -253,25 +257,36 @@ impl<'a> Fuser<'a> {
                 .collect();
             fuser.opposing[side_index(side)] = lists;
         }
+        for side in [Side::Left, Side::Right] {
+            let other = if side == Side::Left {
+                Side::Right
+            } else {
+                Side::Left
+            };
+            let lists = &fuser.opposing[side_index(side)];
+            let touches = (0..lists.len() as u32)
+                .map(|region| {
+                    std::iter::once(fuser.unfused.position(RegionRef { side, region }))
+                        .chain(lists[region as usize].iter().map(|&(q, _)| {
+                            fuser.unfused.position(RegionRef {
+                                side: other,
+                                region: q,
+                            })
+                        }))
+                        .map(|k| k as u32)
+                        .collect()
+                })
+                .collect();
+            fuser.touches[side_index(side)] = touches;
+        }
         fuser
     }
 
     /// Marks `region` touched: it and every region that counts it among its opposing regions
     /// must be reconsidered by the match finder.
     fn touch(&mut self, side: Side, region: u32) {
-        let other = if side == Side::Left {
-            Side::Right
-        } else {
-            Side::Left
-        };
-        self.dirty
-            .insert(self.unfused.position(RegionRef { side, region }));
-        for k in 0..self.opposing[side_index(side)][region as usize].len() {
-            let q = self.opposing[side_index(side)][region as usize][k].0;
-            self.dirty.insert(self.unfused.position(RegionRef {
-                side: other,
-                region: q,
-            }));
+        for &k in &self.touches[side_index(side)][region as usize] {
+            self.dirty.insert(k as usize);
         }
     }
 
@@ -846,53 +861,53 @@ impl<'a> Fuser<'a> {
         let _span = tracing::trace_span!("unsettle").entered();
         self.net.now += 1;
         let now = self.net.now;
-        let mut first: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
-        let mut second: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+        let mut direct = Vec::new();
+        let mut indirect = Vec::new();
+        let (mut first, mut second) = (Vec::new(), Vec::new());
         for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
             let net = self.view(side).network;
             let s = side_index(side);
+            // Each region once: its touched time, set to `now` on the first visit, marks it
+            // (no region had the new time before).
+            let times = &mut self.net.touched_time[s];
+            let mut visit = |q: u32, into: &mut Vec<u32>| {
+                if times[q as usize] != now {
+                    times[q as usize] = now;
+                    into.push(q);
+                }
+            };
+            first.clear();
+            second.clear();
             for &p in parts {
-                first[s].push(p);
-                first[s].extend(neighbours(net, p));
-            }
-            first[s].sort_unstable();
-            first[s].dedup();
-            for &q in &first[s] {
-                second[s].extend(neighbours(net, q));
-            }
-            second[s].sort_unstable();
-            second[s].dedup();
-        }
-        let mut direct = BTreeSet::new();
-        let mut indirect = BTreeSet::new();
-        for (s, side) in [(0, Side::Left), (1, Side::Right)] {
-            for &q in &first[s] {
-                if let Some(m) = self.net.bound[s][q as usize] {
-                    direct.insert(m);
+                visit(p, &mut first);
+                for q in neighbours(net, p) {
+                    visit(q, &mut first);
                 }
             }
-            for &q in &second[s] {
-                if let Some(m) = self.net.bound[s][q as usize] {
-                    indirect.insert(m);
+            for &q in &first {
+                for n in neighbours(net, q) {
+                    visit(n, &mut second);
                 }
             }
-            // Both distances are touched alike; each region once.
-            let mut touched = std::mem::take(&mut first[s]);
-            touched.append(&mut second[s]);
-            touched.sort_unstable();
-            touched.dedup();
-            for q in touched {
-                self.net.touched_time[s][q as usize] = now;
+            let bound = &self.net.bound[s];
+            direct.extend(first.iter().filter_map(|&q| bound[q as usize]));
+            indirect.extend(second.iter().filter_map(|&q| bound[q as usize]));
+            // Both distances are touched alike.
+            for &q in first.iter().chain(&second) {
                 self.touch(side, q);
             }
         }
+        direct.sort_unstable();
+        direct.dedup();
+        indirect.sort_unstable();
+        indirect.dedup();
         for &m in &direct {
             self.net.refresh_total(m);
         }
         for &m in direct.iter().chain(indirect.iter()) {
             self.activate(m);
         }
-        direct.into_iter().collect()
+        direct
     }
 
     /// Unsettles the context of a new or expanded match `m`, breaking the neighbours that
