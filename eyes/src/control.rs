@@ -448,26 +448,16 @@ impl<'a> Fuser<'a> {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The matches touching `m`'s parts (one neighbour-distance), ascending.
-    fn neighbour_matches(&self, left: &[u32], right: &[u32]) -> Vec<MatchId> {
-        let mut found = BTreeSet::new();
+    /// Appends the matches touching these parts (one neighbour-distance) to `found`, with
+    /// repetitions.
+    fn neighbour_matches(&self, left: &[u32], right: &[u32], found: &mut Vec<MatchId>) {
         for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
             let net = self.view(side).network;
+            let bound = &self.net.bound[side_index(side)];
             for &p in parts {
-                let near = net
-                    .outsiders_of(p as usize)
-                    .iter()
-                    .map(|o| o.region)
-                    .chain(net.insiders_of(p as usize).iter().copied())
-                    .chain(net.nearest_of(p as usize).iter().map(|n| n.region));
-                for q in near {
-                    if let Some(m) = self.net.bound[side_index(side)][q as usize] {
-                        found.insert(m);
-                    }
-                }
+                found.extend(neighbours(net, p).filter_map(|q| bound[q as usize]));
             }
         }
-        found.into_iter().collect()
     }
 
     /// The common condition for breaking a match (III E): for the dual change "break `breaks`,
@@ -518,12 +508,14 @@ impl<'a> Fuser<'a> {
             minimum_disparity: evaluation.minimum_disparity,
             points: evaluation.points,
         };
-        let mut affected: BTreeSet<MatchId> = BTreeSet::new();
-        affected.extend(self.neighbour_matches(left, right));
+        let mut affected = Vec::new();
+        self.neighbour_matches(left, right, &mut affected);
         for &b in breaks {
             let s = self.net.get(b);
-            affected.extend(self.neighbour_matches(&s.left_parts, &s.right_parts));
+            self.neighbour_matches(&s.left_parts, &s.right_parts, &mut affected);
         }
+        affected.sort_unstable();
+        affected.dedup();
         for m in affected {
             if removed.contains(&m) {
                 continue;
@@ -697,14 +689,7 @@ impl<'a> Fuser<'a> {
                     consider(self, &left, &right, &[m], None, f64::INFINITY);
                     let s = self.net.get(m);
                     let ceiling = s.local_doubt + TIE;
-                    let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
-                    let own = if r.side == Side::Left {
-                        &mut left
-                    } else {
-                        &mut right
-                    };
-                    own.push(r.region);
-                    own.sort_unstable();
+                    let (left, right) = expanded(&s.left_parts, &s.right_parts, r.side, r.region);
                     consider(self, &left, &right, &[m], None, ceiling);
                 }
             }
@@ -984,9 +969,9 @@ impl<'a> Fuser<'a> {
 
     /// The exterior, non-enclosing neighbours of a match's parts (an outsider that does not
     /// enclose the part), left image first, each ascending: the regions growth may add.
-    fn exterior_neighbours(&self, s: &Steregion) -> Vec<(Side, u32)> {
+    fn exterior_neighbours(&self, left: &[u32], right: &[u32]) -> Vec<(Side, u32)> {
         let mut found = Vec::new();
-        for (side, parts) in [(Side::Left, &s.left_parts), (Side::Right, &s.right_parts)] {
+        for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
             let net = self.view(side).network;
             let mut candidates = BTreeSet::new();
             for &p in parts {
@@ -1005,7 +990,24 @@ impl<'a> Fuser<'a> {
 
     /// Tries to expand `m` with one exterior, non-enclosing neighbour; returns the new match.
     fn try_grow(&mut self, m: MatchId) -> Option<MatchId> {
-        let s = self.net.get(m).clone();
+        // What growth reads of the match (not its evaluation's lists: no copy of them).
+        struct Grown {
+            left_parts: Vec<u32>,
+            right_parts: Vec<u32>,
+            needs: Needs,
+            local_doubt: f64,
+            total_doubt: f64,
+        }
+        let s = {
+            let s = self.net.get(m);
+            Grown {
+                left_parts: s.left_parts.clone(),
+                right_parts: s.right_parts.clone(),
+                needs: s.needs,
+                local_doubt: s.local_doubt,
+                total_doubt: s.total_doubt,
+            }
+        };
         let mut best: Option<Candidate> = None;
         let mut local_improves = false;
         let mut total_bound = if s.needs == Needs::Exists {
@@ -1016,18 +1018,11 @@ impl<'a> Fuser<'a> {
         let local_bound = s.local_doubt - TIE;
         let candidates = match self.growable.get_mut(m.0 as usize).and_then(Option::take) {
             Some(known) => known,
-            None => self.exterior_neighbours(&s),
+            None => self.exterior_neighbours(&s.left_parts, &s.right_parts),
         };
         let mut kept = Vec::with_capacity(candidates.len());
         for (side, q) in candidates {
-            let (mut left, mut right) = (s.left_parts.clone(), s.right_parts.clone());
-            let own = if side == Side::Left {
-                &mut left
-            } else {
-                &mut right
-            };
-            own.push(q);
-            own.sort_unstable();
+            let (left, right) = expanded(&s.left_parts, &s.right_parts, side, q);
             let bounds = Bounds {
                 local: local_bound,
                 total: total_bound,
@@ -1114,6 +1109,23 @@ impl<'a> Fuser<'a> {
         self.stats.grown += 1;
         self.net.refresh_total(grown);
         Some(grown)
+    }
+}
+
+/// The parts of a match (each ascending) with `q` added on `side`, still ascending.
+fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u32>) {
+    let with = |parts: &[u32]| {
+        let at = parts.partition_point(|&p| p < q);
+        let mut v = Vec::with_capacity(parts.len() + 1);
+        v.extend_from_slice(&parts[..at]);
+        v.push(q);
+        v.extend_from_slice(&parts[at..]);
+        v
+    };
+    if side == Side::Left {
+        (with(left), right.to_vec())
+    } else {
+        (left.to_vec(), with(right))
     }
 }
 

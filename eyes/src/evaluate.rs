@@ -816,7 +816,17 @@ pub fn evaluate_alone(
             }
         }
     }
-    let mut facings = Vec::new();
+    // A fused point (and a facing) for every fusible boundary of a group: sized at once.
+    let fused_boundaries: usize = lines
+        .iter()
+        .flat_map(|l| l.groups.iter())
+        .map(|g| g.west.is_some() as usize + g.east.is_some() as usize)
+        .sum();
+    let mut facings = Vec::with_capacity(if params.smoothness {
+        fused_boundaries
+    } else {
+        0
+    });
     let occluders = |view: &View, parts: &[u32], y: u32, from: i64, to: i64| -> Vec<u32> {
         // A run of pixels is mostly one region: keep each run once, then sort.
         let mut found: Vec<u32> = Vec::new();
@@ -834,7 +844,7 @@ pub fn evaluate_alone(
     };
     let d = minimum_disparity as i64;
     let whole = 1.0 / height as f64;
-    let mut points = Vec::new();
+    let mut points = Vec::with_capacity(fused_boundaries);
     for line in &lines {
         let y = line.y;
         let yi = y as i64;
