@@ -23,10 +23,15 @@
 //!   fusing disordered features defines illusionary surfaces).
 //! - Economy, never changing a result: every evaluation goes through the memo
 //!   ([`crate::memo`]), and growth retries, for a match, only the expansions whose local doubt
-//!   was below the match's at its first attempt (local doubt is context-free).
+//!   was below the match's at its first attempt (local doubt is context-free). An expansion of
+//!   a match by one region is evaluated from the match's lines ([`LineCache`]), computing only
+//!   the lines the region lies on. A change is bounded, before its disorder and context are
+//!   checked, by the total doubts of the matches it breaks (breaking never lowers a contextual
+//!   doubt, so its doubt now is a lower bound of its doubt after).
 
 use crate::evaluate::{
-    contextual_doubt, Alone, Bounds, Context, Evaluated, EvaluatorParams, Hypothesis, MatchId,
+    contextual_doubt, Alone, Bounds, Context, Evaluated, EvaluatorParams, Expansion, Hypothesis,
+    LineCache, MatchId,
 };
 use crate::memo::Memo;
 use crate::state::{side_index, SuperNetwork};
@@ -227,6 +232,17 @@ pub struct Fuser<'a> {
     /// Per match, once growth was tried: the expansions by one neighbour whose local doubt is
     /// below the match's (the only ones a later attempt can make).
     growable: Vec<Option<Vec<(Side, u32)>>>,
+    /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
+    /// its other expansions are evaluated.
+    line_caches: Vec<Option<LineCache>>,
+}
+
+/// Adds `region` on `side` to the match `of`.
+#[derive(Clone, Copy)]
+struct Adding {
+    of: MatchId,
+    side: Side,
+    region: u32,
 }
 
 impl<'a> Fuser<'a> {
@@ -249,6 +265,7 @@ impl<'a> Fuser<'a> {
             stats: FusionStats::default(),
             memo: Memo::default(),
             growable: Vec::new(),
+            line_caches: Vec::new(),
         };
         for side in [Side::Left, Side::Right] {
             let count = fuser.view(side).network.regions.len() as u32;
@@ -328,16 +345,35 @@ impl<'a> Fuser<'a> {
         }
     }
 
-    fn eval(&mut self, left: &[u32], right: &[u32], bounds: Bounds) -> Option<Evaluated> {
+    fn eval(
+        &mut self,
+        left: &[u32],
+        right: &[u32],
+        bounds: Bounds,
+        adding: Option<Adding>,
+    ) -> Option<Evaluated> {
         self.stats.evaluations += 1;
-        self.memo.evaluate(
+        let params = self.evaluator();
+        let (views, net, caches) = ((self.left, self.right), &self.net, &mut self.line_caches);
+        let alone = self.memo.alone(
             self.left,
             self.right,
             Hypothesis { left, right },
-            self.evaluator(),
-            &self.net,
-            bounds,
-        )
+            params,
+            bounds.local,
+            || adding.map(|a| expansion(caches, views, net, params, a)),
+        );
+        match alone {
+            Alone::Possible(alone) => alone.in_context(&self.net, bounds),
+            Alone::Impossible | Alone::Exceeds(_) => None,
+        }
+    }
+
+    /// Forgets the lines of a match that is no longer alive.
+    fn forget_lines(&mut self, m: MatchId) {
+        if let Some(cache) = self.line_caches.get_mut(m.0 as usize) {
+            *cache = None;
+        }
     }
 
     /// Runs the process until it halts.
@@ -625,7 +661,8 @@ impl<'a> Fuser<'a> {
                                 right: &[u32],
                                 breaks: &[MatchId],
                                 mut partner: Option<RegionRef>,
-                                local_ceiling: f64| {
+                                local_ceiling: f64,
+                                adding: Option<Adding>| {
                 // A change must beat every match it breaks (the common condition), and its
                 // total doubt in the current context is a lower bound of its doubt after the
                 // change (breaking a match never lowers a contextual doubt): a bound.
@@ -634,7 +671,7 @@ impl<'a> Fuser<'a> {
                     local: local_ceiling,
                     total: bounds.total.min(below_breaks),
                 };
-                let Some(evaluation) = fuser.eval(left, right, bounds) else {
+                let Some(evaluation) = fuser.eval(left, right, bounds, adding) else {
                     return;
                 };
                 if evaluation.total_doubt >= below_breaks {
@@ -683,14 +720,20 @@ impl<'a> Fuser<'a> {
                         region: q,
                     }),
                     f64::INFINITY,
+                    None,
                 ),
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
-                    consider(self, &left, &right, &[m], None, f64::INFINITY);
+                    consider(self, &left, &right, &[m], None, f64::INFINITY, None);
                     let s = self.net.get(m);
                     let ceiling = s.local_doubt + TIE;
                     let (left, right) = expanded(&s.left_parts, &s.right_parts, r.side, r.region);
-                    consider(self, &left, &right, &[m], None, ceiling);
+                    let adding = Adding {
+                        of: m,
+                        side: r.side,
+                        region: r.region,
+                    };
+                    consider(self, &left, &right, &[m], None, ceiling, Some(adding));
                 }
             }
         }
@@ -814,6 +857,7 @@ impl<'a> Fuser<'a> {
             (s.left_parts.clone(), s.right_parts.clone())
         };
         self.net.break_match(m);
+        self.forget_lines(m);
         self.deactivate(m);
         self.index_lines(m, false);
         self.stats.broken += 1;
@@ -1033,12 +1077,20 @@ impl<'a> Fuser<'a> {
                 left: &left,
                 right: &right,
             };
+            let params = self.evaluator();
+            let (views, net, caches) = ((self.left, self.right), &self.net, &mut self.line_caches);
+            let adding = Adding {
+                of: m,
+                side,
+                region: q,
+            };
             let alone = self.memo.alone(
                 self.left,
                 self.right,
                 hypothesis,
-                self.evaluator(),
+                params,
                 local_bound,
+                || Some(expansion(caches, views, net, params, adding)),
             );
             // Local doubt is context-free: an expansion that does not lower it now never
             // will, and is not tried again for this match.
@@ -1099,6 +1151,7 @@ impl<'a> Fuser<'a> {
             }
         }
         self.net.break_match(m);
+        self.forget_lines(m);
         self.stats.broken += 1;
         let grown = self.net.make(Steregion::new(
             candidate.left,
@@ -1109,6 +1162,33 @@ impl<'a> Fuser<'a> {
         self.stats.grown += 1;
         self.net.refresh_total(grown);
         Some(grown)
+    }
+}
+
+/// The expansion `a` with its match's lines, computed and kept on first use.
+fn expansion<'c>(
+    caches: &'c mut Vec<Option<LineCache>>,
+    (left, right): (&View, &View),
+    net: &SuperNetwork,
+    params: EvaluatorParams,
+    a: Adding,
+) -> Expansion<'c> {
+    let k = a.of.0 as usize;
+    if caches.len() <= k {
+        caches.resize_with(k + 1, || None);
+    }
+    let lines = caches[k].get_or_insert_with(|| {
+        let s = net.get(a.of);
+        let hypothesis = Hypothesis {
+            left: &s.left_parts,
+            right: &s.right_parts,
+        };
+        LineCache::new(left, right, hypothesis, params)
+    });
+    Expansion {
+        lines,
+        side: a.side,
+        region: a.region,
     }
 }
 

@@ -235,6 +235,7 @@ impl Span {
 /// merged: `spans[starts[k]..starts[k + 1]]` is line `top + k`. One pass over the parts'
 /// intervals, rather than a search per part and line (a match of many parts spans many lines
 /// that most of its parts do not reach).
+#[derive(Debug, Clone)]
 struct LineSpans {
     spans: Vec<Span>,
     starts: Vec<usize>,
@@ -244,6 +245,27 @@ impl LineSpans {
     /// `pixels`: take each pixel's own intensity (and the moments of the correlation) where the
     /// view has its intensity image.
     fn new(view: &View, parts: &[u32], top: u32, bottom: u32, pixels: bool) -> Self {
+        Self::unmerged(view, parts, top, bottom, pixels).merged()
+    }
+
+    /// Touching intervals merged west to east, compacted in place.
+    fn merged(self) -> Self {
+        let mut spans = self;
+        let mut kept = 0;
+        for k in 0..spans.starts.len() - 1 {
+            let (begin, end) = (spans.starts[k], spans.starts[k + 1]);
+            let n = merge_touching(&mut spans.spans[begin..end]);
+            spans.spans.copy_within(begin..begin + n, kept);
+            spans.starts[k] = kept;
+            kept += n;
+        }
+        *spans.starts.last_mut().expect("a line") = kept;
+        spans.spans.truncate(kept);
+        spans
+    }
+
+    /// The parts' intervals as spans, line by line west to east, not merged.
+    fn unmerged(view: &View, parts: &[u32], top: u32, bottom: u32, pixels: bool) -> Self {
         let lines = (bottom - top + 1) as usize;
         let intervals = |r: u32| view.network.intervals_of(r as usize);
         // A counting sort by line (each part's intervals are already in raster order), then
@@ -257,6 +279,7 @@ impl LineSpans {
         for k in 0..lines {
             first[k + 1] += first[k];
         }
+        let mut starts = first.clone();
         let empty = Span {
             west: 0,
             east: 0,
@@ -265,75 +288,191 @@ impl LineSpans {
             moments: [0.0; 3],
         };
         let mut raw = vec![empty; first[lines]];
-        // `first[k]` is the cursor of line k while placing; afterwards the end of line k.
+        // `first[k]` is the cursor of line k while placing.
         for &r in parts {
-            let light = view.region(r).intensity as f64;
             for iv in intervals(r) {
-                let n = iv.len() as f64;
-                let (a, b) = (iv.start as f64, iv.end as f64);
-                let (sum, moments) = match pixels
-                    .then(|| view.intensity_sums(iv.line, iv.start, iv.end))
-                    .flatten()
-                {
-                    Some([i, xi]) => {
-                        // Σx and Σx² over a..=b, in closed form.
-                        let sx = (a + b) * n / 2.0;
-                        let sxx = (b * (b + 1.0) * (2.0 * b + 1.0)
-                            - (a - 1.0) * a * (2.0 * a - 1.0))
-                            / 6.0;
-                        (i, [xi, sx, sxx])
-                    }
-                    None => (light * n, [0.0; 3]),
-                };
                 let k = (iv.line - top) as usize;
-                raw[first[k]] = Span {
-                    west: iv.start as i64,
-                    east: iv.end as i64,
-                    covered: iv.len() as i64,
-                    light: sum,
-                    moments,
-                };
+                raw[first[k]] = Span::of(view, r, iv, pixels);
                 first[k] += 1;
             }
         }
-        // Merge touching intervals west to east, compacting in place.
-        let mut starts = vec![0usize; lines + 1];
-        let mut kept = 0;
-        let mut begin = 0;
         for k in 0..lines {
-            let end = first[k];
-            if end - begin > 1 {
-                raw[begin..end].sort_unstable_by_key(|s| s.west);
+            if starts[k + 1] - starts[k] > 1 {
+                // Intervals of distinct regions never overlap: the order is the same whatever
+                // order they came in.
+                raw[starts[k]..starts[k + 1]].sort_unstable_by_key(|s| s.west);
             }
-            let line_start = kept;
-            for i in begin..end {
-                let s = raw[i];
-                match kept > line_start {
-                    true if raw[kept - 1].east + 1 == s.west => {
-                        let m = &mut raw[kept - 1];
-                        m.east = s.east;
-                        m.covered += s.covered;
-                        m.light += s.light;
-                        for k in 0..3 {
-                            m.moments[k] += s.moments[k];
-                        }
-                    }
-                    _ => {
-                        raw[kept] = s;
-                        kept += 1;
-                    }
-                }
-            }
-            starts[k + 1] = kept;
-            begin = end;
         }
-        raw.truncate(kept);
+        starts[lines] = raw.len();
         LineSpans { spans: raw, starts }
     }
 
     fn on(&self, k: usize) -> &[Span] {
         &self.spans[self.starts[k]..self.starts[k + 1]]
     }
+}
+
+impl Span {
+    /// The span of one interval of region `r`.
+    fn of(view: &View, r: u32, iv: &protocol::Interval, pixels: bool) -> Span {
+        let light = view.region(r).intensity as f64;
+        let n = iv.len() as f64;
+        let (a, b) = (iv.start as f64, iv.end as f64);
+        let (sum, moments) = match pixels
+            .then(|| view.intensity_sums(iv.line, iv.start, iv.end))
+            .flatten()
+        {
+            Some([i, xi]) => {
+                // Σx and Σx² over a..=b, in closed form.
+                let sx = (a + b) * n / 2.0;
+                let sxx = (b * (b + 1.0) * (2.0 * b + 1.0) - (a - 1.0) * a * (2.0 * a - 1.0)) / 6.0;
+                (i, [xi, sx, sxx])
+            }
+            None => (light * n, [0.0; 3]),
+        };
+        Span {
+            west: iv.start as i64,
+            east: iv.end as i64,
+            covered: iv.len() as i64,
+            light: sum,
+            moments,
+        }
+    }
+}
+
+/// Where [`evaluate_alone_expanding`] takes a hypothesis's lines from.
+enum LineSource<'c> {
+    /// Its spans, merged (left, right).
+    Spans(LineSpans, LineSpans),
+    /// A match's lines, and the added region's unmerged spans on its rows, in image `side`
+    /// (0 left, 1 right).
+    Expansion {
+        cache: &'c LineCache,
+        side: usize,
+        rows: std::ops::RangeInclusive<u32>,
+        added: LineSpans,
+    },
+}
+
+fn side_of(side: Side) -> usize {
+    if side == Side::Left {
+        0
+    } else {
+        1
+    }
+}
+
+/// The spans of `a` and of `b` (each west to east, none overlapping) west to east into `out`.
+fn merge_by_west(a: &[Span], b: &[Span], out: &mut Vec<Span>) {
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        if j == b.len() || (i < a.len() && a[i].west < b[j].west) {
+            out.push(a[i]);
+            i += 1;
+        } else {
+            out.push(b[j]);
+            j += 1;
+        }
+    }
+}
+
+/// Merges the touching spans of one line (west to east) in place; returns how many remain,
+/// at the front.
+fn merge_touching(spans: &mut [Span]) -> usize {
+    let mut kept = 0;
+    for i in 0..spans.len() {
+        let s = spans[i];
+        if kept > 0 && spans[kept - 1].east + 1 == s.west {
+            let m = &mut spans[kept - 1];
+            m.east = s.east;
+            m.covered += s.covered;
+            m.light += s.light;
+            for k in 0..3 {
+                m.moments[k] += s.moments[k];
+            }
+        } else {
+            spans[kept] = s;
+            kept += 1;
+        }
+    }
+    kept
+}
+
+/// The lines of a match's hypothesis, kept so that its expansions by one region (III E: growth
+/// evaluates every exterior neighbour of a match, and the match finder every unfused region
+/// opposite one of its parts) compute only the lines that region lies on. A line's geometry
+/// depends on that line's spans alone, so the other lines are the match's own, bit for bit.
+#[derive(Debug)]
+pub struct LineCache {
+    top: u32,
+    bottom: u32,
+    /// Per image (left, right), the parts' spans line by line, not merged.
+    unmerged: [LineSpans; 2],
+    /// Each line's geometry, before the smoothness test.
+    lines: Vec<Line>,
+}
+
+impl LineCache {
+    /// The lines of `hypothesis` (which must have parts in both images).
+    pub fn new(left: &View, right: &View, hypothesis: Hypothesis, params: EvaluatorParams) -> Self {
+        let (top, bottom) = extent(left, right, hypothesis);
+        let pixels = correlates(left, right, params);
+        let unmerged = [
+            LineSpans::unmerged(left, hypothesis.left, top, bottom, pixels),
+            LineSpans::unmerged(right, hypothesis.right, top, bottom, pixels),
+        ];
+        let (l, r) = (unmerged[0].clone().merged(), unmerged[1].clone().merged());
+        let per_line = MAX_DOUBT / (bottom - top + 1) as f64;
+        let max_d = params.max_disparity as i64;
+        let lines = (top..=bottom)
+            .map(|y| {
+                let k = (y - top) as usize;
+                geometry(l.on(k), r.on(k), y, max_d, per_line)
+            })
+            .collect();
+        LineCache {
+            top,
+            bottom,
+            unmerged,
+            lines,
+        }
+    }
+}
+
+/// A hypothesis that adds one region to a match whose lines are known.
+#[derive(Clone, Copy)]
+pub struct Expansion<'c> {
+    pub lines: &'c LineCache,
+    pub side: Side,
+    pub region: u32,
+}
+
+/// The lines `top..=bottom` of a hypothesis: its parts' extent in both images.
+fn extent(left: &View, right: &View, hypothesis: Hypothesis) -> (u32, u32) {
+    let extent = |view: &View, parts: &[u32]| {
+        let top = parts
+            .iter()
+            .map(|&r| view.region(r).location.line)
+            .min()
+            .expect("parts");
+        let bottom = parts
+            .iter()
+            .map(|&r| view.region(r).bottom)
+            .max()
+            .expect("parts");
+        (top, bottom)
+    };
+    let (lt, lb) = extent(left, hypothesis.left);
+    let (rt, rb) = extent(right, hypothesis.right);
+    (lt.min(rt), lb.max(rb))
+}
+
+/// Whether intensities are correlated pixel by pixel: that needs both intensity images;
+/// without them, region means.
+fn correlates(left: &View, right: &View, params: EvaluatorParams) -> bool {
+    params.intensity == IntensityComparison::Correlation
+        && left.has_intensity()
+        && right.has_intensity()
 }
 
 /// One group of a line's distribution: a left span against a right span.
@@ -655,43 +794,97 @@ pub fn evaluate_alone(
     params: EvaluatorParams,
     local_bound: f64,
 ) -> Alone {
+    evaluate_alone_expanding(left, right, hypothesis, params, local_bound, None)
+}
+
+/// [`evaluate_alone`] of a hypothesis that is `expansion`'s match with its region added, if
+/// given: the same answer, computing only the lines the region lies on.
+pub fn evaluate_alone_expanding(
+    left: &View,
+    right: &View,
+    hypothesis: Hypothesis,
+    params: EvaluatorParams,
+    local_bound: f64,
+    expansion: Option<Expansion>,
+) -> Alone {
+    let alone = evaluate_lines(left, right, hypothesis, params, local_bound, expansion);
+    debug_assert!(
+        expansion.is_none()
+            || alone == evaluate_lines(left, right, hypothesis, params, local_bound, None),
+        "an expansion evaluated from its match's lines differs from its full evaluation"
+    );
+    alone
+}
+
+fn evaluate_lines(
+    left: &View,
+    right: &View,
+    hypothesis: Hypothesis,
+    params: EvaluatorParams,
+    local_bound: f64,
+    expansion: Option<Expansion>,
+) -> Alone {
     if hypothesis.left.is_empty() || hypothesis.right.is_empty() {
         return Alone::Impossible;
     }
-    let extent = |view: &View, parts: &[u32]| {
-        let top = parts
-            .iter()
-            .map(|&r| view.region(r).location.line)
-            .min()
-            .expect("parts");
-        let bottom = parts
-            .iter()
-            .map(|&r| view.region(r).bottom)
-            .max()
-            .expect("parts");
-        (top, bottom)
-    };
-    let (lt, lb) = extent(left, hypothesis.left);
-    let (rt, rb) = extent(right, hypothesis.right);
-    let (top, bottom) = (lt.min(rt), lb.max(rb));
+    let (top, bottom) = extent(left, right, hypothesis);
     let height = bottom - top + 1;
     let per_line = MAX_DOUBT / height as f64;
     let max_d = params.max_disparity as i64;
+    let pixels = correlates(left, right, params);
+    // The known lines serve only where the region leaves the hypothesis's extent as it was.
+    let expansion = expansion.filter(|e| e.lines.top == top && e.lines.bottom == bottom);
+    let source = match expansion {
+        Some(e) => {
+            let view = if e.side == Side::Left { left } else { right };
+            let region = view.region(e.region);
+            let (from, to) = (region.location.line, region.bottom);
+            LineSource::Expansion {
+                cache: e.lines,
+                side: side_of(e.side),
+                rows: from..=to,
+                added: LineSpans::unmerged(view, &[e.region], from, to, pixels),
+            }
+        }
+        None => LineSource::Spans(
+            LineSpans::new(left, hypothesis.left, top, bottom, pixels),
+            LineSpans::new(right, hypothesis.right, top, bottom, pixels),
+        ),
+    };
 
-    // The correlation of intensity needs both intensity images; without them, region means.
-    let pixels = params.intensity == IntensityComparison::Correlation
-        && left.has_intensity()
-        && right.has_intensity();
     // Geometric invariance, line by line, with early termination.
     let mut lines = Vec::with_capacity(height as usize);
     let mut geometric = 0.0;
-    let (left_spans, right_spans) = (
-        LineSpans::new(left, hypothesis.left, top, bottom, pixels),
-        LineSpans::new(right, hypothesis.right, top, bottom, pixels),
-    );
+    let mut scratch = [Vec::new(), Vec::new()];
     for y in top..=bottom {
         let k = (y - top) as usize;
-        let line = geometry(left_spans.on(k), right_spans.on(k), y, max_d, per_line);
+        let line = match &source {
+            LineSource::Spans(l, r) => geometry(l.on(k), r.on(k), y, max_d, per_line),
+            LineSource::Expansion { cache, rows, .. } if !rows.contains(&y) => {
+                cache.lines[k].clone()
+            }
+            LineSource::Expansion {
+                cache,
+                side,
+                rows,
+                added,
+            } => {
+                // The line's spans as the whole hypothesis would give them: the match's and
+                // the region's intervals west to east, then merged.
+                for (image, row) in scratch.iter_mut().enumerate() {
+                    row.clear();
+                    let known = cache.unmerged[image].on(k);
+                    if image == *side {
+                        merge_by_west(known, added.on((y - rows.start()) as usize), row);
+                    } else {
+                        row.extend_from_slice(known);
+                    }
+                    let n = merge_touching(row);
+                    row.truncate(n);
+                }
+                geometry(&scratch[0], &scratch[1], y, max_d, per_line)
+            }
+        };
         geometric += line.doubt;
         if geometric > local_bound {
             return Alone::Exceeds(geometric);

@@ -15,7 +15,10 @@
 //!
 //! [`evaluate`]: crate::evaluate::evaluate
 
-use crate::evaluate::{evaluate_alone, Alone, Bounds, Context, Evaluated, EvaluatorParams};
+use crate::evaluate::Expansion;
+use crate::evaluate::{
+    evaluate_alone_expanding, Alone, Bounds, Context, Evaluated, EvaluatorParams,
+};
 use crate::evaluate::{Hypothesis, OcclusionExcuse};
 use crate::view::View;
 use std::collections::HashMap;
@@ -72,25 +75,31 @@ impl Memo {
         context: &impl Context,
         bounds: Bounds,
     ) -> Option<Evaluated> {
-        match self.alone(left, right, hypothesis, params, bounds.local) {
+        match self.alone(left, right, hypothesis, params, bounds.local, || None) {
             Alone::Possible(alone) => alone.in_context(context, bounds),
             Alone::Impossible | Alone::Exceeds(_) => None,
         }
     }
 
-    /// [`evaluate_alone`] under `local_bound`, from memory where possible. A `Possible` answer
+    /// [`crate::evaluate::evaluate_alone`] under `local_bound` (from the lines of `expansion`'s
+    /// match where given), from memory where possible. A `Possible` answer
     /// may come from an evaluation under a looser bound: its [`AloneEvaluation::in_context`]
     /// applies the bound.
     ///
     /// [`AloneEvaluation::in_context`]: crate::evaluate::AloneEvaluation::in_context
-    pub fn alone(
+    pub fn alone<'c>(
         &mut self,
         left: &View,
         right: &View,
         hypothesis: Hypothesis,
         params: EvaluatorParams,
         local_bound: f64,
+        expansion: impl FnOnce() -> Option<Expansion<'c>>,
     ) -> Alone {
+        // Asked for only when the hypothesis must be evaluated afresh.
+        let evaluate_alone = |left, right, hypothesis, params, local_bound| {
+            evaluate_alone_expanding(left, right, hypothesis, params, local_bound, expansion())
+        };
         self.key.clear();
         self.key.extend_from_slice(hypothesis.left);
         self.key.push(u32::MAX);
