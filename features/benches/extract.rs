@@ -11,6 +11,8 @@ use std::io::Cursor;
 const CONES: &[u8] = include_bytes!("../../data/middlebury2003/cones/im2.png");
 
 fn extraction(c: &mut Criterion) {
+    // As l_eye does: a frame's buffers are kept for the next (see `keep_freed_memory`).
+    protocol::process::keep_freed_memory();
     let image = load(
         Cursor::new(CONES),
         InputOptions {

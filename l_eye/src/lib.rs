@@ -97,6 +97,7 @@ impl Args {
 
 /// The process: parse, run, map an error to exit code 2.
 pub fn main(side: Side) -> std::process::ExitCode {
+    protocol::process::keep_freed_memory();
     protocol::process::init_logging();
     protocol::process::exit_code(program(side), run(side, &Args::parse()))
 }

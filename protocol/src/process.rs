@@ -1,10 +1,26 @@
 //! What every stage binary does the same way (binaries only, behind the `ipc` feature): its
 //! log on standard error (`RUST_LOG`, default info), its exit code (0, or 2 with the error and
-//! its causes), and files written atomically (a temporary name, then a rename: a crash never
-//! leaves a half-written file).
+//! its causes), files written atomically (a temporary name, then a rename: a crash never
+//! leaves a half-written file), and the heap kept between frames.
 
 use std::path::Path;
 use std::process::ExitCode;
+
+/// Keeps the memory a frame freed for the next frame (glibc's allocator; elsewhere nothing).
+/// By default glibc maps buffers above 128 KiB afresh and hands the top of its heap back to the
+/// kernel, so that each frame of a movie faults its per-pixel buffers in again: over 40
+/// extractions of Cones, 75 600 page faults and 0.12–0.19 s in the kernel, against 4 400 and
+/// none with this, for 0.6 MiB more peak RSS (bench/README.md). Buffers above 32 MiB (images
+/// of about 8 M pixels and more) are still mapped and returned one by one.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt takes plain integers and only changes the allocator's thresholds.
+    unsafe {
+        // Refused values leave glibc's defaults: slower, never wrong.
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, -1);
+    }
+}
 
 pub fn init_logging() {
     tracing_subscriber::fmt()
