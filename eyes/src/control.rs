@@ -307,6 +307,37 @@ impl<'a> Fuser<'a> {
         }
     }
 
+    /// Whether the per-line index holds exactly the alive matches, each once on every line of
+    /// its fused points, at its west-most point there.
+    fn line_index_is_current(&self) -> bool {
+        let mut expected: Vec<Vec<(MatchId, u32, u32)>> = vec![Vec::new(); self.line_matches.len()];
+        for (k, s) in self.net.steregions.iter().enumerate() {
+            let mut previous = None;
+            for p in s.points.iter().filter(|_| s.alive) {
+                if previous != Some(p.line) {
+                    expected[p.line as usize].push((
+                        MatchId(k as u32),
+                        p.column_left,
+                        p.column_right,
+                    ));
+                    previous = Some(p.line);
+                }
+            }
+        }
+        self.line_matches
+            .iter()
+            .zip(expected)
+            .all(|(entries, mut expected)| {
+                let mut held: Vec<_> = entries
+                    .iter()
+                    .map(|e| (e.m, e.column_left, e.column_right))
+                    .collect();
+                held.sort_unstable();
+                expected.sort_unstable();
+                held == expected
+            })
+    }
+
     /// Records `m` (just made) in the per-line index, or removes it (broken).
     fn index_lines(&mut self, m: MatchId, add: bool) {
         let points = &self.net.get(m).points;
@@ -394,6 +425,10 @@ impl<'a> Fuser<'a> {
                 break;
             }
         }
+        debug_assert!(
+            self.line_index_is_current(),
+            "the disorder check's line index is out of date"
+        );
         let unfused = |side: usize| -> Vec<u32> {
             (0..self.net.bound[side].len() as u32)
                 .filter(|&r| self.net.bound[side][r as usize].is_none())
@@ -1152,12 +1187,14 @@ impl<'a> Fuser<'a> {
         }
         self.net.break_match(m);
         self.forget_lines(m);
+        self.index_lines(m, false);
         self.stats.broken += 1;
         let grown = self.net.make(Steregion::new(
             candidate.left,
             candidate.right,
             candidate.evaluation.into_evaluation(),
         ));
+        self.index_lines(grown, true);
         self.stats.made += 1;
         self.stats.grown += 1;
         self.net.refresh_total(grown);
