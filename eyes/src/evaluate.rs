@@ -1032,7 +1032,12 @@ fn evaluate_lines(
         }
         found.sort_unstable();
         found.dedup();
-        found.retain(|q| !parts.contains(q));
+        // Parts come ascending from the control structure (a match of many parts is searched).
+        if parts.windows(2).all(|w| w[0] < w[1]) {
+            found.retain(|q| parts.binary_search(q).is_err());
+        } else {
+            found.retain(|q| !parts.contains(q));
+        }
         found
     };
     let d = minimum_disparity as i64;
@@ -1178,8 +1183,6 @@ fn evaluate_lines(
 /// difference's intensity; `shade[direction]` is (count, sum of intensities).
 fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64); 4]) {
     use protocol::ArrowDirection::{East, North, South, West};
-    let contrast = view.network.params.contrast as f64;
-    let net = view.network;
     let sorted = parts.windows(2).all(|w| w[0] < w[1]);
     let is_part = |q: u32| {
         if sorted {
@@ -1189,24 +1192,13 @@ fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64);
         }
     };
     for &p in parts {
-        // Only the parts that touch p: its outsiders and insiders (a handful), not every part.
-        let touching = net
-            .outsiders_of(p as usize)
-            .iter()
-            .map(|o| o.region)
-            .chain(net.insiders_of(p as usize).iter().copied());
-        for q in touching.filter(|&q| q > p && is_part(q)) {
-            let (ip, iq) = (
-                view.region(p).intensity as f64,
-                view.region(q).intensity as f64,
-            );
-            let difference = (ip - iq).abs();
-            if difference <= contrast {
-                continue;
-            }
-            // Edges with p west of q, q west of p; p above q, q above p.
-            let ([p_west, q_west], [p_above, q_above]) = view.interface(p, q);
+        // Only the parts that touch p with a large enough difference (a handful, found once
+        // per view), not every part.
+        for c in view.conjuring(p).iter().filter(|c| is_part(c.region)) {
+            let ([p_west, q_west], [p_above, q_above]) = (c.west, c.above);
             // The arrow points from the brighter part to the darker one.
+            let ip = view.region(p).intensity as f64;
+            let iq = view.region(c.region).intensity as f64;
             let (brighter_west, darker_west, brighter_above, darker_above) = if ip > iq {
                 (p_west, q_west, p_above, q_above)
             } else {
@@ -1219,7 +1211,7 @@ fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64);
                 (North, darker_above),
             ] {
                 shade[direction as usize].0 += count as f64;
-                shade[direction as usize].1 += count as f64 * difference;
+                shade[direction as usize].1 += count as f64 * c.difference;
             }
         }
     }

@@ -4,12 +4,28 @@
 
 use protocol::{Interval, Region, RegionNetwork};
 
+/// A touching region along whose interface arrows are conjured (see [`View::conjuring`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Conjuring {
+    pub region: u32,
+    pub difference: f64,
+    pub west: [u32; 2],
+    pub above: [u32; 2],
+}
+
 pub struct View<'a> {
     pub network: &'a RegionNetwork,
     labels: Vec<u32>,
     /// For every pair of touching regions (a < b): the pixel edges between them, as
     /// [a west of b, b west of a, a above b, b above a], sorted by pair.
     interfaces: Vec<((u32, u32), [u32; 4])>,
+    /// Per region p, `conjuring[conjuring_at[p]..conjuring_at[p + 1]]`: the touching regions q
+    /// above p whose mean intensity differs from p's by more than CONTRAST (the interfaces along
+    /// which III D conjures arrows, see `evaluate`), in the order of p's outsiders then
+    /// insiders, each with |I_p − I_q| and the pixel edges ([p west of q, q west of p], [p above
+    /// q, q above p]).
+    conjuring: Vec<Conjuring>,
+    conjuring_at: Vec<u32>,
     /// When the network carries its intensity image: per line, prefix sums over the columns of
     /// I and of x·I (`(w + 1)` per line), for the line-by-line correlation of intensity.
     prefix: Option<Vec<[f64; 2]>>,
@@ -63,12 +79,48 @@ impl<'a> View<'a> {
             }
             prefix
         });
-        View {
+        let mut view = View {
             network,
             labels,
             interfaces,
+            conjuring: Vec::new(),
+            conjuring_at: Vec::with_capacity(network.regions.len() + 1),
             prefix,
+        };
+        let contrast = network.params.contrast as f64;
+        for p in 0..network.regions.len() as u32 {
+            view.conjuring_at.push(view.conjuring.len() as u32);
+            let ip = view.region(p).intensity as f64;
+            let touching = network
+                .outsiders_of(p as usize)
+                .iter()
+                .map(|o| o.region)
+                .chain(network.insiders_of(p as usize).iter().copied());
+            for q in touching.filter(|&q| q > p) {
+                let difference = (ip - view.region(q).intensity as f64).abs();
+                if difference > contrast {
+                    let (west, above) = view.interface(p, q);
+                    view.conjuring.push(Conjuring {
+                        region: q,
+                        difference,
+                        west,
+                        above,
+                    });
+                }
+            }
         }
+        view.conjuring_at.push(view.conjuring.len() as u32);
+        view
+    }
+
+    /// The touching regions above `p` whose intensity differs from p's by more than CONTRAST,
+    /// in the order of p's outsiders then insiders.
+    pub fn conjuring(&self, p: u32) -> &[Conjuring] {
+        let (a, b) = (
+            self.conjuring_at[p as usize],
+            self.conjuring_at[p as usize + 1],
+        );
+        &self.conjuring[a as usize..b as usize]
     }
 
     /// Whether the network carried its intensity image.
