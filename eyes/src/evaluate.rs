@@ -1020,11 +1020,15 @@ fn evaluate_lines(
     } else {
         0
     });
+    // Parts come ascending from the control structure (a match of many parts is searched).
+    let ascending = |parts: &[u32]| parts.windows(2).all(|w| w[0] < w[1]);
+    let sorted = (ascending(hypothesis.left), ascending(hypothesis.right));
     let occluders = |view: &View, parts: &[u32], y: u32, from: i64, to: i64| -> Vec<u32> {
         // A run of pixels is mostly one region: keep each run once, then sort.
         let mut found: Vec<u32> = Vec::new();
-        for x in from.max(0)..=to.min(view.width() as i64 - 1) {
-            if let Some(q) = view.region_at(y as i64, x) {
+        let (from, to) = (from.max(0), to.min(view.width() as i64 - 1));
+        if from <= to {
+            for &q in &view.labels_on(y)[from as usize..=to as usize] {
                 if found.last() != Some(&q) {
                     found.push(q);
                 }
@@ -1032,8 +1036,13 @@ fn evaluate_lines(
         }
         found.sort_unstable();
         found.dedup();
-        // Parts come ascending from the control structure (a match of many parts is searched).
-        if parts.windows(2).all(|w| w[0] < w[1]) {
+        // Which of the two images `view` is.
+        let sorted = if std::ptr::eq(view, left) {
+            sorted.0
+        } else {
+            sorted.1
+        };
+        if sorted {
             found.retain(|q| parts.binary_search(q).is_err());
         } else {
             found.retain(|q| !parts.contains(q));

@@ -168,6 +168,12 @@ impl<'a> View<'a> {
         &self.network.regions[r as usize]
     }
 
+    /// The regions of `line`'s pixels, west to east.
+    pub fn labels_on(&self, line: u32) -> &[u32] {
+        let w = self.width() as usize;
+        &self.labels[line as usize * w..(line as usize + 1) * w]
+    }
+
     /// The region at (line, column), `None` outside the image.
     pub fn region_at(&self, line: i64, column: i64) -> Option<u32> {
         let (w, h) = (self.width() as i64, self.height() as i64);
