@@ -1,0 +1,124 @@
+//! Issue 3: what lets EYES evaluate an expansion of a match from the match's kept lines
+//! (`eyes::evaluate::LineCache`), checked in release builds as CI runs them (debug builds also
+//! assert it on every such evaluation): on the real Teddy pair at block 4, every match of the
+//! fusion expanded by each of its exterior neighbours, in both images, evaluates to exactly
+//! what a full evaluation gives, under an open bound and under bounds that stop it early, for
+//! every way of comparing intensities.
+
+use eyes::evaluate::{evaluate_alone, evaluate_alone_expanding, Expansion, LineCache};
+use eyes::{EvaluatorParams, Hypothesis, IntensityComparison, View};
+use features::input::{prepare, InputOptions};
+use protocol::Side;
+use tests::data;
+
+fn block4(name: &str) -> image::GrayImage {
+    let image = image::open(data(&format!("middlebury2003/teddy/{name}")))
+        .unwrap()
+        .into_luma8();
+    let options = InputOptions {
+        window: None,
+        block: 4,
+    };
+    prepare(&image, options).unwrap()
+}
+
+#[test]
+fn an_expansion_from_its_matchs_lines_is_its_full_evaluation() {
+    let (left, right) = (block4("im2.png"), block4("im6.png"));
+    let max_disparity = left.width() / 4;
+    let (_, fusion) = tests::fuse_images(&left, &right, max_disparity);
+    let params = features::default_params();
+    let network = |image: &image::GrayImage, side| {
+        let mut network = features::extract(image, side, 0, &params).network;
+        network.intensity_image = Some(image.as_raw().clone());
+        network
+    };
+    let (ln, rn) = (network(&left, Side::Left), network(&right, Side::Right));
+    let (lv, rv) = (View::new(&ln), View::new(&rn));
+    let mut from_lines = 0;
+    for intensity in [
+        IntensityComparison::LineByLine,
+        IntensityComparison::AreaToArea,
+        IntensityComparison::Correlation,
+    ] {
+        let params = EvaluatorParams {
+            max_disparity,
+            intensity,
+            smoothness: true,
+        };
+        for s in fusion.steregions.iter().step_by(3) {
+            let parent = Hypothesis {
+                left: &s.left_parts,
+                right: &s.right_parts,
+            };
+            let lines = LineCache::new(&lv, &rv, parent, params);
+            let (top, bottom) = extent(&lv, &rv, parent);
+            for (side, view, parts) in [
+                (Side::Left, &lv, &s.left_parts),
+                (Side::Right, &rv, &s.right_parts),
+            ] {
+                let mut exterior: Vec<u32> = parts
+                    .iter()
+                    .flat_map(|&p| {
+                        view.network
+                            .outsiders_of(p as usize)
+                            .iter()
+                            .map(|o| o.region)
+                    })
+                    .filter(|q| parts.binary_search(q).is_err())
+                    .collect();
+                exterior.sort_unstable();
+                exterior.dedup();
+                for q in exterior {
+                    let mut grown = parts.clone();
+                    grown.insert(grown.partition_point(|&p| p < q), q);
+                    let hypothesis = if side == Side::Left {
+                        Hypothesis {
+                            left: &grown,
+                            right: &s.right_parts,
+                        }
+                    } else {
+                        Hypothesis {
+                            left: &s.left_parts,
+                            right: &grown,
+                        }
+                    };
+                    let region = view.region(q);
+                    from_lines += (region.location.line >= top && region.bottom <= bottom) as u32;
+                    let expansion = Expansion {
+                        lines: &lines,
+                        side,
+                        region: q,
+                    };
+                    for bound in [f64::INFINITY, s.local_doubt, s.local_doubt / 2.0] {
+                        assert_eq!(
+                            evaluate_alone_expanding(&lv, &rv, hypothesis, params, bound, Some(expansion)),
+                            evaluate_alone(&lv, &rv, hypothesis, params, bound),
+                            "{intensity:?}: match {:?}/{:?} with {side:?} region {q}, bound {bound}",
+                            s.left_parts,
+                            s.right_parts
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // The kept lines serve where the added region stays within the match's extent: make sure
+    // this test went through them many times.
+    assert!(
+        from_lines > 1000,
+        "only {from_lines} expansions from kept lines"
+    );
+}
+
+/// The lines a hypothesis spans in both images.
+fn extent(left: &View, right: &View, h: Hypothesis) -> (u32, u32) {
+    let lines = |view: &View, parts: &[u32]| {
+        parts
+            .iter()
+            .map(|&r| (view.region(r).location.line, view.region(r).bottom))
+            .fold((u32::MAX, 0), |(t, b), (rt, rb)| (t.min(rt), b.max(rb)))
+    };
+    let ((lt, lb), (rt, rb)) = (lines(left, h.left), lines(right, h.right));
+    (lt.min(rt), lb.max(rb))
+}
