@@ -20,7 +20,7 @@ pub struct View<'a> {
     /// [a west of b, b west of a, a above b, b above a], sorted by pair.
     interfaces: Vec<((u32, u32), [u32; 4])>,
     /// Per region p, `conjuring[conjuring_at[p]..conjuring_at[p + 1]]`: the touching regions q
-    /// above p whose mean intensity differs from p's by more than CONTRAST (the interfaces along
+    /// numbered above p whose mean intensity differs from p's by more than CONTRAST (the interfaces along
     /// which III D conjures arrows, see `evaluate`), in the order of p's outsiders then
     /// insiders, each with |I_p − I_q| and the pixel edges ([p west of q, q west of p], [p above
     /// q, q above p]).
@@ -113,7 +113,8 @@ impl<'a> View<'a> {
         view
     }
 
-    /// The touching regions above `p` whose intensity differs from p's by more than CONTRAST,
+    /// The touching regions numbered above `p` whose intensity differs from p's by more than
+    /// CONTRAST,
     /// in the order of p's outsiders then insiders.
     pub fn conjuring(&self, p: u32) -> &[Conjuring] {
         let (a, b) = (
