@@ -52,21 +52,40 @@ pub fn fuse_images_with(
     max_disparity: u32,
     smoothness: bool,
 ) -> (protocol::RegionNetwork, eyes::Fusion) {
-    use eyes::{fuse, FusionParams, View};
+    let (ln, rn) = networks(left, right);
+    let fusion = fuse_networks(&ln, &rn, max_disparity, smoothness);
+    (ln, fusion)
+}
+
+/// Both images' networks with the default parameters and their intensity images, as the eye
+/// processes send them by default.
+pub fn networks(
+    left: &image::GrayImage,
+    right: &image::GrayImage,
+) -> (protocol::RegionNetwork, protocol::RegionNetwork) {
     let params = features::default_params();
-    // With their intensity images, as the eye processes send them by default.
     let network = |image: &image::GrayImage, side| {
         let mut network = features::extract(image, side, 0, &params).network;
         network.intensity_image = Some(image.as_raw().clone());
         network
     };
-    let (ln, rn) = (
+    (
         network(left, protocol::Side::Left),
         network(right, protocol::Side::Right),
-    );
-    let fusion = fuse(
-        &View::new(&ln),
-        &View::new(&rn),
+    )
+}
+
+/// Fuses two networks as [`fuse_images_with`] does.
+pub fn fuse_networks(
+    ln: &protocol::RegionNetwork,
+    rn: &protocol::RegionNetwork,
+    max_disparity: u32,
+    smoothness: bool,
+) -> eyes::Fusion {
+    use eyes::{fuse, FusionParams, View};
+    fuse(
+        &View::new(ln),
+        &View::new(rn),
         FusionParams {
             max_disparity,
             seed: 1,
@@ -75,8 +94,20 @@ pub fn fuse_images_with(
             stop_after: None,
         },
     )
-    .expect("fusion halts");
-    (ln, fusion)
+    .expect("fusion halts")
+}
+
+/// A file of a Middlebury 2003 scene (`data/middlebury2003/SCENE/NAME`), averaged in blocks of
+/// 4 as the committed fusions were made.
+pub fn block4(scene: &str, name: &str) -> image::GrayImage {
+    let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
+        .unwrap()
+        .into_luma8();
+    let options = features::input::InputOptions {
+        window: None,
+        block: 4,
+    };
+    features::input::prepare(&image, options).unwrap()
 }
 
 /// How a fusion of a real pair scores against its ground truth (issue 3): `gt` is the left

@@ -7,33 +7,15 @@
 
 use eyes::evaluate::{evaluate_alone, evaluate_alone_expanding, Expansion, LineCache};
 use eyes::{EvaluatorParams, Hypothesis, IntensityComparison, View};
-use features::input::{prepare, InputOptions};
 use protocol::Side;
-use tests::data;
-
-fn block4(name: &str) -> image::GrayImage {
-    let image = image::open(data(&format!("middlebury2003/teddy/{name}")))
-        .unwrap()
-        .into_luma8();
-    let options = InputOptions {
-        window: None,
-        block: 4,
-    };
-    prepare(&image, options).unwrap()
-}
+use tests::block4;
 
 #[test]
 fn an_expansion_from_its_matchs_lines_is_its_full_evaluation() {
-    let (left, right) = (block4("im2.png"), block4("im6.png"));
+    let (left, right) = (block4("teddy", "im2.png"), block4("teddy", "im6.png"));
     let max_disparity = left.width() / 4;
-    let (_, fusion) = tests::fuse_images(&left, &right, max_disparity);
-    let params = features::default_params();
-    let network = |image: &image::GrayImage, side| {
-        let mut network = features::extract(image, side, 0, &params).network;
-        network.intensity_image = Some(image.as_raw().clone());
-        network
-    };
-    let (ln, rn) = (network(&left, Side::Left), network(&right, Side::Right));
+    let (ln, rn) = tests::networks(&left, &right);
+    let fusion = tests::fuse_networks(&ln, &rn, max_disparity, eyes::DEFAULT_SMOOTHNESS);
     let (lv, rv) = (View::new(&ln), View::new(&rn));
     let mut from_lines = 0;
     for intensity in [

@@ -5,21 +5,8 @@
 //! must be the committed ones (a few seconds).
 
 use build3d::{build, disparity::disparity_map, BuildParams, OrderRule, Rig, ScopeParams};
-use features::input::{prepare, InputOptions};
 use launch::eval::{non_occluded, score, Score};
-use tests::data;
-
-/// A file of a Middlebury scene, averaged in blocks of 4 as the fusions were made.
-fn block4(scene: &str, name: &str) -> image::GrayImage {
-    let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
-        .unwrap()
-        .into_luma8();
-    let options = InputOptions {
-        window: None,
-        block: 4,
-    };
-    prepare(&image, options).unwrap()
-}
+use tests::{block4, data};
 
 fn scored(scene: &str, params: &BuildParams) -> Score {
     let bytes = std::fs::read(data(&format!("fusions/{scene}_block4.fusion"))).unwrap();
