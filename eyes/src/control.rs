@@ -34,7 +34,7 @@ use crate::evaluate::{
     LineCache, MatchId,
 };
 use crate::memo::Memo;
-use crate::state::{side_index, SuperNetwork};
+use crate::state::{other_side, side_index, SuperNetwork};
 use crate::steregion::{Needs, Steregion};
 use crate::unfused::{Positions, RegionRef, UnfusedList};
 use crate::view::View;
@@ -275,11 +275,7 @@ impl<'a> Fuser<'a> {
             fuser.opposing[side_index(side)] = lists;
         }
         for side in [Side::Left, Side::Right] {
-            let other = if side == Side::Left {
-                Side::Right
-            } else {
-                Side::Left
-            };
+            let other = other_side(side);
             let lists = &fuser.opposing[side_index(side)];
             let touches = (0..lists.len() as u32)
                 .map(|region| {
@@ -465,11 +461,7 @@ impl<'a> Fuser<'a> {
     /// fusable height over virtual height (best first), with that ratio.
     fn find_opposing(&self, r: RegionRef) -> Vec<(u32, f64)> {
         let own = self.view(r.side);
-        let other = self.view(if r.side == Side::Left {
-            Side::Right
-        } else {
-            Side::Left
-        });
+        let other = self.view(other_side(r.side));
         let region = own.region(r.region);
         let intervals = own.network.intervals_of(r.region as usize);
         let c0 = intervals.iter().map(|iv| iv.start).min().unwrap_or(0) as i64;
@@ -667,11 +659,7 @@ impl<'a> Fuser<'a> {
         // attempt, only the opposing regions touched since, and its last best, can have changed
         // their evaluation; the others were no better then and are the same now.
         let entry = *self.unfused.entry(r);
-        let other = if r.side == Side::Left {
-            Side::Right
-        } else {
-            Side::Left
-        };
+        let other = other_side(r.side);
         let mut best: Vec<Candidate> = Vec::new();
         let mut best_total = f64::INFINITY;
         for &(q, ratio) in opposing {

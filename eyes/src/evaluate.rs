@@ -279,7 +279,7 @@ impl LineSpans {
         for k in 0..lines {
             first[k + 1] += first[k];
         }
-        let mut starts = first.clone();
+        let starts = first.clone();
         let empty = Span {
             west: 0,
             east: 0,
@@ -303,7 +303,6 @@ impl LineSpans {
                 raw[starts[k]..starts[k + 1]].sort_unstable_by_key(|s| s.west);
             }
         }
-        starts[lines] = raw.len();
         LineSpans { spans: raw, starts }
     }
 
@@ -352,14 +351,6 @@ enum LineSource<'c> {
         rows: std::ops::RangeInclusive<u32>,
         added: LineSpans,
     },
-}
-
-fn side_of(side: Side) -> usize {
-    if side == Side::Left {
-        0
-    } else {
-        1
-    }
 }
 
 /// The spans of `a` and of `b` (each west to east, none overlapping) west to east into `out`.
@@ -841,7 +832,7 @@ fn evaluate_lines(
             let (from, to) = (region.location.line, region.bottom);
             LineSource::Expansion {
                 cache: e.lines,
-                side: side_of(e.side),
+                side: crate::state::side_index(e.side),
                 rows: from..=to,
                 added: LineSpans::unmerged(view, &[e.region], from, to, pixels),
             }
@@ -932,12 +923,13 @@ fn evaluate_lines(
     let shape_doubt: f64 = lines.iter().map(|l| l.doubt).sum();
     let p = lines.iter().map(|l| 1.0 - l.doubt / per_line).sum::<f64>() / lines.len() as f64;
 
+    let (left_parts, right_parts) = (Parts::new(hypothesis.left), Parts::new(hypothesis.right));
     // Tie breakers: average intensity and shade vectors, area to area.
-    let composite = |view: &View, parts: &[u32]| {
+    let composite = |view: &View, parts: Parts| {
         let mut area = 0.0;
         let mut intensity = 0.0;
         let mut shade = [(0.0f64, 0.0f64); 4];
-        for &r in parts {
+        for &r in parts.ids {
             let region = view.region(r);
             area += region.area as f64;
             intensity += region.area as f64 * region.intensity as f64;
@@ -949,8 +941,8 @@ fn evaluate_lines(
         conjure_interface_arrows(view, parts, &mut shade);
         (area, intensity / area, shade)
     };
-    let (al, il, sl) = composite(left, hypothesis.left);
-    let (ar, ir, sr) = composite(right, hypothesis.right);
+    let (al, il, sl) = composite(left, left_parts);
+    let (ar, ir, sr) = composite(right, right_parts);
     let total_area = al + ar;
     let shade_dif: f64 = (0..4).map(|k| (sl[k].1 - sr[k].1).abs()).sum::<f64>() * MAX_DOUBT
         / (4.0 * total_area * 255.0);
@@ -1020,10 +1012,7 @@ fn evaluate_lines(
     } else {
         0
     });
-    // Parts come ascending from the control structure (a match of many parts is searched).
-    let ascending = |parts: &[u32]| parts.windows(2).all(|w| w[0] < w[1]);
-    let sorted = (ascending(hypothesis.left), ascending(hypothesis.right));
-    let occluders = |view: &View, parts: &[u32], y: u32, from: i64, to: i64| -> Vec<u32> {
+    let occluders = |view: &View, parts: Parts, y: u32, from: i64, to: i64| -> Vec<u32> {
         // A run of pixels is mostly one region: keep each run once, then sort.
         let mut found: Vec<u32> = Vec::new();
         let (from, to) = (from.max(0), to.min(view.width() as i64 - 1));
@@ -1036,17 +1025,7 @@ fn evaluate_lines(
         }
         found.sort_unstable();
         found.dedup();
-        // Which of the two images `view` is.
-        let sorted = if std::ptr::eq(view, left) {
-            sorted.0
-        } else {
-            sorted.1
-        };
-        if sorted {
-            found.retain(|q| parts.binary_search(q).is_err());
-        } else {
-            found.retain(|q| !parts.contains(q));
-        }
+        found.retain(|&q| !parts.contains(q));
         found
     };
     let d = minimum_disparity as i64;
@@ -1059,11 +1038,11 @@ fn evaluate_lines(
             let excuse = match (line.in_left, line.in_right) {
                 (Some(l), None) => (
                     Side::Right,
-                    occluders(right, hypothesis.right, y, l.west - d, l.east - d),
+                    occluders(right, right_parts, y, l.west - d, l.east - d),
                 ),
                 (None, Some(r)) => (
                     Side::Left,
-                    occluders(left, hypothesis.left, y, r.west + d, r.east + d),
+                    occluders(left, left_parts, y, r.west + d, r.east + d),
                 ),
                 _ => (Side::Left, Vec::new()),
             };
@@ -1111,7 +1090,7 @@ fn evaluate_lines(
                     &mut excuses,
                     (
                         Side::Right,
-                        occluders(right, hypothesis.right, y, l.west, r.west - 1),
+                        occluders(right, right_parts, y, l.west, r.west - 1),
                     ),
                     half,
                 );
@@ -1120,7 +1099,7 @@ fn evaluate_lines(
                     &mut excuses,
                     (
                         Side::Left,
-                        occluders(left, hypothesis.left, y, r.west + max_d, l.west - 1),
+                        occluders(left, left_parts, y, r.west + max_d, l.west - 1),
                     ),
                     half,
                 );
@@ -1137,7 +1116,7 @@ fn evaluate_lines(
                     &mut excuses,
                     (
                         Side::Left,
-                        occluders(left, hypothesis.left, y, l.east + 1, r.east),
+                        occluders(left, left_parts, y, l.east + 1, r.east),
                     ),
                     half,
                 );
@@ -1146,7 +1125,7 @@ fn evaluate_lines(
                     &mut excuses,
                     (
                         Side::Right,
-                        occluders(right, hypothesis.right, y, r.east + 1, l.east - max_d),
+                        occluders(right, right_parts, y, r.east + 1, l.east - max_d),
                     ),
                     half,
                 );
@@ -1185,25 +1164,46 @@ fn evaluate_lines(
     }))
 }
 
+/// A hypothesis's parts in one image, with a membership test that searches them when they are
+/// ascending, as the control structure gives them (a match may have many parts).
+#[derive(Clone, Copy)]
+struct Parts<'p> {
+    ids: &'p [u32],
+    ascending: bool,
+}
+
+impl<'p> Parts<'p> {
+    fn new(ids: &'p [u32]) -> Self {
+        Parts {
+            ids,
+            ascending: ids.windows(2).all(|w| w[0] < w[1]),
+        }
+    }
+
+    fn contains(&self, q: u32) -> bool {
+        if self.ascending {
+            self.ids.binary_search(&q).is_ok()
+        } else {
+            self.ids.contains(&q)
+        }
+    }
+}
+
 /// III D: "When the match consists of multiple features from an image and they are touching
 /// neighbors, arrows are conjured up along their interface and added to the composite shade
 /// vector." Each pixel edge between two touching parts whose mean intensities differ by more
 /// than the network's CONTRAST gets an arrow from the brighter part to the darker, of that
 /// difference's intensity; `shade[direction]` is (count, sum of intensities).
-fn conjure_interface_arrows(view: &View, parts: &[u32], shade: &mut [(f64, f64); 4]) {
+fn conjure_interface_arrows(view: &View, parts: Parts, shade: &mut [(f64, f64); 4]) {
     use protocol::ArrowDirection::{East, North, South, West};
-    let sorted = parts.windows(2).all(|w| w[0] < w[1]);
-    let is_part = |q: u32| {
-        if sorted {
-            parts.binary_search(&q).is_ok()
-        } else {
-            parts.contains(&q)
-        }
-    };
-    for &p in parts {
+    for &p in parts.ids {
         // Only the parts that touch p with a large enough difference (a handful, found once
         // per view), not every part.
-        for c in view.conjuring(p).iter().filter(|c| is_part(c.region)) {
+        for c in view
+            .conjuring(p)
+            .iter()
+            .filter(|c| parts.contains(c.region))
+        {
             let ([p_west, q_west], [p_above, q_above]) = (c.west, c.above);
             // The arrow points from the brighter part to the darker one.
             let ip = view.region(p).intensity as f64;

@@ -14,6 +14,14 @@ pub(crate) fn side_index(side: Side) -> usize {
     }
 }
 
+/// The other image of the pair.
+pub(crate) fn other_side(side: Side) -> Side {
+    match side {
+        Side::Left => Side::Right,
+        Side::Right => Side::Left,
+    }
+}
+
 pub struct SuperNetwork {
     pub steregions: Vec<Steregion>,
     /// Per image and region: the match it is bound to (the REGION's <STEREGION> field).
