@@ -27,7 +27,10 @@
 //!   a match by one region is evaluated from the match's lines ([`LineCache`]), computing only
 //!   the lines the region lies on. A change is bounded, before its disorder and context are
 //!   checked, by the total doubts of the matches it breaks (breaking never lowers a contextual
-//!   doubt, so its doubt now is a lower bound of its doubt after).
+//!   doubt, so its doubt now is a lower bound of its doubt after). The finder keeps, per
+//!   unfused region and opposing region, what is hopeless in any context (the 1-to-1 match
+//!   impossible, the expansion of a given match impossible or above that match's local
+//!   doubt) and does not ask again.
 
 use crate::evaluate::{
     contextual_doubt, Alone, Bounds, Context, Evaluated, EvaluatorParams, Expansion, Hypothesis,
@@ -166,6 +169,10 @@ impl<'e> Doubts<'e> {
 
 const NEW: MatchId = MatchId(u32::MAX);
 
+/// A hypothesis that no context can make possible under its local bound.
+#[derive(Debug)]
+struct Hopeless;
+
 impl Context for Hypothetical<'_> {
     fn match_of(&self, side: Side, region: u32) -> Option<MatchId> {
         let parts = if side == Side::Left {
@@ -215,8 +222,8 @@ pub struct Fuser<'a> {
     /// Per match: its key in `active`, if there.
     active_key: Vec<Option<u64>>,
     /// Per image and region: the opposing regions that pass the fusability test, best first
-    /// (geometry only, so computed once).
-    opposing: [Vec<Vec<(u32, f64)>>; 2],
+    /// (geometry only, so computed once), with what is known to be hopeless with each.
+    opposing: [Vec<Vec<Opposing>>; 2],
     /// Positions in the unfused list of the regions touched since their last attempt (or never
     /// attempted): the ones the match finder must reconsider, front first.
     dirty: Positions,
@@ -235,6 +242,23 @@ pub struct Fuser<'a> {
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
     line_caches: Vec<Option<LineCache>>,
+}
+
+/// An opposing region of an unfused region R_u, and which of R_u's possible matches with it
+/// are known to be hopeless whatever the context: the evaluator's verdicts on them are
+/// context-free (III D: only the contextual doubt reads the fusion's state), so they are kept
+/// here and these hypotheses are not looked up again.
+#[derive(Debug, Clone, Copy)]
+struct Opposing {
+    region: u32,
+    /// Fusable height over virtual height.
+    ratio: f64,
+    /// The 1-to-1 match of R_u with it has no fusible line (with it unfused or stolen alike:
+    /// the hypothesis is the same).
+    impossible: bool,
+    /// The match it was in when R_u's expansion of that match was found impossible or above
+    /// the match's local doubt (the ceiling of that change, fixed while the match lives).
+    hopeless_expansion_of: Option<MatchId>,
 }
 
 /// Adds `region` on `side` to the match `of`.
@@ -270,7 +294,18 @@ impl<'a> Fuser<'a> {
         for side in [Side::Left, Side::Right] {
             let count = fuser.view(side).network.regions.len() as u32;
             let lists = (0..count)
-                .map(|region| fuser.find_opposing(RegionRef { side, region }))
+                .map(|region| {
+                    fuser
+                        .find_opposing(RegionRef { side, region })
+                        .into_iter()
+                        .map(|(region, ratio)| Opposing {
+                            region,
+                            ratio,
+                            impossible: false,
+                            hopeless_expansion_of: None,
+                        })
+                        .collect()
+                })
                 .collect();
             fuser.opposing[side_index(side)] = lists;
         }
@@ -280,10 +315,10 @@ impl<'a> Fuser<'a> {
             let touches = (0..lists.len() as u32)
                 .map(|region| {
                     std::iter::once(fuser.unfused.position(RegionRef { side, region }))
-                        .chain(lists[region as usize].iter().map(|&(q, _)| {
+                        .chain(lists[region as usize].iter().map(|o| {
                             fuser.unfused.position(RegionRef {
                                 side: other,
-                                region: q,
+                                region: o.region,
                             })
                         }))
                         .map(|k| k as u32)
@@ -372,13 +407,15 @@ impl<'a> Fuser<'a> {
         }
     }
 
+    /// Evaluates a hypothesis in the current context; `Err` when it is hopeless under
+    /// `bounds.local` in any context (impossible, or its local doubt above the bound).
     fn eval(
         &mut self,
         left: &[u32],
         right: &[u32],
         bounds: Bounds,
         adding: Option<Adding>,
-    ) -> Option<Evaluated> {
+    ) -> Result<Option<Evaluated>, Hopeless> {
         self.stats.evaluations += 1;
         let params = self.evaluator();
         let (views, net, caches) = ((self.left, self.right), &self.net, &mut self.line_caches);
@@ -391,8 +428,10 @@ impl<'a> Fuser<'a> {
             || adding.map(|a| expansion(caches, views, net, params, a)),
         );
         match alone {
-            Alone::Possible(alone) => alone.in_context(&self.net, bounds),
-            Alone::Impossible | Alone::Exceeds(_) => None,
+            Alone::Possible(alone) if alone.least_local_bound() <= bounds.local => {
+                Ok(alone.in_context(&self.net, bounds))
+            }
+            Alone::Possible(_) | Alone::Impossible | Alone::Exceeds(_) => Err(Hopeless),
         }
     }
 
@@ -431,7 +470,7 @@ impl<'a> Fuser<'a> {
                 .collect()
         };
         let (unfused_left, unfused_right) = (unfused(0), unfused(1));
-        self.stats.remembered = self.memo.hits;
+        self.stats.remembered += self.memo.hits;
         let s = self.stats;
         tracing::debug!(
             evaluations = s.evaluations,
@@ -652,7 +691,7 @@ impl<'a> Fuser<'a> {
     fn best_for(
         &mut self,
         r: RegionRef,
-        opposing: &[(u32, f64)],
+        opposing: &mut [Opposing],
         only_changed: bool,
     ) -> Vec<Candidate> {
         // III E, time: unless R_u itself (or what it waits for) was touched since its last
@@ -662,7 +701,8 @@ impl<'a> Fuser<'a> {
         let other = other_side(r.side);
         let mut best: Vec<Candidate> = Vec::new();
         let mut best_total = f64::INFINITY;
-        for &(q, ratio) in opposing {
+        for o in opposing.iter_mut() {
+            let (q, ratio) = (o.region, o.ratio);
             // Lines of the virtual height outside the fusable height are exclusively virtual:
             // local doubt at least 10 (1 − ratio). Past that, nothing better can follow.
             if best_total < crate::MAX_DOUBT * (1.0 - ratio) - TIE {
@@ -678,7 +718,8 @@ impl<'a> Fuser<'a> {
                 local: f64::INFINITY,
                 total: best_total + TIE,
             };
-            // The part lists and the breaks are copied only for an evaluation that stands.
+            // The part lists and the breaks are copied only for an evaluation that stands. False
+            // when the hypothesis is hopeless in any context.
             let mut consider = |fuser: &mut Self,
                                 left: &[u32],
                                 right: &[u32],
@@ -694,23 +735,26 @@ impl<'a> Fuser<'a> {
                     local: local_ceiling,
                     total: bounds.total.min(below_breaks),
                 };
-                let Some(evaluation) = fuser.eval(left, right, bounds, adding) else {
-                    return;
+                let Ok(evaluation) = fuser.eval(left, right, bounds, adding) else {
+                    return false;
+                };
+                let Some(evaluation) = evaluation else {
+                    return true;
                 };
                 if evaluation.total_doubt >= below_breaks {
-                    return;
+                    return true;
                 }
                 let mut breaks = breaks.to_vec();
                 let disordered = fuser.disordered_with(&evaluation, &breaks);
                 if !disordered.is_empty() {
                     if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
-                        return;
+                        return true;
                     }
                     breaks.extend(disordered);
                     partner = None;
                 }
                 if !breaks.is_empty() && !fuser.breakable(left, right, &evaluation, &breaks) {
-                    return;
+                    return true;
                 }
                 let total = evaluation.total_doubt;
                 if total < best_total - TIE {
@@ -726,28 +770,38 @@ impl<'a> Fuser<'a> {
                         partner,
                     });
                 }
+                true
             };
             let (left, right) = if r.side == Side::Left {
                 ([r.region], [q])
             } else {
                 ([q], [r.region])
             };
-            match self.net.bound[side_index(other)][q as usize] {
-                None => consider(
-                    self,
-                    &left,
-                    &right,
-                    &[],
-                    Some(RegionRef {
+            // A hopeless hypothesis is answered from `o` (counted as remembered).
+            let bound = self.net.bound[side_index(other)][q as usize];
+            let known =
+                o.impossible as u64 + (bound.is_some() && o.hopeless_expansion_of == bound) as u64;
+            self.stats.evaluations += known;
+            self.stats.remembered += known;
+            match bound {
+                None if o.impossible => {}
+                None => {
+                    let partner = Some(RegionRef {
                         side: other,
                         region: q,
-                    }),
-                    f64::INFINITY,
-                    None,
-                ),
+                    });
+                    o.impossible =
+                        !consider(self, &left, &right, &[], partner, f64::INFINITY, None);
+                }
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
-                    consider(self, &left, &right, &[m], None, f64::INFINITY, None);
+                    if !o.impossible {
+                        o.impossible =
+                            !consider(self, &left, &right, &[m], None, f64::INFINITY, None);
+                    }
+                    if o.hopeless_expansion_of == Some(m) {
+                        continue;
+                    }
                     let s = self.net.get(m);
                     let ceiling = s.local_doubt + TIE;
                     let (left, right) = expanded(&s.left_parts, &s.right_parts, r.side, r.region);
@@ -756,7 +810,9 @@ impl<'a> Fuser<'a> {
                         side: r.side,
                         region: r.region,
                     };
-                    consider(self, &left, &right, &[m], None, ceiling, Some(adding));
+                    if !consider(self, &left, &right, &[m], None, ceiling, Some(adding)) {
+                        o.hopeless_expansion_of = Some(m);
+                    }
                 }
             }
         }
@@ -772,7 +828,7 @@ impl<'a> Fuser<'a> {
             if self.net.bound[side_index(r.side)][r.region as usize].is_some() {
                 continue;
             }
-            let opposing =
+            let mut opposing =
                 std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
             let entry = *self.unfused.entry(r);
             let touched =
@@ -782,7 +838,7 @@ impl<'a> Fuser<'a> {
                 || entry
                     .waiting_for
                     .is_some_and(|w| touched(w) > entry.last_time);
-            let best = self.best_for(r, &opposing, !full);
+            let best = self.best_for(r, &mut opposing, !full);
             self.opposing[side_index(r.side)][r.region as usize] = opposing;
             let now = self.net.now.max(1);
             let entry = self.unfused.entry_mut(r);
@@ -841,8 +897,9 @@ impl<'a> Fuser<'a> {
             return false;
         }
         let r = waiting[(self.rng.next_u64() % waiting.len() as u64) as usize];
-        let opposing = std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
-        let best = self.best_for(r, &opposing, false);
+        let mut opposing =
+            std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
+        let best = self.best_for(r, &mut opposing, false);
         self.opposing[side_index(r.side)][r.region as usize] = opposing;
         let Some(candidate) = best.into_iter().next() else {
             self.unfused.entry_mut(r).waiting_for = None;
