@@ -843,8 +843,13 @@ fn evaluate_lines(
         ),
     };
 
-    // Geometric invariance, line by line, with early termination.
-    let mut lines = Vec::with_capacity(height as usize);
+    // Geometric invariance, line by line, with early termination. An expansion's kept lines
+    // are summed where they lie and copied only once the bound is passed (most expansions
+    // stop early); the region's rows, computed afresh, are one block.
+    let mut lines = Vec::with_capacity(match &source {
+        LineSource::Expansion { rows, .. } => rows.clone().count(),
+        LineSource::Spans(..) => height as usize,
+    });
     let mut geometric = 0.0;
     let mut scratch = [Vec::new(), Vec::new()];
     for y in top..=bottom {
@@ -852,7 +857,11 @@ fn evaluate_lines(
         let line = match &source {
             LineSource::Spans(l, r) => geometry(l.on(k), r.on(k), y, max_d, per_line),
             LineSource::Expansion { cache, rows, .. } if !rows.contains(&y) => {
-                cache.lines[k].clone()
+                geometric += cache.lines[k].doubt;
+                if geometric > local_bound {
+                    return Alone::Exceeds(geometric);
+                }
+                continue;
             }
             LineSource::Expansion {
                 cache,
@@ -881,6 +890,15 @@ fn evaluate_lines(
             return Alone::Exceeds(geometric);
         }
         lines.push(line);
+    }
+    if let LineSource::Expansion { cache, rows, .. } = &source {
+        // The kept lines above and below the region's rows, around the fresh ones.
+        let above = (*rows.start()).clamp(top, bottom + 1) - top;
+        let below = (rows.end() + 1).clamp(top, bottom + 1) - top;
+        let fresh = std::mem::replace(&mut lines, Vec::with_capacity(height as usize));
+        lines.extend_from_slice(&cache.lines[..above as usize]);
+        lines.extend(fresh);
+        lines.extend_from_slice(&cache.lines[below as usize..]);
     }
     if !lines.iter().any(Line::possible) {
         return Alone::Impossible;
