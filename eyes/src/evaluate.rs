@@ -279,7 +279,6 @@ impl LineSpans {
         for k in 0..lines {
             first[k + 1] += first[k];
         }
-        let starts = first.clone();
         let empty = Span {
             west: 0,
             east: 0,
@@ -296,6 +295,11 @@ impl LineSpans {
                 first[k] += 1;
             }
         }
+        // Each cursor has reached the start of the next line: shifted by one, they are the
+        // starts.
+        first.copy_within(0..lines, 1);
+        first[0] = 0;
+        let starts = first;
         for k in 0..lines {
             if starts[k + 1] - starts[k] > 1 {
                 // Intervals of distinct regions never overlap: the order is the same whatever
@@ -1030,9 +1034,16 @@ fn evaluate_lines(
     } else {
         0
     });
-    let occluders = |view: &View, parts: Parts, y: u32, from: i64, to: i64| -> Vec<u32> {
+    // The occluders of an excuse are found into one buffer and copied into the list only when
+    // the excuse is new (most repeat one of an earlier line).
+    let mut found: Vec<u32> = Vec::new();
+    let mut excuse = |excuses: &mut Vec<((Side, Vec<u32>), f64)>,
+                      (view, side, parts): (&View, Side, Parts),
+                      y: u32,
+                      (from, to): (i64, i64),
+                      factor: f64| {
         // A run of pixels is mostly one region: keep each run once, then sort.
-        let mut found: Vec<u32> = Vec::new();
+        found.clear();
         let (from, to) = (from.max(0), to.min(view.width() as i64 - 1));
         if from <= to {
             for &q in &view.labels_on(y)[from as usize..=to as usize] {
@@ -1044,8 +1055,16 @@ fn evaluate_lines(
         found.sort_unstable();
         found.dedup();
         found.retain(|&q| !parts.contains(q));
-        found
+        match excuses
+            .iter()
+            .position(|((s, o), _)| *s == side && o.as_slice() == found.as_slice())
+        {
+            Some(k) => excuses[k].1 += factor,
+            None => excuses.push(((side, found.clone()), factor)),
+        }
     };
+    let in_left = (left, Side::Left, left_parts);
+    let in_right = (right, Side::Right, right_parts);
     let d = minimum_disparity as i64;
     let whole = 1.0 / height as f64;
     let mut points = Vec::with_capacity(fused_boundaries);
@@ -1053,18 +1072,16 @@ fn evaluate_lines(
         let y = line.y;
         let yi = y as i64;
         if line.groups.is_empty() {
-            let excuse = match (line.in_left, line.in_right) {
-                (Some(l), None) => (
-                    Side::Right,
-                    occluders(right, right_parts, y, l.west - d, l.east - d),
-                ),
-                (None, Some(r)) => (
-                    Side::Left,
-                    occluders(left, left_parts, y, r.west + d, r.east + d),
-                ),
-                _ => (Side::Left, Vec::new()),
-            };
-            add(&mut excuses, excuse, whole);
+            match (line.in_left, line.in_right) {
+                (Some(l), None) => {
+                    excuse(&mut excuses, in_right, y, (l.west - d, l.east - d), whole)
+                }
+                (None, Some(r)) => {
+                    excuse(&mut excuses, in_left, y, (r.west + d, r.east + d), whole)
+                }
+                // Nothing to search: an excuse without occluders.
+                _ => excuse(&mut excuses, in_left, y, (1, 0), whole),
+            }
             continue;
         }
         let half = whole / (2.0 * line.groups.len() as f64);
@@ -1104,23 +1121,9 @@ fn evaluate_lines(
                 let other = g.east.map(|de| (l.east, de));
                 fused(beyond, (l.west, dw), other, false);
             } else if l.west < r.west {
-                add(
-                    &mut excuses,
-                    (
-                        Side::Right,
-                        occluders(right, right_parts, y, l.west, r.west - 1),
-                    ),
-                    half,
-                );
+                excuse(&mut excuses, in_right, y, (l.west, r.west - 1), half);
             } else {
-                add(
-                    &mut excuses,
-                    (
-                        Side::Left,
-                        occluders(left, left_parts, y, r.west + max_d, l.west - 1),
-                    ),
-                    half,
-                );
+                excuse(&mut excuses, in_left, y, (r.west + max_d, l.west - 1), half);
             }
             if let Some(de) = g.east {
                 let beyond = (
@@ -1130,21 +1133,13 @@ fn evaluate_lines(
                 let other = g.west.map(|dw| (l.west, dw));
                 fused(beyond, (l.east, de), other, true);
             } else if l.east < r.east {
-                add(
-                    &mut excuses,
-                    (
-                        Side::Left,
-                        occluders(left, left_parts, y, l.east + 1, r.east),
-                    ),
-                    half,
-                );
+                excuse(&mut excuses, in_left, y, (l.east + 1, r.east), half);
             } else {
-                add(
+                excuse(
                     &mut excuses,
-                    (
-                        Side::Right,
-                        occluders(right, right_parts, y, r.east + 1, l.east - max_d),
-                    ),
+                    in_right,
+                    y,
+                    (r.east + 1, l.east - max_d),
                     half,
                 );
             }
