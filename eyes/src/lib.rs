@@ -2,7 +2,7 @@
 //! a super-network of stereo regions. No I/O, no IPC; it knows the networks only through
 //! `protocol` (it never imports `features`).
 //!
-//! Modules: [`view`] (an image of the pair as EYES scans it, line by line), [`evaluate`] (III D,
+//! Modules: [`view`] (an image of the pair as EYES scans it, line by line), [`evaluate`](mod@evaluate) (III D,
 //! the match evaluator), [`steregion`] (STEREGION, NEEDS), [`state`] (the super-network, the
 //! clock *now*), [`unfused`] (the unfused list) and [`control`] (III E: find, unsettle, grow);
 //! [`memo`] and [`heap`] serve its speed.

@@ -24,7 +24,7 @@ pub(crate) fn other_side(side: Side) -> Side {
 
 pub struct SuperNetwork {
     pub steregions: Vec<Steregion>,
-    /// Per image and region: the match it is bound to (the REGION's <STEREGION> field).
+    /// Per image and region: the match it is bound to (the REGION's `<STEREGION>` field).
     pub bound: [Vec<Option<MatchId>>; 2],
     /// Per image and region: TOUCHED_TIME.
     pub touched_time: [Vec<u64>; 2],
