@@ -73,7 +73,8 @@ pub struct FusionParams {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FusionStats {
     pub evaluations: u64,
-    /// Of which answered from the memo (only their contextual doubt computed again).
+    /// Of which answered from memory: the memo (only their contextual doubt computed again) or
+    /// the finder's record of hypotheses hopeless in any context.
     pub remembered: u64,
     /// Of which by the match grower.
     pub growth_evaluations: u64,
