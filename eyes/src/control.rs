@@ -1152,37 +1152,19 @@ impl<'a> Fuser<'a> {
                 local: local_bound,
                 total: total_bound,
             };
-            self.stats.evaluations += 1;
             self.stats.growth_evaluations += 1;
-            let hypothesis = Hypothesis {
-                left: &left,
-                right: &right,
-            };
-            let params = self.evaluator();
-            let (views, net, caches) = ((self.left, self.right), &self.net, &mut self.line_caches);
             let adding = Adding {
                 of: m,
                 side,
                 region: q,
             };
-            let alone = self.memo.alone(
-                self.left,
-                self.right,
-                hypothesis,
-                params,
-                local_bound,
-                || Some(expansion(caches, views, net, params, adding)),
-            );
             // Local doubt is context-free: an expansion that does not lower it now never
             // will, and is not tried again for this match.
-            let Alone::Possible(alone) = alone else {
+            let Ok(evaluation) = self.eval(&left, &right, bounds, Some(adding)) else {
                 continue;
             };
-            if alone.least_local_bound() > local_bound {
-                continue;
-            }
             kept.push((side, q));
-            let Some(evaluation) = alone.in_context(&self.net, bounds) else {
+            let Some(evaluation) = evaluation else {
                 continue;
             };
             local_improves = true;

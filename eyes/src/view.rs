@@ -20,10 +20,10 @@ pub struct View<'a> {
     /// [a west of b, b west of a, a above b, b above a], sorted by pair.
     interfaces: Vec<((u32, u32), [u32; 4])>,
     /// Per region p, `conjuring[conjuring_at[p]..conjuring_at[p + 1]]`: the touching regions q
-    /// numbered above p whose mean intensity differs from p's by more than CONTRAST (the interfaces along
-    /// which III D conjures arrows, see `evaluate`), in the order of p's outsiders then
-    /// insiders, each with |I_p − I_q| and the pixel edges ([p west of q, q west of p], [p above
-    /// q, q above p]).
+    /// numbered above p whose mean intensity differs from p's by more than CONTRAST (the
+    /// interfaces along which III D conjures arrows, see `evaluate`), in the order of p's
+    /// outsiders then insiders, each with |I_p − I_q| and the pixel edges ([p west of q, q west
+    /// of p], [p above q, q above p]).
     conjuring: Vec<Conjuring>,
     conjuring_at: Vec<u32>,
     /// When the network carries its intensity image: per line, prefix sums over the columns of
@@ -114,8 +114,7 @@ impl<'a> View<'a> {
     }
 
     /// The touching regions numbered above `p` whose intensity differs from p's by more than
-    /// CONTRAST,
-    /// in the order of p's outsiders then insiders.
+    /// CONTRAST, in the order of p's outsiders then insiders.
     pub fn conjuring(&self, p: u32) -> &[Conjuring] {
         let (a, b) = (
             self.conjuring_at[p as usize],
