@@ -53,6 +53,10 @@ pub const DEFAULT_SMOOTHNESS: bool = true;
 pub const DEFAULT_INTENSITY: crate::evaluate::IntensityComparison =
     crate::evaluate::IntensityComparison::LineByLine;
 
+/// Whether the photometric evidence is in local doubt unless asked otherwise (issue 13,
+/// chosen by measurement: ARCHITECTURE.md, "EYES").
+pub const DEFAULT_PHOTOMETRIC: bool = true;
+
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
 
@@ -62,6 +66,8 @@ pub struct FusionParams {
     pub intensity: crate::evaluate::IntensityComparison,
     /// The intermatch disparity smoothness test (see [`EvaluatorParams::smoothness`]).
     pub smoothness: bool,
+    /// Photometric evidence in local doubt (see [`EvaluatorParams::photometric`]).
+    pub photometric: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -405,6 +411,7 @@ impl<'a> Fuser<'a> {
             max_disparity: self.params.max_disparity,
             intensity: self.params.intensity,
             smoothness: self.params.smoothness,
+            photometric: self.params.photometric,
         }
     }
 

@@ -89,7 +89,16 @@ pub struct EvaluatorParams {
     /// describes but did not build): cohesion across a vertical boundary counts as much less
     /// when the disparity does not change nearly linearly across it.
     pub smoothness: bool,
+    /// Photometric evidence (issue 13, III D's "best way" built pixel by pixel): each fusible
+    /// group of each line compares the census signatures of its left pixels with those of
+    /// the right pixels the line's own linear stretch brings onto them. That doubt takes the
+    /// tie breakers' range [0, 10] in the proportion of the fusible lines where the census sees
+    /// texture; the thesis's intensity and shade differences keep the rest (the lines where
+    /// the pixels have nothing to say). Measured against fixed shares of 0.5, 0.75 and 1 in
+    /// ARCHITECTURE.md, "EYES". Needs both intensity images; without them it is off.
+    pub photometric: bool,
 }
+
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IntensityComparison {
@@ -422,7 +431,8 @@ impl LineCache {
         let lines = (top..=bottom)
             .map(|y| {
                 let k = (y - top) as usize;
-                geometry(l.on(k), r.on(k), y, max_d, per_line)
+                let census = census_rows(left, right, y, params);
+                geometry(l.on(k), r.on(k), y, max_d, per_line, census)
             })
             .collect();
         LineCache {
@@ -618,6 +628,9 @@ struct Line {
     groups: Groups,
     /// Doubt of this line so far (geometric, then smoothness), within 10/H.
     doubt: f64,
+    /// The photometric comparison of the line's fusible groups: census bits that differ, and
+    /// bits set in either image (zero when it is off, or where nothing is textured).
+    photo: [u32; 2],
 }
 
 impl Line {
@@ -634,7 +647,29 @@ impl Line {
     }
 }
 
-fn geometry(ls: &[Span], rs: &[Span], y: u32, max_d: i64, per_line: f64) -> Line {
+/// The census rows of line y of both images, when the photometric evidence is on.
+type CensusRows<'v> = Option<(&'v [u128], &'v [u128])>;
+
+fn census_rows<'v>(
+    left: &'v View,
+    right: &'v View,
+    y: u32,
+    params: EvaluatorParams,
+) -> CensusRows<'v> {
+    if !params.photometric {
+        return None;
+    }
+    Some((left.census_row(y)?, right.census_row(y)?))
+}
+
+fn geometry(
+    ls: &[Span],
+    rs: &[Span],
+    y: u32,
+    max_d: i64,
+    per_line: f64,
+    census: CensusRows,
+) -> Line {
     let in_left = (!ls.is_empty()).then(|| Span::join(ls));
     let in_right = (!rs.is_empty()).then(|| Span::join(rs));
     if ls.is_empty() || rs.is_empty() {
@@ -645,16 +680,95 @@ fn geometry(ls: &[Span], rs: &[Span], y: u32, max_d: i64, per_line: f64) -> Line
             in_right,
             groups: Groups::None,
             doubt: per_line,
+            photo: [0, 0],
         };
     }
     let groups = distribute(ls, rs, max_d);
     let doubt = per_line * groups.iter().map(|g| g.share).sum::<f64>() / groups.len() as f64;
+    let mut photo = [0u32; 2];
+    if let Some(rows) = census {
+        for g in groups.iter().filter(|g| g.possible) {
+            let [differ, set] = compare_stretched(g, rows);
+            photo[0] += differ;
+            photo[1] += set;
+        }
+    }
     Line {
         y,
         in_left,
         in_right,
         groups,
         doubt,
+        photo,
+    }
+}
+
+/// III D's line-by-line comparison, pixel by pixel: the group's right pixels brought onto its
+/// left pixels by the group's own linear stretch (the virtual image's mapping: the fused west
+/// boundary onto the fused west boundary, the east onto the east, linearly between, to the
+/// nearest pixel), each pair of census signatures compared bit by bit. The thesis's two
+/// arguments against pixel-to-pixel comparison are answered here: parts of different widths
+/// are stretched onto each other, and a census, comparing only the order of intensities in a
+/// window, is not thrown by an edge redistributed among neighbouring pixels. Where only one
+/// boundary is fusible the other image is shifted by that boundary's disparity; where none is,
+/// nothing is compared. Returns [bits that differ, bits set in either].
+fn compare_stretched(g: &Group, (left, right): (&[u128], &[u128])) -> [u32; 2] {
+    let (lw, le, rw, re) = (g.left.west, g.left.east, g.right.west, g.right.east);
+    let mut differ = 0u32;
+    let mut set = 0u32;
+    let mut compare = |xl: i64, xr: i64| {
+        let (a, b) = (left[xl as usize], right[xr as usize]);
+        differ += (a ^ b).count_ones();
+        set += (a | b).count_ones();
+    };
+    match (g.west, g.east) {
+        (Some(_), Some(_)) => {
+            let (wl, wr) = (le - lw, re - rw);
+            for xl in lw..=le {
+                // Rounded to the nearest pixel, in integers.
+                let xr = if wl == 0 {
+                    rw
+                } else {
+                    rw + ((xl - lw) * wr * 2 + wl) / (2 * wl)
+                };
+                compare(xl, xr);
+            }
+        }
+        (Some(d), None) => {
+            for xl in lw..=le.min(re + d) {
+                compare(xl, xl - d);
+            }
+        }
+        (None, Some(d)) => {
+            for xl in lw.max(rw + d)..=le {
+                compare(xl, xl - d);
+            }
+        }
+        (None, None) => {}
+    }
+    [differ, set]
+}
+
+/// The photometric doubt of a match's lines, in [0, 10]: per fusible line where anything is
+/// textured, the share of census bits that differ among those set in either image, averaged
+/// over those lines (each line weighs equally, as III D normalises by H); and the evidence,
+/// the share of the fusible lines that are textured (0 and 0 without any).
+fn photometric_doubt(lines: &[Line]) -> (f64, f64) {
+    let (mut sum, mut count, mut fusible) = (0.0, 0usize, 0usize);
+    for l in lines.iter().filter(|l| l.possible()) {
+        fusible += 1;
+        if l.photo[1] > 0 {
+            sum += l.photo[0] as f64 / l.photo[1] as f64;
+            count += 1;
+        }
+    }
+    if count == 0 {
+        (0.0, 0.0)
+    } else {
+        (
+            MAX_DOUBT * sum / count as f64,
+            count as f64 / fusible as f64,
+        )
     }
 }
 
@@ -859,7 +973,14 @@ fn evaluate_lines(
     for y in top..=bottom {
         let k = (y - top) as usize;
         let line = match &source {
-            LineSource::Spans(l, r) => geometry(l.on(k), r.on(k), y, max_d, per_line),
+            LineSource::Spans(l, r) => geometry(
+                l.on(k),
+                r.on(k),
+                y,
+                max_d,
+                per_line,
+                census_rows(left, right, y, params),
+            ),
             LineSource::Expansion { cache, rows, .. } if !rows.contains(&y) => {
                 geometric += cache.lines[k].doubt;
                 if geometric > local_bound {
@@ -886,7 +1007,8 @@ fn evaluate_lines(
                     let n = merge_touching(row);
                     row.truncate(n);
                 }
-                geometry(&scratch[0], &scratch[1], y, max_d, per_line)
+                let census = census_rows(left, right, y, params);
+                geometry(&scratch[0], &scratch[1], y, max_d, per_line, census)
             }
         };
         geometric += line.doubt;
@@ -999,8 +1121,13 @@ fn evaluate_lines(
         }
     };
     let arrows_per_pixel: f64 = (0..4).map(|k| sl[k].0 + sr[k].0).sum::<f64>() / total_area;
-    let intensity_doubt =
-        (shade_dif + int_dif * (1.0 - arrows_per_pixel / 4.0)).clamp(0.0, MAX_DOUBT);
+    let tie_breakers = (shade_dif + int_dif * (1.0 - arrows_per_pixel / 4.0)).clamp(0.0, MAX_DOUBT);
+    let intensity_doubt = if params.photometric && left.has_intensity() && right.has_intensity() {
+        let (photo, evidence) = photometric_doubt(&lines);
+        (1.0 - evidence) * tie_breakers + evidence * photo
+    } else {
+        tie_breakers
+    };
     let local_doubt = (shape_doubt + p * intensity_doubt).min(MAX_DOUBT);
     if local_doubt > local_bound {
         return Alone::Exceeds(local_doubt.max(geometric));

@@ -20,7 +20,8 @@ pub mod unfused;
 pub mod view;
 
 pub use control::{
-    fuse, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY, DEFAULT_SMOOTHNESS,
+    fuse, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY, DEFAULT_PHOTOMETRIC,
+    DEFAULT_SMOOTHNESS,
 };
 pub use evaluate::{
     contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedPoint,

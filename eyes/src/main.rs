@@ -31,6 +31,11 @@ struct Args {
     /// The intermatch disparity smoothness test (III D, contextual): true or false.
     #[arg(long, default_value_t = eyes::DEFAULT_SMOOTHNESS, action = clap::ArgAction::Set)]
     smoothness: bool,
+    /// Photometric evidence in local doubt (issue 13): census signatures of the fusible lines
+    /// compared pixel by pixel along each line's stretch (needs the eyes' intensity images):
+    /// true or false.
+    #[arg(long, default_value_t = eyes::DEFAULT_PHOTOMETRIC, action = clap::ArgAction::Set)]
+    photometric: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -158,6 +163,7 @@ fn publish_fusion(
             seed: args.seed,
             intensity,
             smoothness: args.smoothness,
+            photometric: args.photometric,
             stop_after: None,
         },
     );
@@ -220,6 +226,7 @@ fn publish_fusion(
                         seed: args.seed,
                         intensity,
                         smoothness: args.smoothness,
+                        photometric: args.photometric,
                         stop_after: Some(n),
                     };
                     let partial = fuse(&lv, &rv, params).context("fusing")?;

@@ -29,6 +29,45 @@ pub struct View<'a> {
     /// When the network carries its intensity image: per line, prefix sums over the columns of
     /// I and of x·I (`(w + 1)` per line), for the line-by-line correlation of intensity.
     prefix: Option<Vec<[f64; 2]>>,
+    /// When the network carries its intensity image: each pixel's ternary census signature
+    /// (see [`census`]), row by row, for the photometric evidence of III D's line-by-line
+    /// comparison.
+    census: Option<Vec<u128>>,
+}
+
+/// Half the side of the census window: 7×7, 48 neighbours, two bits each.
+pub const CENSUS_RADIUS: i64 = 3;
+
+/// The ternary census of an image (Zabih and Woodfill's census transform, with a dead band):
+/// for each pixel p and each neighbour q of its 7×7 window (clamped at the image's edges), one
+/// bit for I(q) > I(p) + t and one for I(q) < I(p) − t. It depends only on the order of
+/// intensities, so a gain or an offset between the cameras changes nothing; within the dead
+/// band t (half the CONTRAST that makes an arrow, about the noise) both bits are clear, so the
+/// inside of a uniform region has an empty signature: no evidence, rather than noise.
+pub fn census(image: &[u8], width: usize, height: usize, t: u8) -> Vec<u128> {
+    let mut out = vec![0u128; width * height];
+    let (w, h) = (width as i64, height as i64);
+    for y in 0..h {
+        for x in 0..w {
+            let p = image[(y * w + x) as usize] as i16;
+            let mut bits = 0u128;
+            let mut k = 0;
+            for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                let row = (y + dy).clamp(0, h - 1) * w;
+                for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                    if dx == 0 && dy == 0 {
+                        continue;
+                    }
+                    let q = image[(row + (x + dx).clamp(0, w - 1)) as usize] as i16;
+                    bits |= ((q > p + t as i16) as u128) << k;
+                    bits |= ((q < p - t as i16) as u128) << (k + 1);
+                    k += 2;
+                }
+            }
+            out[(y * w + x) as usize] = bits;
+        }
+    }
+    out
 }
 
 impl<'a> View<'a> {
@@ -79,6 +118,10 @@ impl<'a> View<'a> {
             }
             prefix
         });
+        let census = network
+            .intensity_image
+            .as_ref()
+            .map(|image| census(image, w, h, network.params.contrast / 2));
         let mut view = View {
             network,
             labels,
@@ -86,6 +129,7 @@ impl<'a> View<'a> {
             conjuring: Vec::new(),
             conjuring_at: Vec::with_capacity(network.regions.len() + 1),
             prefix,
+            census,
         };
         let contrast = network.params.contrast as f64;
         for p in 0..network.regions.len() as u32 {
@@ -126,6 +170,13 @@ impl<'a> View<'a> {
     /// Whether the network carried its intensity image.
     pub fn has_intensity(&self) -> bool {
         self.prefix.is_some()
+    }
+
+    /// The census signatures of `line`, if the network carries its intensity image.
+    pub fn census_row(&self, line: u32) -> Option<&[u128]> {
+        let w = self.network.width as usize;
+        let census = self.census.as_ref()?;
+        Some(&census[line as usize * w..(line as usize + 1) * w])
     }
 
     /// The sums of I and of x·I over columns `start..=end` of `line` of the intensity image,

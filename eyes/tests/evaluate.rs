@@ -20,6 +20,7 @@ const PARAMS: EvaluatorParams = EvaluatorParams {
     max_disparity: 6,
     intensity: eyes::IntensityComparison::LineByLine,
     smoothness: false,
+    photometric: false,
 };
 
 /// A context in which some regions are bound to matches.

@@ -22,6 +22,7 @@ const PARAMS: FusionParams = FusionParams {
     seed: 1,
     intensity: eyes::IntensityComparison::LineByLine,
     smoothness: eyes::DEFAULT_SMOOTHNESS,
+    photometric: eyes::DEFAULT_PHOTOMETRIC,
     stop_after: None,
 };
 
@@ -154,6 +155,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         seed: 3,
         intensity: eyes::IntensityComparison::LineByLine,
         smoothness: eyes::DEFAULT_SMOOTHNESS,
+        photometric: eyes::DEFAULT_PHOTOMETRIC,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

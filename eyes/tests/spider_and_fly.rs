@@ -126,6 +126,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         seed: 1,
         intensity: eyes::IntensityComparison::LineByLine,
         smoothness: eyes::DEFAULT_SMOOTHNESS,
+        photometric: eyes::DEFAULT_PHOTOMETRIC,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

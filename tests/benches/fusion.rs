@@ -31,6 +31,7 @@ fn fusion(c: &mut Criterion) {
             seed: 1,
             intensity: IntensityComparison::LineByLine,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
+            photometric: eyes::DEFAULT_PHOTOMETRIC,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -84,6 +85,7 @@ fn fusion_real(c: &mut Criterion) {
             seed: 1,
             intensity: IntensityComparison::LineByLine,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
+            photometric: eyes::DEFAULT_PHOTOMETRIC,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;

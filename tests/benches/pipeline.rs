@@ -20,6 +20,7 @@ const FUSION: FusionParams = FusionParams {
     seed: 1,
     intensity: IntensityComparison::LineByLine,
     smoothness: eyes::DEFAULT_SMOOTHNESS,
+    photometric: eyes::DEFAULT_PHOTOMETRIC,
     stop_after: None,
 };
 

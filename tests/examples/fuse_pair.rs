@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release -p tests --example fuse_pair -- LEFT RIGHT GT [SCALE] [MAX_DISPARITY] [BLOCK] [area]`
 //! (`area`: compare intensities area to area instead of line by line).
-//! (Middlebury 2003: GT = disp2.png, SCALE = 4).
+//! (Middlebury 2003: GT = disp2.png, SCALE = 4). Last, issue 13's diagnosis table ([`tests::diagnose`]):
+//! the fused points in wrong matches, in right matches within 1 px, and mislocated.
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
@@ -65,6 +66,9 @@ fn main() {
             },
             // SMOOTHNESS=1 or 0 overrides the default of the intermatch smoothness test.
             smoothness: std::env::var("SMOOTHNESS").map_or(eyes::DEFAULT_SMOOTHNESS, |v| v == "1"),
+            // PHOTOMETRIC=1 or 0 overrides the default of the photometric evidence.
+            photometric: std::env::var("PHOTOMETRIC")
+                .map_or(eyes::DEFAULT_PHOTOMETRIC, |v| v == "1"),
             stop_after: None,
         },
     )
@@ -96,4 +100,8 @@ fn main() {
         100.0 * score.within_1px,
         score.points_with_truth
     );
+    // Issue 13's diagnosis: wrong matches against right matches with mislocated points.
+    let d = tests::diagnose(&ln, &fusion, &gt, scale, block);
+    println!("{}", tests::Diagnosis::HEADER);
+    println!("{}", d.row(&args[0]));
 }

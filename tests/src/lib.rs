@@ -82,19 +82,28 @@ pub fn fuse_networks(
     max_disparity: u32,
     smoothness: bool,
 ) -> eyes::Fusion {
-    use eyes::{fuse, FusionParams, View};
-    fuse(
-        &View::new(ln),
-        &View::new(rn),
-        FusionParams {
+    fuse_networks_with(
+        ln,
+        rn,
+        eyes::FusionParams {
             max_disparity,
             seed: 1,
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness,
+            photometric: eyes::DEFAULT_PHOTOMETRIC,
             stop_after: None,
         },
     )
-    .expect("fusion halts")
+}
+
+/// Fuses two networks with these parameters.
+pub fn fuse_networks_with(
+    ln: &protocol::RegionNetwork,
+    rn: &protocol::RegionNetwork,
+    params: eyes::FusionParams,
+) -> eyes::Fusion {
+    use eyes::{fuse, View};
+    fuse(&View::new(ln), &View::new(rn), params).expect("fusion halts")
 }
 
 /// A file of a Middlebury 2003 scene (`data/middlebury2003/SCENE/NAME`), averaged in blocks of
@@ -160,6 +169,133 @@ pub fn fusion_score(
         within_1px: good as f64 / with_gt.max(1) as f64,
         points_with_truth: with_gt,
     }
+}
+
+/// Issue 13's diagnosis of a fusion against ground truth: the error of the fused boundary points
+/// split into *wrong matches* (the match's disparity, the median of its points', is far from the
+/// median ground truth over its left parts' pixels: they are not the same surface) and *right
+/// matches with mislocated points* (the match is the right surface, the point is off by more
+/// than 1 px). `gt` and `scale` as for [`fusion_score`]; `block` is the factor the fused images
+/// were averaged by, so that distances are also counted in full-size pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnosis {
+    /// Fused points with ground truth.
+    pub points: u64,
+    /// Of them, in wrong matches.
+    pub in_wrong_matches: u64,
+    /// In right matches, within 1 px of the ground truth (of the fused image).
+    pub right_within_1px: u64,
+    /// In right matches, more than 1 px off.
+    pub right_mislocated: u64,
+    /// All points within 1 px at the ground truth's full size (|d × block − truth| ≤ 1).
+    pub within_1px_full: u64,
+    /// Ground-truth pixels of the left image, those in matched regions, those in wrong matches.
+    pub gt_pixels: u64,
+    pub gt_matched: u64,
+    pub gt_in_wrong: u64,
+    /// Steregions with ground truth, and the wrong ones among them.
+    pub matches: u64,
+    pub wrong_matches: u64,
+}
+
+impl Diagnosis {
+    /// The far in "far from the match's": one pixel of the fused image or two of the full-size
+    /// one, whichever is more.
+    pub fn tolerance(block: u32) -> f32 {
+        (2.0 / block as f32).max(1.0)
+    }
+
+    pub fn share(part: u64, whole: u64) -> f64 {
+        part as f64 / whole.max(1) as f64
+    }
+
+    /// One Markdown table row: points, wrong, right within 1 px, right mislocated, within 1 px
+    /// at full size, gt pixels matched, gt pixels in wrong matches (shares in %).
+    pub fn row(&self, name: &str) -> String {
+        let p = |a: u64, b: u64| format!("{:.1}", 100.0 * Self::share(a, b));
+        format!(
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
+            self.points,
+            p(self.in_wrong_matches, self.points),
+            p(self.right_within_1px, self.points),
+            p(self.right_mislocated, self.points),
+            p(self.within_1px_full, self.points),
+            p(self.gt_matched, self.gt_pixels),
+            p(self.gt_in_wrong, self.gt_pixels),
+            self.wrong_matches,
+            self.matches
+        )
+    }
+
+    pub const HEADER: &'static str = "| pair | points | in wrong matches % | right, within 1 px % | right, mislocated % | within 1 px full size % | gt pixels matched % | gt pixels in wrong matches % | wrong / matches |\n|---|---|---|---|---|---|---|---|---|";
+}
+
+pub fn diagnose(
+    left: &protocol::RegionNetwork,
+    fusion: &eyes::Fusion,
+    gt: &image::GrayImage,
+    scale: f32,
+    block: u32,
+) -> Diagnosis {
+    let mut d = Diagnosis::default();
+    let truth = |x: u32, y: u32| {
+        let g = gt.get_pixel(x, y)[0];
+        (g > 0).then(|| g as f32 / scale)
+    };
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let tolerance = Diagnosis::tolerance(block);
+    let mut matched = vec![false; left.regions.len()];
+    for s in &fusion.steregions {
+        let mut under = Vec::new();
+        for &p in &s.left_parts {
+            matched[p as usize] = true;
+            for iv in left.intervals_of(p as usize) {
+                under.extend((iv.start..=iv.end).filter_map(|x| truth(x, iv.line)));
+            }
+        }
+        let mut own: Vec<f32> = s
+            .points
+            .iter()
+            .map(|p| p.column_left as f32 - p.column_right as f32)
+            .collect();
+        if under.is_empty() || own.is_empty() {
+            continue;
+        }
+        let wrong = (median(&mut own) - median(&mut under)).abs() > tolerance;
+        d.matches += 1;
+        d.wrong_matches += wrong as u64;
+        if wrong {
+            d.gt_in_wrong += under.len() as u64;
+        }
+        for p in &s.points {
+            let Some(g) = truth(p.column_left, p.line) else {
+                continue;
+            };
+            let disparity = p.column_left as f32 - p.column_right as f32;
+            d.points += 1;
+            d.within_1px_full += ((disparity - g).abs() * block as f32 <= 1.0) as u64;
+            if wrong {
+                d.in_wrong_matches += 1;
+            } else if (disparity - g).abs() <= 1.0 {
+                d.right_within_1px += 1;
+            } else {
+                d.right_mislocated += 1;
+            }
+        }
+    }
+    for (r, &m) in matched.iter().enumerate() {
+        for iv in left.intervals_of(r) {
+            let n = (iv.start..=iv.end)
+                .filter(|&x| truth(x, iv.line).is_some())
+                .count() as u64;
+            d.gt_pixels += n;
+            d.gt_matched += if m { n } else { 0 };
+        }
+    }
+    d
 }
 
 /// A file of the repository's `data/` directory.

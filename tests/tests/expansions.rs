@@ -27,6 +27,7 @@ fn an_expansion_from_its_matchs_lines_is_its_full_evaluation() {
             max_disparity,
             intensity,
             smoothness: true,
+            photometric: true,
         };
         for s in fusion.steregions.iter().step_by(3) {
             let parent = Hypothesis {
