@@ -278,6 +278,17 @@ struct Adding {
 
 impl<'a> Fuser<'a> {
     pub fn new(left: &'a View<'a>, right: &'a View<'a>, params: FusionParams) -> Self {
+        Self::with_prior(left, right, params, None)
+    }
+
+    /// A fuser whose fast fusability test looks only where `prior` knows each region's
+    /// disparities to lie (issue 13: from known to unknown; [`crate::prior`]).
+    pub fn with_prior(
+        left: &'a View<'a>,
+        right: &'a View<'a>,
+        params: FusionParams,
+        prior: Option<&crate::prior::Prior>,
+    ) -> Self {
         let unfused = UnfusedList::new(left, right);
         let dirty = Positions::all(unfused.entries.len());
         let mut fuser = Fuser {
@@ -299,11 +310,15 @@ impl<'a> Fuser<'a> {
             line_caches: Vec::new(),
         };
         for side in [Side::Left, Side::Right] {
-            let count = fuser.view(side).network.regions.len() as u32;
+            let view = fuser.view(side);
+            let count = view.network.regions.len() as u32;
             let lists = (0..count)
                 .map(|region| {
+                    let window = prior.and_then(|p| {
+                        p.window_of(view, side, region, params.max_disparity)
+                    });
                     fuser
-                        .find_opposing(RegionRef { side, region })
+                        .find_opposing(RegionRef { side, region }, window)
                         .into_iter()
                         .map(|(region, ratio)| Opposing {
                             region,
@@ -505,20 +520,22 @@ impl<'a> Fuser<'a> {
     }
 
     /// The regions of the opposing image that pass the fusability test with `r`, ordered by
-    /// fusable height over virtual height (best first), with that ratio.
-    fn find_opposing(&self, r: RegionRef) -> Vec<(u32, f64)> {
+    /// fusable height over virtual height (best first), with that ratio; within the disparity
+    /// `window` where one is known.
+    fn find_opposing(&self, r: RegionRef, window: Option<(u32, u32)>) -> Vec<(u32, f64)> {
         let own = self.view(r.side);
         let other = self.view(other_side(r.side));
         let region = own.region(r.region);
         let intervals = own.network.intervals_of(r.region as usize);
         let c0 = intervals.iter().map(|iv| iv.start).min().unwrap_or(0) as i64;
         let c1 = intervals.iter().map(|iv| iv.end).max().unwrap_or(0) as i64;
-        let d = self.params.max_disparity as i64;
-        // Left x matches right x − δ, δ ∈ [0, D].
+        let (lo, hi) = window.unwrap_or((0, self.params.max_disparity));
+        let (lo, hi) = (lo as i64, hi as i64);
+        // Left x matches right x − δ, δ ∈ [lo, hi] (the full range [0, D] unless known).
         let (from, to) = if r.side == Side::Left {
-            (c0 - d, c1)
+            (c0 - hi, c1 - lo)
         } else {
-            (c0, c1 + d)
+            (c0 + lo, c1 + hi)
         };
         let mut found = Vec::new();
         for y in region.location.line..=region.bottom {
@@ -1293,4 +1310,14 @@ fn neighbours(net: &protocol::RegionNetwork, r: u32) -> impl Iterator<Item = u32
 /// Fuses a stereo pair of networks.
 pub fn fuse(left: &View, right: &View, params: FusionParams) -> Result<Fusion, FusionError> {
     Fuser::new(left, right, params).run()
+}
+
+/// Fuses a stereo pair of networks knowing `prior` (a coarser fusion, or the previous frame's).
+pub fn fuse_with_prior(
+    left: &View,
+    right: &View,
+    params: FusionParams,
+    prior: Option<&crate::prior::Prior>,
+) -> Result<Fusion, FusionError> {
+    Fuser::with_prior(left, right, params, prior).run()
 }

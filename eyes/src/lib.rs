@@ -7,6 +7,7 @@
 //! clock *now*), [`unfused`] (the unfused list) and [`control`] (III E: find, unsettle, grow);
 //! [`memo`] and [`heap`] serve its speed.
 
+pub mod coarse_to_fine;
 pub mod control;
 pub mod evaluate;
 pub mod heap;
@@ -14,13 +15,14 @@ pub mod memo;
 mod message;
 pub mod pairing;
 pub mod plot;
+pub mod prior;
 pub mod state;
 pub mod steregion;
 pub mod unfused;
 pub mod view;
 
 pub use control::{
-    fuse, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY, DEFAULT_PHOTOMETRIC,
+    fuse, fuse_with_prior, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY, DEFAULT_PHOTOMETRIC,
     DEFAULT_SMOOTHNESS,
 };
 pub use evaluate::{

@@ -3,7 +3,8 @@
 //! points within 1 px of the ground truth (issue 3).
 //!
 //! `cargo run --release -p tests --example fuse_pair -- LEFT RIGHT GT [SCALE] [MAX_DISPARITY] [BLOCK] [area]`
-//! (`area`: compare intensities area to area instead of line by line).
+//! (`area`: compare intensities area to area instead of line by line). `LEVELS=8,4` fuses coarse
+//! to fine from those block factors down to BLOCK, `WINDOW=2` its window (issue 13).
 //! (Middlebury 2003: GT = disp2.png, SCALE = 4). Last, issue 13's diagnosis table ([`tests::diagnose`]):
 //! the fused points in wrong matches, in right matches within 1 px, and mislocated.
 
@@ -11,7 +12,7 @@
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-use eyes::{fuse, FusionParams, IntensityComparison, View};
+use eyes::{FusionParams, IntensityComparison, View};
 use features::input::{load, InputOptions};
 use protocol::Side;
 use std::time::Instant;
@@ -45,16 +46,54 @@ fn main() {
     let max_disparity: u32 = args.get(4).map_or(left.width() / 4, |s| s.parse().unwrap());
     let params = features::default_params();
     let t = Instant::now();
-    let mut ln = features::extract(&left, Side::Left, 0, &params).network;
-    let mut rn = features::extract(&right, Side::Right, 0, &params).network;
-    ln.intensity_image = Some(left.as_raw().clone());
-    rn.intensity_image = Some(right.as_raw().clone());
+    let network = |image: &image::GrayImage, side, block: u32| {
+        let mut params = params;
+        params.block = block;
+        let mut n = features::extract(image, side, 0, &params).network;
+        n.intensity_image = Some(image.as_raw().clone());
+        n
+    };
+    let mut ln = network(&left, Side::Left, block);
+    let mut rn = network(&right, Side::Right, block);
+    ln.params.block = block;
+    rn.params.block = block;
+    // LEVELS=8,4: coarse-to-fine from these block factors down to BLOCK (issue 13).
+    let coarse: Vec<u32> = std::env::var("LEVELS").map_or(Vec::new(), |v| {
+        v.split(',').map(|s| s.parse().unwrap()).collect()
+    });
+    let pyramid: Vec<_> = coarse
+        .iter()
+        .map(|&k| {
+            let open = |p: &str| {
+                load(
+                    std::io::BufReader::new(std::fs::File::open(p).unwrap()),
+                    InputOptions {
+                        window: None,
+                        block: k,
+                    },
+                )
+                .unwrap()
+            };
+            (
+                network(&open(&args[0]), Side::Left, k),
+                network(&open(&args[1]), Side::Right, k),
+            )
+        })
+        .collect();
     let extract_ms = t.elapsed().as_secs_f64() * 1e3;
     let (lv, rv) = (View::new(&ln), View::new(&rn));
+    let views: Vec<(View, View)> = pyramid
+        .iter()
+        .map(|(l, r)| (View::new(l), View::new(r)))
+        .collect();
+    let mut levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
+    levels.push((&lv, &rv));
+    let window: u32 = std::env::var("WINDOW").map_or(eyes::coarse_to_fine::DEFAULT_WINDOW, |v| {
+        v.parse().unwrap()
+    });
     let t = Instant::now();
-    let fusion = fuse(
-        &lv,
-        &rv,
+    let fusion = eyes::coarse_to_fine::fuse_levels(
+        &levels,
         FusionParams {
             max_disparity,
             seed: 1,
@@ -67,10 +106,11 @@ fn main() {
             // SMOOTHNESS=1 or 0 overrides the default of the intermatch smoothness test.
             smoothness: std::env::var("SMOOTHNESS").map_or(eyes::DEFAULT_SMOOTHNESS, |v| v == "1"),
             // PHOTOMETRIC=1 or 0 overrides the default of the photometric evidence.
-            photometric: std::env::var("PHOTOMETRIC")
-                .map_or(eyes::DEFAULT_PHOTOMETRIC, |v| v == "1"),
+            photometric: std::env::var("PHOTOMETRIC").map_or(eyes::DEFAULT_PHOTOMETRIC, |v| v == "1"),
             stop_after: None,
         },
+        window,
+        None,
     )
     .unwrap();
     let fuse_ms = t.elapsed().as_secs_f64() * 1e3;
