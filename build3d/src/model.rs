@@ -63,8 +63,20 @@ pub fn build(fusion: &Fusion, camera: &Camera, params: &BuildParams) -> Model {
     let mut stereo: Vec<StereoVertex> = Vec::new();
     let mut rungs = Vec::new();
     for (s, points) in kept.iter().enumerate() {
+        // The kept points are an ordered subsequence of the steregion's: walked beside them,
+        // each finds its sub-pixel disparity (issue 13) where EYES located one.
+        let first = fusion.steregions[s].points.start as usize;
+        let all = fusion.points_of(s);
+        let mut at = 0;
         rungs.extend(rungs_of(s as u32, points, &mut |p| {
-            stereo.push(StereoVertex::of(p));
+            while at < all.len() && all[at] != *p {
+                at += 1;
+            }
+            let mut vertex = StereoVertex::of(p);
+            if at < all.len() {
+                vertex.disparity = fusion.disparity_of(first + at) as f64;
+            }
+            stereo.push(vertex);
             stereo.len() as u32 - 1
         }));
     }

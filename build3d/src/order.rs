@@ -105,6 +105,7 @@ mod tests {
             points: Vec::new(),
             unfused_left: Vec::new(),
             unfused_right: Vec::new(),
+            subpixel: Vec::new(),
         };
         for (k, (doubt, points)) in matches.iter().enumerate() {
             let start = fusion.points.len() as u32;

@@ -21,6 +21,10 @@
 //! - Refinement: a match out of west-to-east order with an existing match on some line (west
 //!   of it in one image, east of it in the other) must break that match to be made (III C:
 //!   fusing disordered features defines illusionary surfaces).
+//! - From known to unknown (issue 13, [`crate::prior`]): given a prior (a coarser level's
+//!   fusion), a region's opposing regions lie within its known disparities widened by a
+//!   window, and growth does not add a region to a match whose fused disparities all lie
+//!   outside that region's window; regions without a prior are searched over the full range.
 //! - Economy, never changing a result: every evaluation goes through the memo
 //!   ([`crate::memo`]), and growth retries, for a match, only the expansions whose local doubt
 //!   was below the match's at its first attempt (local doubt is context-free). An expansion of
@@ -249,6 +253,8 @@ pub struct Fuser<'a> {
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
     line_caches: Vec<Option<LineCache>>,
+    /// Per image and region, the disparities a prior allows it (`None`: any).
+    windows: [Vec<Option<(u32, u32)>>; 2],
 }
 
 /// An opposing region of an unfused region R_u, and which of R_u's possible matches with it
@@ -308,15 +314,19 @@ impl<'a> Fuser<'a> {
             memo: Memo::default(),
             growable: Vec::new(),
             line_caches: Vec::new(),
+            windows: [Vec::new(), Vec::new()],
         };
         for side in [Side::Left, Side::Right] {
             let view = fuser.view(side);
             let count = view.network.regions.len() as u32;
+            fuser.windows[side_index(side)] = (0..count)
+                .map(|region| {
+                    prior.and_then(|p| p.window_of(view, side, region, params.max_disparity))
+                })
+                .collect();
             let lists = (0..count)
                 .map(|region| {
-                    let window = prior.and_then(|p| {
-                        p.window_of(view, side, region, params.max_disparity)
-                    });
+                    let window = fuser.windows[side_index(side)][region as usize];
                     fuser
                         .find_opposing(RegionRef { side, region }, window)
                         .into_iter()
@@ -1170,7 +1180,24 @@ impl<'a> Fuser<'a> {
             None => self.exterior_neighbours(&s.left_parts, &s.right_parts),
         };
         let mut kept = Vec::with_capacity(candidates.len());
+        // What the prior knows: a region is not grown into a match whose disparities lie
+        // outside the region's window.
+        let span = {
+            let points = &self.net.get(m).points;
+            let d = |p: &crate::evaluate::FusedPoint| p.column_left - p.column_right;
+            points.iter().map(d).min().zip(points.iter().map(d).max())
+        };
         for (side, q) in candidates {
+            let window = self.windows[side_index(side)]
+                .get(q as usize)
+                .copied()
+                .flatten();
+            if let (Some((lo, hi)), Some((a, b))) = (window, span) {
+                if b < lo || a > hi {
+                    kept.push((side, q));
+                    continue;
+                }
+            }
             let (left, right) = expanded(&s.left_parts, &s.right_parts, side, q);
             let bounds = Bounds {
                 local: local_bound,

@@ -99,7 +99,6 @@ pub struct EvaluatorParams {
     pub photometric: bool,
 }
 
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum IntensityComparison {
     /// Mean intensity of each fusible group of each line, left against right, averaged with

@@ -18,12 +18,13 @@ pub mod plot;
 pub mod prior;
 pub mod state;
 pub mod steregion;
+pub mod subpixel;
 pub mod unfused;
 pub mod view;
 
 pub use control::{
-    fuse, fuse_with_prior, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY, DEFAULT_PHOTOMETRIC,
-    DEFAULT_SMOOTHNESS,
+    fuse, fuse_with_prior, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY,
+    DEFAULT_PHOTOMETRIC, DEFAULT_SMOOTHNESS,
 };
 pub use evaluate::{
     contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedPoint,

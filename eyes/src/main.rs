@@ -36,6 +36,15 @@ struct Args {
     /// true or false.
     #[arg(long, default_value_t = eyes::DEFAULT_PHOTOMETRIC, action = clap::ArgAction::Set)]
     photometric: bool,
+    /// Sub-pixel fused points (issue 13): each point's disparity located again on the
+    /// intensity images to a fraction of a pixel: true or false.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    subpixel: bool,
+    /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
+    /// disparity window added to each side of a region's known range, in pixels of each
+    /// finer level.
+    #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
+    window: u32,
     /// Seed of the random choice made when every unfused region is postponed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -155,18 +164,35 @@ fn publish_fusion(
     };
     let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
     let (lv, rv) = (View::new(left), View::new(right));
-    let fusion = fuse(
-        &lv,
-        &rv,
-        FusionParams {
-            max_disparity,
-            seed: args.seed,
-            intensity,
-            smoothness: args.smoothness,
-            photometric: args.photometric,
-            stop_after: None,
-        },
-    );
+    let params = FusionParams {
+        max_disparity,
+        seed: args.seed,
+        intensity,
+        smoothness: args.smoothness,
+        photometric: args.photometric,
+        stop_after: None,
+    };
+    // Coarse to fine (issue 13) where both eyes sent the same pyramid of coarser levels.
+    let blocks = |n: &RegionNetwork| n.pyramid.iter().map(|l| l.params.block).collect::<Vec<_>>();
+    let fusion = if !left.pyramid.is_empty() && blocks(left) == blocks(right) {
+        let views: Vec<(View, View)> = left
+            .pyramid
+            .iter()
+            .zip(&right.pyramid)
+            .map(|(l, r)| (View::new(l), View::new(r)))
+            .collect();
+        let mut levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
+        levels.push((&lv, &rv));
+        eyes::coarse_to_fine::fuse_levels(&levels, params, args.window, None)
+    } else {
+        if blocks(left) != blocks(right) {
+            tracing::warn!(
+                frame,
+                "the eyes' pyramids differ; fusing the finest level alone"
+            );
+        }
+        fuse(&lv, &rv, params)
+    };
     let fusion = match fusion {
         Ok(fusion) => fusion,
         // The progress guard tripped (a violation of the breakable condition): this frame has
@@ -177,7 +203,10 @@ fn publish_fusion(
         }
     };
     let ms = start.elapsed().as_secs_f64() * 1e3;
-    let message = fusion.to_message(frame, left.width, left.height, max_disparity);
+    let mut message = fusion.to_message(frame, left.width, left.height, max_disparity);
+    if args.subpixel {
+        message.subpixel = eyes::subpixel::refine(&message.points, &lv, &rv, max_disparity);
+    }
     let bytes = publisher
         .publish(&message, timestamp_ns)
         .context("publishing the fusion")?;

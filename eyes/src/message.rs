@@ -23,6 +23,7 @@ impl Fusion {
             points: Vec::new(),
             unfused_left: self.unfused_left.clone(),
             unfused_right: self.unfused_right.clone(),
+            subpixel: Vec::new(),
         };
         let span = |start: usize, end: usize| Span {
             start: start as u32,

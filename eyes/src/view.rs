@@ -172,6 +172,11 @@ impl<'a> View<'a> {
         self.prefix.is_some()
     }
 
+    /// The intensity image the network carries, row by row.
+    pub fn intensity(&self) -> Option<&[u8]> {
+        self.network.intensity_image.as_deref()
+    }
+
     /// The census signatures of `line`, if the network carries its intensity image.
     pub fn census_row(&self, line: u32) -> Option<&[u128]> {
         let w = self.network.width as usize;

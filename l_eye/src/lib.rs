@@ -28,6 +28,11 @@ pub struct Args {
     /// Block averaging factor k: each pixel of the window is the mean of a k×k block.
     #[arg(long, default_value_t = 1)]
     pub block: u32,
+    /// Coarser block factors to extract too, for EYES's coarse-to-fine fusion (issue 13), as
+    /// a comma-separated list (e.g. 8,4,2); each must be a multiple of --block. The networks
+    /// travel inside the finest one's message.
+    #[arg(long, value_delimiter = ',')]
+    pub levels: Vec<u32>,
     /// CONTRAST: an arrow is placed where neighbouring pixels differ by more than this.
     #[arg(long, default_value_t = features::DEFAULT_CONTRAST)]
     pub contrast: u8,
@@ -112,10 +117,33 @@ fn program(side: Side) -> &'static str {
 /// Extracts and publishes every frame of `args`.
 pub fn run(side: Side, args: &Args) -> Result<()> {
     let params = args.params();
+    // The original image is decoded once (windowed); each level averages it.
     let options = InputOptions {
         window: args.window,
-        block: args.block,
+        block: 1,
     };
+    let mut levels = args.levels.clone();
+    levels.sort_unstable_by(|a, b| b.cmp(a));
+    levels.dedup();
+    if args.block == 0 {
+        bail!("--block 0: the block factor must be at least 1");
+    }
+    if let Some(bad) = levels
+        .iter()
+        .find(|&&k| k <= args.block || k % args.block != 0)
+    {
+        bail!(
+            "--levels: {bad} is not a coarser multiple of the block factor {}",
+            args.block
+        );
+    }
+    if levels.len() > protocol::MAX_PYRAMID_LEVELS {
+        bail!(
+            "--levels: {} levels, at most {}",
+            levels.len(),
+            protocol::MAX_PYRAMID_LEVELS
+        );
+    }
     let publisher = if args.no_publish {
         None
     } else {
@@ -132,14 +160,39 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             .map_or(0, |d| d.as_nanos() as u64);
         let file = std::fs::File::open(path)
             .with_context(|| format!("{}: cannot open", path.display()))?;
-        let image = load(std::io::BufReader::new(file), options)
+        let original = load(std::io::BufReader::new(file), options)
             .with_context(|| format!("{}: cannot use as input", path.display()))?;
+        let averaged = |block: u32| {
+            features::input::prepare(
+                &original,
+                InputOptions {
+                    window: None,
+                    block,
+                },
+            )
+            .with_context(|| format!("{}: cannot use at block {block}", path.display()))
+        };
+        let image = if args.block == 1 {
+            original.clone()
+        } else {
+            averaged(args.block)?
+        };
         let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
         let mut extraction = features::extract(&image, side, frame, &params);
-        let extract_ms = start.elapsed().as_secs_f64() * 1e3;
         if !args.no_intensity_image {
             extraction.network.intensity_image = Some(image.as_raw().clone());
         }
+        for &block in &levels {
+            let coarse = averaged(block)?;
+            let mut level =
+                features::extract(&coarse, side, frame, &ExtractionParams { block, ..params })
+                    .network;
+            if !args.no_intensity_image {
+                level.intensity_image = Some(coarse.as_raw().clone());
+            }
+            extraction.network.pyramid.push(level);
+        }
+        let extract_ms = start.elapsed().as_secs_f64() * 1e3;
         let net = &extraction.network;
         // The network must fit one message (protocol::MAX_BODY_LEN): say so before anything
         // is published or written, naming the image and the way out.

@@ -10,6 +10,10 @@ pub const MAX_PIXELS: u64 = 64 << 20;
 /// `--block auto` averages down until the longer side is at most this: the thesis worked on
 /// 100×100 windows averaged from 500×500, and the fusion's cost grows with the image.
 pub const AUTO_SIDE: u32 = 128;
+/// Without `--thesis`, `--block auto` averages down until the longer side is at most this: the
+/// finest level of the coarse-to-fine fusion (issue 13; the figures behind it in
+/// ARCHITECTURE.md, "Defaults").
+pub const AUTO_SIDE_REFINED: u32 = 256;
 
 const EXTENSIONS: [&str; 8] = ["png", "pgm", "ppm", "pnm", "jpg", "jpeg", "tif", "tiff"];
 
@@ -98,9 +102,9 @@ pub fn common_size(pairs: &[(PathBuf, PathBuf)]) -> Result<(u32, u32)> {
 }
 
 /// `--block`: a factor, or `auto`.
-pub fn block_for(block: &str, (w, h): (u32, u32)) -> Result<u32> {
+pub fn block_for(block: &str, (w, h): (u32, u32), auto_side: u32) -> Result<u32> {
     let k = if block == "auto" {
-        w.max(h).div_ceil(AUTO_SIDE).max(1)
+        w.max(h).div_ceil(auto_side).max(1)
     } else {
         match block.parse::<u32>() {
             Ok(k) if k >= 1 => k,

@@ -86,8 +86,15 @@ enum Command {
         gt_scale: f32,
         #[arg(long, default_value = "out/eval")]
         out: PathBuf,
+        /// Block averaging k×k of the finest level, or `auto` (see `launch run --help`).
         #[arg(long, default_value = "auto")]
         block: String,
+        /// The thesis's own process (see `launch run --help`).
+        #[arg(long)]
+        thesis: bool,
+        /// Coarse-to-fine levels: `auto`, `none` or block factors (see `launch run --help`).
+        #[arg(long, default_value = "auto")]
+        levels: String,
         #[arg(long)]
         max_disparity: Option<u32>,
         #[arg(long)]
@@ -128,10 +135,18 @@ struct RunArgs {
     /// quarter of the width].
     #[arg(long)]
     max_disparity: Option<u32>,
-    /// Block averaging k×k before extraction, or `auto` (longer side at most 128 pixels, the
-    /// thesis's working size).
+    /// Block averaging k×k before extraction (the finest level of the fusion), or `auto`:
+    /// longer side at most 256 pixels, or 128 with --thesis (the thesis's working size).
     #[arg(long, default_value = "auto")]
     block: String,
+    /// The thesis's own process, to study and compare it: no photometric evidence, no
+    /// sub-pixel points, no coarse-to-fine fusion, and `--block auto` at the thesis's size.
+    #[arg(long)]
+    thesis: bool,
+    /// Coarse-to-fine fusion (issue 13): `auto` (block factors doubling from --block while
+    /// the longer side keeps 48 pixels; none with --thesis), `none`, or a list such as 8,4.
+    #[arg(long, default_value = "auto")]
+    levels: String,
     /// Run another binary for one stage: NAME=PATH (l_eye, r_eye, eyes, build3d).
     #[arg(long, value_name = "NAME=PATH")]
     stage: Vec<String>,
@@ -187,6 +202,8 @@ fn main() -> std::process::ExitCode {
             gt_scale,
             out,
             block,
+            thesis,
+            levels,
             max_disparity,
             rig,
             stage,
@@ -215,6 +232,8 @@ fn main() -> std::process::ExitCode {
                     out: &out,
                     scale: gt_scale,
                     block: &block,
+                    thesis,
+                    levels: &levels,
                     max_disparity,
                     rig,
                     stages: &stage,
@@ -225,6 +244,7 @@ fn main() -> std::process::ExitCode {
         None => run(RunArgs {
             out: "out".into(),
             block: "auto".into(),
+            levels: "auto".into(),
             ..RunArgs::default()
         }),
     };
@@ -255,7 +275,7 @@ fn run(args: RunArgs) -> Result<()> {
         sample,
         args.out,
         args.rig,
-        &args.block,
+        (&args.block, args.thesis, &args.levels),
         args.max_disparity,
         args.prefix,
         &args.stage,

@@ -90,8 +90,12 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     };
     let mut stages = vec![start("build3d", &build3d_args)?];
     if args.from == From::Eyes {
-        let eyes_args =
+        let mut eyes_args =
             crate::run::eyes_args(&prefix, frames.len(), meta("max_disparity").as_deref());
+        // The recorded run's switches (e.g. the thesis's process), so that a replay fuses alike.
+        if let Some(flags) = meta("eyes_flags") {
+            eyes_args.extend(flags.split_whitespace().map(String::from));
+        }
         stages.push(start("eyes", &eyes_args)?);
     }
     let node = ipc::node("launch_replay").context("starting iceoryx2")?;

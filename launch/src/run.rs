@@ -36,6 +36,51 @@ pub struct Plan {
     pub env: Vec<(String, String)>,
     /// Record every message between stages into this MCAP file.
     pub record: Option<PathBuf>,
+    /// The thesis's own process (issue 13): no photometric evidence, no sub-pixel points, no
+    /// coarse-to-fine fusion.
+    pub thesis: bool,
+    /// The coarser block factors the eyes extract too, for coarse-to-fine fusion (coarsest
+    /// first; empty: none).
+    pub levels: Vec<u32>,
+}
+
+/// The coarsest level of the default coarse-to-fine pyramid keeps its longer side at least
+/// this many pixels (about the thesis's working size, halved: measured, ARCHITECTURE.md).
+pub const COARSEST_SIDE: u32 = 48;
+
+/// The coarse-to-fine levels for images of `size` fused at `block`: `auto` doubles the block
+/// factor while the image keeps its longer side at least [`COARSEST_SIDE`] pixels, `none` is
+/// none, else a comma-separated list of multiples of `block`.
+pub fn levels_for(levels: &str, block: u32, (w, h): (u32, u32)) -> Result<Vec<u32>> {
+    let mut found = match levels {
+        "auto" => {
+            let mut found = Vec::new();
+            let mut k = block * 2;
+            while w.max(h) / k >= COARSEST_SIDE && found.len() < protocol::MAX_PYRAMID_LEVELS {
+                found.push(k);
+                k *= 2;
+            }
+            found
+        }
+        "none" => Vec::new(),
+        list => list
+            .split(',')
+            .map(|t| match t.trim().parse::<u32>() {
+                Ok(k) if k > block && k % block == 0 && w / k >= 2 && h / k >= 2 => Ok(k),
+                _ => bail!("--levels {list}: `{t}` is not a coarser multiple of the block factor {block} that leaves the image at least 2×2"),
+            })
+            .collect::<Result<Vec<u32>>>()?,
+    };
+    if found.len() > protocol::MAX_PYRAMID_LEVELS {
+        bail!(
+            "--levels {levels}: {} levels, at most {}",
+            found.len(),
+            protocol::MAX_PYRAMID_LEVELS
+        );
+    }
+    found.sort_unstable_by(|a, b| b.cmp(a));
+    found.dedup();
+    Ok(found)
 }
 
 /// Checks the inputs and settles every parameter.
@@ -45,7 +90,7 @@ pub fn plan(
     sample: bool,
     out: PathBuf,
     rig: Option<PathBuf>,
-    block: &str,
+    (block, thesis, levels): (&str, bool, &str),
     max_disparity: Option<u32>,
     prefix: Option<String>,
     stages: &[String],
@@ -53,7 +98,12 @@ pub fn plan(
 ) -> Result<Plan> {
     let binaries = Binaries::resolve(stages)?;
     let size = inputs::common_size(&pairs)?;
-    let block = inputs::block_for(block, size)?;
+    let auto_side = if thesis {
+        inputs::AUTO_SIDE
+    } else {
+        inputs::AUTO_SIDE_REFINED
+    };
+    let block = inputs::block_for(block, size, auto_side)?;
     let (width, height) = (size.0 / block, size.1 / block);
     let rig = match rig {
         None => None,
@@ -79,7 +129,7 @@ pub fn plan(
     std::fs::write(&probe, b"")
         .with_context(|| format!("{}: cannot write into the output directory", out.display()))?;
     let _ = std::fs::remove_file(probe);
-    Ok(Plan {
+    let mut plan = Plan {
         pairs,
         sample,
         out,
@@ -93,7 +143,37 @@ pub fn plan(
         timeout: timeout.map(Duration::from_secs),
         env: Vec::new(),
         record: None,
-    })
+        thesis: false,
+        levels: Vec::new(),
+    };
+    plan.configure(thesis, levels)?;
+    Ok(plan)
+}
+
+impl Plan {
+    /// As the thesis built it (`--thesis`), or with this project's refinements and the
+    /// coarse-to-fine `levels` (`auto`, `none` or a list).
+    pub fn configure(&mut self, thesis: bool, levels: &str) -> Result<()> {
+        self.thesis = thesis;
+        let size = (self.width * self.block, self.height * self.block);
+        self.levels = if thesis && levels == "auto" {
+            Vec::new()
+        } else {
+            levels_for(levels, self.block, size)?
+        };
+        Ok(())
+    }
+
+    /// The eyes stage's arguments beyond the frames and the disparity range.
+    pub fn eyes_flags(&self) -> Vec<String> {
+        if self.thesis {
+            ["--photometric", "false", "--subpixel", "false"]
+                .map(String::from)
+                .to_vec()
+        } else {
+            Vec::new()
+        }
+    }
 }
 
 /// Runs the plan to the end.
@@ -105,7 +185,8 @@ pub fn run(plan: &Plan) -> Result<()> {
     let common = vec!["--prefix".to_string(), plan.prefix.clone()];
     let rig = plan.rig.as_ref().map(|(path, _)| path.as_path());
     let build3d_args = build3d_args(&plan.prefix, frames, &plan.out, &s(&plan.block), rig);
-    let eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
+    let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
+    eyes_args.extend(plan.eyes_flags());
     let eye_args = |side: usize| {
         let mut a: Vec<String> = plan
             .pairs
@@ -120,6 +201,10 @@ pub fn run(plan: &Plan) -> Result<()> {
             ]
             .concat(),
         );
+        if !plan.levels.is_empty() {
+            let levels: Vec<String> = plan.levels.iter().map(|k| k.to_string()).collect();
+            a.extend(["--levels".into(), levels.join(",")]);
+        }
         a
     };
     let start = |name: &str, args: &[String]| {
@@ -203,6 +288,7 @@ fn run_metadata(plan: &Plan) -> Result<BTreeMap<String, String>> {
     let mut m = BTreeMap::new();
     m.insert("max_disparity".into(), plan.max_disparity.to_string());
     m.insert("block".into(), plan.block.to_string());
+    m.insert("eyes_flags".into(), plan.eyes_flags().join(" "));
     if let Some((path, _)) = &plan.rig {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("{}: cannot read", path.display()))?;

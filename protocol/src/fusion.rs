@@ -42,7 +42,14 @@ pub struct Fusion {
     /// Regions left unmatched.
     pub unfused_left: Vec<u32>,
     pub unfused_right: Vec<u32>,
+    /// Per point of [`Fusion::points`], its disparity to a fraction of a pixel (issue 13: EYES
+    /// locates each point again on the intensity images); empty when it was not located, and
+    /// then a point's disparity is `column_left − column_right`.
+    pub subpixel: Vec<f32>,
 }
+
+/// How far a point's sub-pixel disparity may lie from its integer one, in pixels.
+pub const MAX_SUBPIXEL_SHIFT: f32 = 2.5;
 
 impl Fusion {
     pub fn left_parts_of(&self, s: usize) -> &[u32] {
@@ -55,6 +62,14 @@ impl Fusion {
 
     pub fn points_of(&self, s: usize) -> &[FusedPoint] {
         &self.points[self.steregions[s].points.range()]
+    }
+
+    /// The disparity of point `k` of [`Fusion::points`]: its sub-pixel one where located.
+    pub fn disparity_of(&self, k: usize) -> f32 {
+        match self.subpixel.get(k) {
+            Some(&d) => d,
+            None => (self.points[k].column_left - self.points[k].column_right) as f32,
+        }
     }
 
     /// Every span inside its pool, every point inside the image with a disparity in range.
@@ -78,6 +93,26 @@ impl Fusion {
                         "steregion {k}: {name} span {span:?} outside its pool of {pool}"
                     ));
                 }
+            }
+        }
+        if !self.subpixel.is_empty() && self.subpixel.len() != self.points.len() {
+            return Err(format!(
+                "{} sub-pixel disparities for {} points",
+                self.subpixel.len(),
+                self.points.len()
+            ));
+        }
+        for (k, &d) in self.subpixel.iter().enumerate() {
+            let p = &self.points[k];
+            let integer = p.column_left as f32 - p.column_right as f32;
+            let ok = d.is_finite()
+                && (0.0..=self.max_disparity as f32).contains(&d)
+                && (d - integer).abs() <= MAX_SUBPIXEL_SHIFT;
+            if !ok {
+                return Err(format!(
+                    "point {k}: sub-pixel disparity {d} outside [0, {}] or far from its integer one",
+                    self.max_disparity
+                ));
             }
         }
         for p in &self.points {

@@ -28,5 +28,5 @@ pub use mesh::Mesh;
 pub use network::{
     ArrowDirection, ChainDirection, ExtractionParams, Interval, InvalidNetwork, Location, Nearest,
     Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, Span, TraceSpan,
-    Window,
+    Window, MAX_PYRAMID_LEVELS,
 };

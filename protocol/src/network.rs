@@ -283,7 +283,15 @@ pub struct RegionNetwork {
     /// The windowed intensity image, row-major, if the eye was asked to pass it (II D's
     /// suggested alternative, for line-by-line intensity correlation in EYES).
     pub intensity_image: Option<Vec<u8>>,
+    /// The same image's networks at coarser block factors, coarsest first, for EYES's
+    /// coarse-to-fine fusion (issue 13); each level's own pyramid is empty, and each level's
+    /// block factor is a multiple of the next finer one's (the last one's of this network's).
+    pub pyramid: Vec<RegionNetwork>,
 }
+
+/// The most levels a pyramid may carry (a block factor doubles per level: 2^8 is beyond any
+/// image the eyes accept).
+pub const MAX_PYRAMID_LEVELS: usize = 8;
 
 /// Why a decoded network is not self-consistent.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -316,6 +324,7 @@ impl RegionNetwork {
             interfaces: Vec::new(),
             nearest: Vec::new(),
             intensity_image: None,
+            pyramid: Vec::new(),
         }
     }
 
@@ -354,6 +363,22 @@ impl RegionNetwork {
     /// AREA, every intensity a grey level. After this the accessors cannot panic.
     pub fn check(&self) -> Result<(), InvalidNetwork> {
         let fail = |region: usize, problem: String| Err(InvalidNetwork { region, problem });
+        if self.pyramid.len() > MAX_PYRAMID_LEVELS {
+            return fail(0, format!("a pyramid of {} levels", self.pyramid.len()));
+        }
+        let mut finer = self.params.block.max(1);
+        for (k, level) in self.pyramid.iter().enumerate().rev() {
+            let block = level.params.block;
+            let coarser = block > finer && block % finer == 0;
+            if !coarser || !level.pyramid.is_empty() || level.side != self.side {
+                return fail(0, format!("pyramid level {k} (block {block}) is not a coarser level of this one (block {finer})"));
+            }
+            level.check().map_err(|e| InvalidNetwork {
+                region: e.region,
+                problem: format!("pyramid level {k}: {}", e.problem),
+            })?;
+            finer = block;
+        }
         if let Some(image) = &self.intensity_image {
             if image.len() as u64 != self.width as u64 * self.height as u64 {
                 return fail(0, format!("intensity image of {} bytes", image.len()));

@@ -88,9 +88,8 @@ fn main() {
         .collect();
     let mut levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
     levels.push((&lv, &rv));
-    let window: u32 = std::env::var("WINDOW").map_or(eyes::coarse_to_fine::DEFAULT_WINDOW, |v| {
-        v.parse().unwrap()
-    });
+    let window: u32 = std::env::var("WINDOW")
+        .map_or(eyes::coarse_to_fine::DEFAULT_WINDOW, |v| v.parse().unwrap());
     let t = Instant::now();
     let fusion = eyes::coarse_to_fine::fuse_levels(
         &levels,
@@ -106,7 +105,8 @@ fn main() {
             // SMOOTHNESS=1 or 0 overrides the default of the intermatch smoothness test.
             smoothness: std::env::var("SMOOTHNESS").map_or(eyes::DEFAULT_SMOOTHNESS, |v| v == "1"),
             // PHOTOMETRIC=1 or 0 overrides the default of the photometric evidence.
-            photometric: std::env::var("PHOTOMETRIC").map_or(eyes::DEFAULT_PHOTOMETRIC, |v| v == "1"),
+            photometric: std::env::var("PHOTOMETRIC")
+                .map_or(eyes::DEFAULT_PHOTOMETRIC, |v| v == "1"),
             stop_after: None,
         },
         window,
@@ -141,7 +141,15 @@ fn main() {
         score.points_with_truth
     );
     // Issue 13's diagnosis: wrong matches against right matches with mislocated points.
-    let d = tests::diagnose(&ln, &fusion, &gt, scale, block);
+    let d = tests::diagnose(&ln, &fusion, &gt, scale, block, None);
     println!("{}", tests::Diagnosis::HEADER);
     println!("{}", d.row(&args[0]));
+    let points: Vec<eyes::FusedPoint> = fusion
+        .steregions
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .collect();
+    let refined = eyes::subpixel::refine(&points, &lv, &rv, max_disparity);
+    let d = tests::diagnose(&ln, &fusion, &gt, scale, block, Some(&refined));
+    println!("{}", d.row("sub-pixel"));
 }

@@ -230,13 +230,23 @@ impl Diagnosis {
     pub const HEADER: &'static str = "| pair | points | in wrong matches % | right, within 1 px % | right, mislocated % | within 1 px full size % | gt pixels matched % | gt pixels in wrong matches % | wrong / matches |\n|---|---|---|---|---|---|---|---|---|";
 }
 
+/// `refined`: the points' sub-pixel disparities ([`eyes::subpixel::refine`]), in the order of
+/// the steregions' points, to be judged instead of the integer ones.
 pub fn diagnose(
     left: &protocol::RegionNetwork,
     fusion: &eyes::Fusion,
     gt: &image::GrayImage,
     scale: f32,
     block: u32,
+    refined: Option<&[f32]>,
 ) -> Diagnosis {
+    let mut next = 0usize;
+    let mut disparity_of = |p: &eyes::FusedPoint| {
+        next += 1;
+        refined.map_or(p.column_left as f32 - p.column_right as f32, |r| {
+            r[next - 1]
+        })
+    };
     let mut d = Diagnosis::default();
     let truth = |x: u32, y: u32| {
         let g = gt.get_pixel(x, y)[0];
@@ -256,11 +266,8 @@ pub fn diagnose(
                 under.extend((iv.start..=iv.end).filter_map(|x| truth(x, iv.line)));
             }
         }
-        let mut own: Vec<f32> = s
-            .points
-            .iter()
-            .map(|p| p.column_left as f32 - p.column_right as f32)
-            .collect();
+        let disparities: Vec<f32> = s.points.iter().map(&mut disparity_of).collect();
+        let mut own = disparities.clone();
         if under.is_empty() || own.is_empty() {
             continue;
         }
@@ -270,11 +277,10 @@ pub fn diagnose(
         if wrong {
             d.gt_in_wrong += under.len() as u64;
         }
-        for p in &s.points {
+        for (p, &disparity) in s.points.iter().zip(&disparities) {
             let Some(g) = truth(p.column_left, p.line) else {
                 continue;
             };
-            let disparity = p.column_left as f32 - p.column_right as f32;
             d.points += 1;
             d.within_1px_full += ((disparity - g).abs() * block as f32 <= 1.0) as u64;
             if wrong {

@@ -46,6 +46,7 @@ pub fn fusion(width: u32, height: u32, max_disparity: u32, matches: &[Match]) ->
         points: Vec::new(),
         unfused_left: Vec::new(),
         unfused_right: Vec::new(),
+        subpixel: Vec::new(),
     };
     for (k, m) in matches.iter().enumerate() {
         let start = fusion.points.len() as u32;
