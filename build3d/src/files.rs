@@ -33,21 +33,23 @@ fn png(picture: &image::RgbImage) -> Result<Vec<u8>> {
 
 /// Writes mesh.ply, mesh.obj, disparity.pfm, disparity.png and (with `views`) the views
 /// plots/view_{0,23,90}.png into `dir`.
+/// `map` is the disparity map to write (the mold's, or its per-pixel refinement at the input
+/// images' size), `max_disparity` in its pixels.
 pub fn write_frame(
     dir: &Path,
     model: &Model,
     camera: &Camera,
-    max_disparity: u32,
+    map: &disparity::DisparityMap,
+    (max_disparity, view_max_disparity): (u32, u32),
     views: bool,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let map = disparity::disparity_map(model, camera);
     write_atomically(&dir.join("mesh.ply"), &export::ply(model))?;
     write_atomically(&dir.join("mesh.obj"), export::obj(model).as_bytes())?;
-    write_atomically(&dir.join("disparity.pfm"), &export::pfm(&map))?;
+    write_atomically(&dir.join("disparity.pfm"), &export::pfm(map))?;
     write_atomically(
         &dir.join("disparity.png"),
-        &png(&disparity::disparity_picture(&map, max_disparity))?,
+        &png(&disparity::disparity_picture(map, max_disparity))?,
     )?;
     if views {
         let plots = dir.join("plots");
@@ -57,7 +59,7 @@ pub fn write_frame(
             let picture = views::view(
                 model,
                 camera,
-                max_disparity,
+                view_max_disparity,
                 yaw,
                 &views::ViewParams::default(),
             );

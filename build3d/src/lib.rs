@@ -12,6 +12,7 @@ pub mod order;
 pub mod outline;
 pub mod polygons;
 pub mod raster;
+pub mod refine;
 pub mod rig;
 pub mod scope;
 pub mod views;

@@ -41,6 +41,16 @@ struct Args {
     /// covers every jump, as the thesis did.
     #[arg(long, default_value_t = BuildParams::default().gradient_limit.unwrap_or(0.0))]
     gradient_limit: f64,
+    /// The per-pixel step (issue 14): each pixel's disparity searched again on the input
+    /// images at their own size, within a band around its steregion's surface, kept where the
+    /// left-right check agrees: on or off (the thesis's mold alone). Needs the images in the
+    /// fusion (the eyes send them unless told not to).
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    refine: Switch,
+    /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
+    /// (the farther of their neighbours along the line).
+    #[arg(long, value_enum, default_value_t = FillArg::Background)]
+    fill: FillArg,
     /// Do not render the views of the apparent scene.
     #[arg(long)]
     no_views: bool,
@@ -53,6 +63,18 @@ struct Args {
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Switch {
+    On,
+    Off,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FillArg {
+    None,
+    Background,
 }
 
 fn main() -> std::process::ExitCode {
@@ -141,7 +163,31 @@ fn run(args: &Args) -> Result<()> {
                 args.out.clone()
             };
             let max_disparity = rig.max_disparity.unwrap_or(fusion.max_disparity);
-            files::write_frame(&dir, &model, &camera, max_disparity, !args.no_views)?;
+            let mold = build3d::disparity::disparity_map(&model, &camera);
+            let (map, map_max) = match (&fusion.images, args.refine) {
+                (Some((left, right)), Switch::On) => {
+                    let full = max_disparity * fusion.block;
+                    let params = build3d::refine::RefineParams {
+                        fill: match args.fill {
+                            FillArg::None => build3d::refine::Fill::None,
+                            FillArg::Background => build3d::refine::Fill::Background,
+                        },
+                        ..Default::default()
+                    };
+                    let refined =
+                        build3d::refine::refine(&mold, fusion.block, (left, right), full, &params);
+                    (refined, full)
+                }
+                _ => (mold, max_disparity),
+            };
+            files::write_frame(
+                &dir,
+                &model,
+                &camera,
+                &map,
+                (map_max, max_disparity),
+                !args.no_views,
+            )?;
             let s = model.stats;
             let line = report::StageReport::of_frame(
                 "build3d",

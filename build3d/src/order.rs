@@ -106,6 +106,8 @@ mod tests {
             unfused_left: Vec::new(),
             unfused_right: Vec::new(),
             subpixel: Vec::new(),
+            images: None,
+            block: 1,
         };
         for (k, (doubt, points)) in matches.iter().enumerate() {
             let start = fusion.points.len() as u32;

@@ -207,6 +207,22 @@ fn publish_fusion(
     if args.subpixel {
         message.subpixel = eyes::subpixel::refine(&message.points, &lv, &rv, max_disparity);
     }
+    // The images at their own size, for 3-BUILD's per-pixel step (issue 14).
+    let full = |n: &RegionNetwork| match (&n.original, &n.intensity_image) {
+        (Some(original), _) => Some(original.clone()),
+        (None, Some(pixels)) if n.params.block <= 1 => Some(protocol::GreyImage {
+            width: n.width,
+            height: n.height,
+            pixels: pixels.clone(),
+        }),
+        _ => None,
+    };
+    if let (Some(l), Some(r)) = (full(left), full(right)) {
+        if (l.width, l.height) == (r.width, r.height) {
+            message.block = left.params.block.max(1);
+            message.images = Some((l, r));
+        }
+    }
     let bytes = publisher
         .publish(&message, timestamp_ns)
         .context("publishing the fusion")?;

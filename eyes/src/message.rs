@@ -24,6 +24,8 @@ impl Fusion {
             unfused_left: self.unfused_left.clone(),
             unfused_right: self.unfused_right.clone(),
             subpixel: Vec::new(),
+            images: None,
+            block: 1,
         };
         let span = |start: usize, end: usize| Span {
             start: start as u32,

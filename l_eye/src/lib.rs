@@ -43,7 +43,8 @@ pub struct Args {
     /// How many cells the *nearest* search looks across an enclosing region.
     #[arg(long, default_value_t = features::DEFAULT_NEAREST_REACH)]
     pub nearest_reach: u32,
-    /// Do not pass the intensity image in the network (it lets EYES correlate intensities).
+    /// Do not pass the intensity image in the network (it lets EYES correlate intensities and
+    /// 3-BUILD refine each pixel), nor the full-size image of a block-averaged one.
     #[arg(long)]
     pub no_intensity_image: bool,
     /// Also write each network (the wire envelope) to this file; `{frame}` in the name is
@@ -181,6 +182,13 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
         let mut extraction = features::extract(&image, side, frame, &params);
         if !args.no_intensity_image {
             extraction.network.intensity_image = Some(image.as_raw().clone());
+            if args.block > 1 {
+                extraction.network.original = Some(protocol::GreyImage {
+                    width: original.width(),
+                    height: original.height(),
+                    pixels: original.as_raw().clone(),
+                });
+            }
         }
         for &block in &levels {
             let coarse = averaged(block)?;

@@ -100,7 +100,9 @@ pub fn evaluate(scenes: &[Scene], settings: &Settings) -> Result<()> {
             std::fs::read(&pfm).with_context(|| format!("{}: cannot read", pfm.display()))?;
         let map = protocol::pfm::DisparityMap::from_pfm(&bytes)
             .with_context(|| format!("{}: bad disparity file", pfm.display()))?;
-        let estimate = upsample(&map, plan.block, w, h);
+        // The per-pixel step writes the map at the images' own size; the mold at the fused one.
+        let k = if map.width == w { 1 } else { plan.block };
+        let estimate = upsample(&map, k, w, h);
         let s = score(
             &estimate,
             &non_occluded(&truth, truth_right.as_ref(), settings.scale),

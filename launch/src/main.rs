@@ -136,11 +136,13 @@ struct RunArgs {
     #[arg(long)]
     max_disparity: Option<u32>,
     /// Block averaging k×k before extraction (the finest level of the fusion), or `auto`:
-    /// longer side at most 256 pixels, or 128 with --thesis (the thesis's working size).
+    /// longer side at most 128 pixels, the thesis's working size (3-BUILD's per-pixel step
+    /// still works at the images' own size).
     #[arg(long, default_value = "auto")]
     block: String,
     /// The thesis's own process, to study and compare it: no photometric evidence, no
-    /// sub-pixel points, no coarse-to-fine fusion, and `--block auto` at the thesis's size.
+    /// sub-pixel points, no coarse-to-fine fusion, no per-pixel step (the mold's disparity map
+    /// at the fused images' size).
     #[arg(long)]
     thesis: bool,
     /// Coarse-to-fine fusion (issue 13): `auto` (block factors doubling from --block while

@@ -76,8 +76,11 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
         None => None,
     };
     let block = meta("block").unwrap_or_else(|| "1".into());
-    let build3d_args =
+    let mut build3d_args =
         crate::run::build3d_args(&prefix, frames.len(), args.out, &block, rig.as_deref());
+    if let Some(flags) = meta("build3d_flags") {
+        build3d_args.extend(flags.split_whitespace().map(String::from));
+    }
     let env = Vec::new();
     let start = |name: &str, a: &[String]| {
         Stage::start(

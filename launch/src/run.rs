@@ -98,12 +98,7 @@ pub fn plan(
 ) -> Result<Plan> {
     let binaries = Binaries::resolve(stages)?;
     let size = inputs::common_size(&pairs)?;
-    let auto_side = if thesis {
-        inputs::AUTO_SIDE
-    } else {
-        inputs::AUTO_SIDE_REFINED
-    };
-    let block = inputs::block_for(block, size, auto_side)?;
+    let block = inputs::block_for(block, size, inputs::AUTO_SIDE)?;
     let (width, height) = (size.0 / block, size.1 / block);
     let rig = match rig {
         None => None,
@@ -164,6 +159,15 @@ impl Plan {
         Ok(())
     }
 
+    /// The build3d stage's arguments beyond the frames, block and rig.
+    pub fn build3d_flags(&self) -> Vec<String> {
+        if self.thesis {
+            vec!["--refine".into(), "off".into()]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// The eyes stage's arguments beyond the frames and the disparity range.
     pub fn eyes_flags(&self) -> Vec<String> {
         if self.thesis {
@@ -184,7 +188,8 @@ pub fn run(plan: &Plan) -> Result<()> {
     let s = |v: &dyn ToString| v.to_string();
     let common = vec!["--prefix".to_string(), plan.prefix.clone()];
     let rig = plan.rig.as_ref().map(|(path, _)| path.as_path());
-    let build3d_args = build3d_args(&plan.prefix, frames, &plan.out, &s(&plan.block), rig);
+    let mut build3d_args = build3d_args(&plan.prefix, frames, &plan.out, &s(&plan.block), rig);
+    build3d_args.extend(plan.build3d_flags());
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
     let eye_args = |side: usize| {
@@ -289,6 +294,7 @@ fn run_metadata(plan: &Plan) -> Result<BTreeMap<String, String>> {
     m.insert("max_disparity".into(), plan.max_disparity.to_string());
     m.insert("block".into(), plan.block.to_string());
     m.insert("eyes_flags".into(), plan.eyes_flags().join(" "));
+    m.insert("build3d_flags".into(), plan.build3d_flags().join(" "));
     if let Some((path, _)) = &plan.rig {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("{}: cannot read", path.display()))?;

@@ -46,6 +46,11 @@ pub struct Fusion {
     /// locates each point again on the intensity images); empty when it was not located, and
     /// then a point's disparity is `column_left − column_right`.
     pub subpixel: Vec<f32>,
+    /// Both input images at their own size (the originals of block-averaged networks), when
+    /// the eyes sent them: for 3-BUILD's per-pixel step (issue 14).
+    pub images: Option<(crate::GreyImage, crate::GreyImage)>,
+    /// The block factor the fused images were averaged from `images` by (1 without them).
+    pub block: u32,
 }
 
 /// How far a point's sub-pixel disparity may lie from its integer one, in pixels.
@@ -93,6 +98,22 @@ impl Fusion {
                         "steregion {k}: {name} span {span:?} outside its pool of {pool}"
                     ));
                 }
+            }
+        }
+        if let Some((l, r)) = &self.images {
+            l.check().map_err(|p| format!("left image: {p}"))?;
+            r.check().map_err(|p| format!("right image: {p}"))?;
+            let (k, kh) = (l.width / self.width.max(1), l.height / self.height.max(1));
+            if (l.width, l.height) != (r.width, r.height)
+                || k == 0
+                || k != kh
+                || l.width / k != self.width
+                || l.height / k != self.height
+            {
+                return Err(format!(
+                    "images of {}×{} and {}×{} for a fusion of {}×{}",
+                    l.width, l.height, r.width, r.height, self.width, self.height
+                ));
             }
         }
         if !self.subpixel.is_empty() && self.subpixel.len() != self.points.len() {

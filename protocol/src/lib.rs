@@ -26,7 +26,7 @@ pub use envelope::{
 pub use fusion::{FusedPoint, Fusion, SteregionRecord};
 pub use mesh::Mesh;
 pub use network::{
-    ArrowDirection, ChainDirection, ExtractionParams, Interval, InvalidNetwork, Location, Nearest,
-    Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side, Span, TraceSpan,
-    Window, MAX_PYRAMID_LEVELS,
+    ArrowDirection, ChainDirection, ExtractionParams, GreyImage, Interval, InvalidNetwork,
+    Location, Nearest, Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side,
+    Span, TraceSpan, Window, MAX_IMAGE_PIXELS, MAX_PYRAMID_LEVELS,
 };

@@ -287,7 +287,41 @@ pub struct RegionNetwork {
     /// coarse-to-fine fusion (issue 13); each level's own pyramid is empty, and each level's
     /// block factor is a multiple of the next finer one's (the last one's of this network's).
     pub pyramid: Vec<RegionNetwork>,
+    /// The windowed image before block averaging, when the network was extracted from a
+    /// block-averaged one (issue 13): what the per-pixel steps work on at the images' own size.
+    pub original: Option<GreyImage>,
 }
+
+/// An 8-bit grey image, row by row.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GreyImage {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<u8>,
+}
+
+impl GreyImage {
+    /// Its pixels are exactly width × height, within [`MAX_IMAGE_PIXELS`].
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.width as u64 * self.height as u64;
+        if n > MAX_IMAGE_PIXELS || self.pixels.len() as u64 != n {
+            return Err(format!(
+                "a {}×{} image of {} bytes",
+                self.width,
+                self.height,
+                self.pixels.len()
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn at(&self, x: u32, y: u32) -> u8 {
+        self.pixels[(y * self.width + x) as usize]
+    }
+}
+
+/// The largest image a message carries (pixels): the eyes' own limit.
+pub const MAX_IMAGE_PIXELS: u64 = 64 << 20;
 
 /// The most levels a pyramid may carry (a block factor doubles per level: 2^8 is beyond any
 /// image the eyes accept).
@@ -325,6 +359,7 @@ impl RegionNetwork {
             nearest: Vec::new(),
             intensity_image: None,
             pyramid: Vec::new(),
+            original: None,
         }
     }
 
@@ -378,6 +413,22 @@ impl RegionNetwork {
                 problem: format!("pyramid level {k}: {}", e.problem),
             })?;
             finer = block;
+        }
+        if let Some(original) = &self.original {
+            original.check().map_err(|p| InvalidNetwork {
+                region: 0,
+                problem: format!("original image: {p}"),
+            })?;
+            let k = self.params.block.max(1);
+            if original.width / k != self.width || original.height / k != self.height {
+                return fail(
+                    0,
+                    format!(
+                        "original image of {}×{} for {}×{} at block {k}",
+                        original.width, original.height, self.width, self.height
+                    ),
+                );
+            }
         }
         if let Some(image) = &self.intensity_image {
             if image.len() as u64 != self.width as u64 * self.height as u64 {

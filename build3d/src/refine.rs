@@ -1,0 +1,285 @@
+//! Issue 14, items 2–3: the per-pixel step, bounded by the steregions. The mold's disparity
+//! (the steregions' surfaces rasterised, at the fused images' size) is carried to the input
+//! images' own size, and each pixel's disparity is searched again on those images, only within
+//! a band around its surface: the fusion stays the decision-maker, the pixels only place its
+//! surfaces. A pixel is kept where the right-referenced map, made the same way, agrees (the
+//! left-right check); where it does not, or no steregion covers it, it is unknown, or filled
+//! from the farther of its two neighbours along the line (the occluded background).
+//!
+//! Readings: the cost of a disparity at a pixel is the Hamming distance of census signatures
+//! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box, the family of
+//! EYES's photometric evidence; the best integer disparity of the band is placed to a fraction
+//! of a pixel by a parabola through its neighbours' costs. The right image's surface is the
+//! left one's, each pixel moved by its disparity (the nearer surface wins where two land on one
+//! pixel; gaps of a pixel or two left by rounding take the farther side's).
+
+use protocol::pfm::DisparityMap;
+use protocol::GreyImage;
+
+/// How the pixels without a checked disparity are given one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Fill {
+    /// Left unknown (+inf).
+    None,
+    /// From the farther (smaller-disparity) of the nearest checked pixels west and east on
+    /// the same line: the surface an occluder hides is the background.
+    #[default]
+    Background,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefineParams {
+    /// Half the width of the band around the surface, in pixels of the input images.
+    pub band: f32,
+    /// The largest disagreement of the left and right maps a pixel keeps.
+    pub check: f32,
+    pub fill: Fill,
+}
+
+impl Default for RefineParams {
+    fn default() -> Self {
+        RefineParams {
+            band: 2.0,
+            check: 1.0,
+            fill: Fill::Background,
+        }
+    }
+}
+
+const CENSUS_RADIUS: i64 = 3;
+const BOX_RADIUS: i64 = 2;
+
+/// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
+/// (clamped at the edges) is darker than it.
+fn census(image: &GreyImage) -> Vec<u64> {
+    let (w, h) = (image.width as i64, image.height as i64);
+    let at = |x: i64, y: i64| image.pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
+    let mut out = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let p = at(x, y);
+            let mut bits = 0u64;
+            let mut k = 0;
+            for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                    if dx != 0 || dy != 0 {
+                        bits |= ((at(x + dx, y + dy) < p) as u64) << k;
+                        k += 1;
+                    }
+                }
+            }
+            out.push(bits);
+        }
+    }
+    out
+}
+
+/// One image's census and size, for costs against the other.
+struct Signatures {
+    bits: Vec<u64>,
+    w: i64,
+    h: i64,
+}
+
+impl Signatures {
+    /// The 5×5 box sum of Hamming distances between pixel (x, y) here and (x + shift, y)
+    /// in `other`; `None` where the shifted box leaves the other image.
+    fn cost(&self, other: &Signatures, x: i64, y: i64, shift: i64) -> Option<u32> {
+        let (x0, x1) = ((x - BOX_RADIUS).max(0), (x + BOX_RADIUS).min(self.w - 1));
+        if x0 + shift < 0 || x1 + shift >= other.w {
+            return None;
+        }
+        let mut sum = 0;
+        for yy in (y - BOX_RADIUS).max(0)..=(y + BOX_RADIUS).min(self.h - 1) {
+            let row = (yy * self.w) as usize;
+            for xx in x0..=x1 {
+                let a = self.bits[row + xx as usize];
+                let b = other.bits[row + (xx + shift) as usize];
+                sum += (a ^ b).count_ones();
+            }
+        }
+        Some(sum)
+    }
+}
+
+/// The best disparity within `lo..=hi` at (x, y) of `this` against `other` (shift −d for the
+/// left image, +d for the right), to a fraction of a pixel.
+fn best(
+    this: &Signatures,
+    other: &Signatures,
+    x: i64,
+    y: i64,
+    (lo, hi): (i64, i64),
+    sign: i64,
+) -> Option<f32> {
+    let costs: Vec<Option<u32>> = (lo..=hi)
+        .map(|d| this.cost(other, x, y, sign * d))
+        .collect();
+    let (k, c) = costs
+        .iter()
+        .enumerate()
+        .filter_map(|(k, c)| c.map(|c| (k, c)))
+        .min_by_key(|&(k, c)| (c, k))?;
+    let fraction = match (
+        k.checked_sub(1).and_then(|j| costs[j]),
+        costs.get(k + 1).copied().flatten(),
+    ) {
+        (Some(a), Some(b)) => {
+            let (a, b, c) = (a as f32, b as f32, c as f32);
+            let curvature = a - 2.0 * c + b;
+            if curvature > 0.0 {
+                ((a - b) / (2.0 * curvature)).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        }
+        _ => 0.0,
+    };
+    Some((lo + k as i64) as f32 + fraction)
+}
+
+/// The mold's map `surface` (the fused images' size, their pixels as units) refined on the
+/// input `images` (`block` times larger), each disparity within `max_disparity` (pixels of the
+/// input images). Returns the refined map at the images' size.
+pub fn refine(
+    surface: &DisparityMap,
+    block: u32,
+    (left, right): (&GreyImage, &GreyImage),
+    max_disparity: u32,
+    params: &RefineParams,
+) -> DisparityMap {
+    let (w, h) = (left.width, left.height);
+    let k = block.max(1);
+    // The surface at the images' size: each fused pixel stands for a k×k block.
+    let mut s_left = vec![f32::INFINITY; (w * h) as usize];
+    for y in 0..h {
+        let sy = (y / k).min(surface.height.saturating_sub(1));
+        for x in 0..w {
+            let sx = (x / k).min(surface.width.saturating_sub(1));
+            let d = surface.get(sx, sy);
+            if d.is_finite() {
+                s_left[(y * w + x) as usize] = d * k as f32;
+            }
+        }
+    }
+    // The right image's surface: each left pixel moved by its disparity, nearer winning.
+    let mut s_right = vec![f32::INFINITY; (w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let d = s_left[(y * w + x) as usize];
+            if d.is_finite() {
+                let xr = (x as f32 - d).round();
+                if xr >= 0.0 {
+                    let v = &mut s_right[(y * w + xr as u32) as usize];
+                    if !v.is_finite() || d > *v {
+                        *v = d;
+                    }
+                }
+            }
+        }
+        close_small_gaps(&mut s_right[(y * w) as usize..((y + 1) * w) as usize], 2);
+    }
+    let (cl, cr) = (census(left), census(right));
+    let sig = |bits| Signatures {
+        bits,
+        w: w as i64,
+        h: h as i64,
+    };
+    let (cl, cr) = (sig(cl), sig(cr));
+    let band = |s: f32| -> Option<(i64, i64)> {
+        if !s.is_finite() {
+            return None;
+        }
+        let lo = ((s - params.band).ceil() as i64).max(0);
+        let hi = ((s + params.band).floor() as i64).min(max_disparity as i64);
+        (lo <= hi).then_some((lo, hi))
+    };
+    let search = |this: &Signatures, other: &Signatures, s: &[f32], sign: i64| -> Vec<f32> {
+        let mut out = vec![f32::INFINITY; (w * h) as usize];
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let i = (y * w as i64 + x) as usize;
+                if let Some(range) = band(s[i]) {
+                    if let Some(d) = best(this, other, x, y, range, sign) {
+                        out[i] = d;
+                    }
+                }
+            }
+        }
+        out
+    };
+    let d_left = search(&cl, &cr, &s_left, -1);
+    let d_right = search(&cr, &cl, &s_right, 1);
+    let mut values = vec![f32::INFINITY; (w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            let d = d_left[i];
+            if !d.is_finite() {
+                continue;
+            }
+            let xr = (x as f32 - d).round();
+            if xr < 0.0 {
+                continue;
+            }
+            let e = d_right[(y * w + xr as u32) as usize];
+            if e.is_finite() && (d - e).abs() <= params.check {
+                values[i] = d;
+            }
+        }
+    }
+    if params.fill == Fill::Background {
+        for row in values.chunks_mut(w as usize) {
+            fill_background(row);
+        }
+    }
+    DisparityMap {
+        width: w,
+        height: h,
+        values,
+    }
+}
+
+/// Gaps of at most `widest` unknown pixels between two known ones take the farther of them.
+fn close_small_gaps(row: &mut [f32], widest: usize) {
+    let mut last: Option<usize> = None;
+    for x in 0..row.len() {
+        if !row[x].is_finite() {
+            continue;
+        }
+        if let Some(a) = last {
+            if x - a > 1 && x - a - 1 <= widest {
+                let v = row[a].min(row[x]);
+                row[a + 1..x].fill(v);
+            }
+        }
+        last = Some(x);
+    }
+}
+
+/// Every unknown pixel of a line takes the farther (smaller) of the nearest known disparities
+/// west and east of it; beyond the last known one on a side, the one it has.
+fn fill_background(row: &mut [f32]) {
+    let n = row.len();
+    let mut west = vec![f32::INFINITY; n];
+    let mut seen = f32::INFINITY;
+    for x in 0..n {
+        if row[x].is_finite() {
+            seen = row[x];
+        }
+        west[x] = seen;
+    }
+    let mut seen = f32::INFINITY;
+    for x in (0..n).rev() {
+        if row[x].is_finite() {
+            seen = row[x];
+            continue;
+        }
+        row[x] = match (west[x].is_finite(), seen.is_finite()) {
+            (true, true) => west[x].min(seen),
+            (true, false) => west[x],
+            (false, true) => seen,
+            (false, false) => f32::INFINITY,
+        };
+    }
+}
