@@ -126,12 +126,10 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
     let mut levels = args.levels.clone();
     levels.sort_unstable_by(|a, b| b.cmp(a));
     levels.dedup();
-    if args.block == 0 {
-        bail!("--block 0: the block factor must be at least 1");
-    }
+    // (A block factor of 0 is refused by the input stage, naming the file.)
     if let Some(bad) = levels
         .iter()
-        .find(|&&k| k <= args.block || k % args.block != 0)
+        .find(|&&k| args.block > 0 && (k <= args.block || k % args.block != 0))
     {
         bail!(
             "--levels: {bad} is not a coarser multiple of the block factor {}",
@@ -171,7 +169,7 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
                     block,
                 },
             )
-            .with_context(|| format!("{}: cannot use at block {block}", path.display()))
+            .with_context(|| format!("{}: cannot use as input", path.display()))
         };
         let image = if args.block == 1 {
             original.clone()

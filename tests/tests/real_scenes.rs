@@ -22,7 +22,7 @@ fn scored(scene: &str, params: &BuildParams) -> Score {
 #[test]
 fn the_molds_of_cones_and_teddy_meet_their_floors() {
     // (scene, least density, most bad-1 among estimated pixels)
-    for (scene, density, bad) in [("cones", 0.73, 0.42), ("teddy", 0.83, 0.32)] {
+    for (scene, density, bad) in [("cones", 0.78, 0.24), ("teddy", 0.83, 0.21)] {
         let s = scored(scene, &BuildParams::default());
         eprintln!(
             "{scene}: density {:.1} %, bad-1 {:.1} %, bad-1 among estimated {:.1} %",
@@ -59,7 +59,7 @@ fn the_molds_of_cones_and_teddy_meet_their_floors() {
 fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
     // (scene, least share of ground-truth pixels in matched regions, least share of fused
     // boundary points within 1 px)
-    for (scene, matched, within) in [("cones", 0.88, 0.50), ("teddy", 0.92, 0.55)] {
+    for (scene, matched, within) in [("cones", 0.89, 0.68), ("teddy", 0.92, 0.66)] {
         let open = |name: &str| block4(scene, name);
         let (left, right) = (open("im2.png"), open("im6.png"));
         let max_disparity = left.width() / 4;

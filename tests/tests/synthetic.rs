@@ -7,12 +7,23 @@ use build3d::{build, disparity::disparity_map, BuildParams, Rig};
 use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
 
 fn run(scene: &Scene) -> (f64, f64) {
-    run_with(scene, eyes::DEFAULT_SMOOTHNESS)
+    run_with(scene, eyes::DEFAULT_SMOOTHNESS, eyes::DEFAULT_PHOTOMETRIC)
 }
 
-fn run_with(scene: &Scene, smoothness: bool) -> (f64, f64) {
-    let (_, fusion) =
-        tests::fuse_images_with(&scene.left, &scene.right, scene.max_disparity, smoothness);
+fn run_with(scene: &Scene, smoothness: bool, photometric: bool) -> (f64, f64) {
+    let (ln, rn) = tests::networks(&scene.left, &scene.right);
+    let fusion = tests::fuse_networks_with(
+        &ln,
+        &rn,
+        eyes::FusionParams {
+            max_disparity: scene.max_disparity,
+            seed: 1,
+            intensity: eyes::DEFAULT_INTENSITY,
+            smoothness,
+            photometric,
+            stop_after: None,
+        },
+    );
     let (w, h) = scene.left.dimensions();
     let message = fusion.to_message(0, w, h, scene.max_disparity);
     let camera = Rig::nominal(w).camera(w, h);
@@ -53,13 +64,18 @@ fn synthetic_scenes_meet_their_floors() {
 /// Issue 3, item 3: "a random bar stereogram can be correctly fused only by using the
 /// smoothness test" (III D). Measured on five of them (seeds 3–7): with the test, 56.1 % of the
 /// pixels within 1 px on average, without it 53.3 %, better on three of five: it helps, but does
-/// not by itself fuse them (see ARCHITECTURE.md, "EYES"). The test guards the average.
+/// not by itself fuse them (see ARCHITECTURE.md, "EYES"). The test guards the average, on the
+/// thesis's own evidence: with issue 13's photometric evidence the pixels decide the bars, and
+/// with or without the test they are fused alike (76.0 against 76.4 % on average).
 #[test]
 fn the_smoothness_test_helps_fuse_random_bar_stereograms() {
     let (mut with, mut without) = (0.0, 0.0);
     for seed in 3..8 {
         let scene = random_bar(64, seed);
-        let (on, off) = (run_with(&scene, true).1, run_with(&scene, false).1);
+        let (on, off) = (
+            run_with(&scene, true, false).1,
+            run_with(&scene, false, false).1,
+        );
         eprintln!(
             "random bar, seed {seed}: {:.1} % within 1 px with the smoothness test, {:.1} % without",
             100.0 * on,

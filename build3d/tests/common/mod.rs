@@ -48,6 +48,7 @@ pub fn fusion(width: u32, height: u32, max_disparity: u32, matches: &[Match]) ->
         unfused_right: Vec::new(),
         subpixel: Vec::new(),
         images: None,
+        block: 1,
     };
     for (k, m) in matches.iter().enumerate() {
         let start = fusion.points.len() as u32;
