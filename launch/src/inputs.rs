@@ -8,11 +8,11 @@ use std::path::{Path, PathBuf};
 /// The largest image accepted (pixels), as the eyes enforce it.
 pub const MAX_PIXELS: u64 = 64 << 20;
 /// `--block auto` averages down until the longer side is at most this: the thesis worked on
-/// 100×100 windows averaged from 500×500, and the fusion's cost grows with the image.
+/// 100×100 windows averaged from 500×500, and the fusion's cost grows with the image. Without
+/// `--thesis` it is the finest level of the coarse-to-fine fusion, and 3-BUILD's per-pixel step
+/// works at the images' own size: fusing at twice this size measured no better and fifteen
+/// times slower (ARCHITECTURE.md, "Defaults").
 pub const AUTO_SIDE: u32 = 128;
-/// Without `--thesis` the same size is the finest level of the coarse-to-fine fusion, with the
-/// per-pixel step of 3-BUILD at the images' own size: fusing at twice this size measured no
-/// better and fifteen times slower (ARCHITECTURE.md, "Defaults").
 
 const EXTENSIONS: [&str; 8] = ["png", "pgm", "ppm", "pnm", "jpg", "jpeg", "tif", "tiff"];
 
