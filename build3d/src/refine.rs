@@ -152,14 +152,35 @@ pub fn refine(
     let k = block.max(1);
     // The surface at the images' size: each fused pixel stands for a k×k block.
     let mut s_left = vec![f32::INFINITY; (w * h) as usize];
+    let (sw, sh) = (surface.width as i64, surface.height as i64);
     for y in 0..h {
         let sy = (y / k).min(surface.height.saturating_sub(1));
         for x in 0..w {
             let sx = (x / k).min(surface.width.saturating_sub(1));
             let d = surface.get(sx, sy);
-            if d.is_finite() {
-                s_left[(y * w + x) as usize] = d * k as f32;
+            if !d.is_finite() {
+                continue;
             }
+            // Between the fused pixels' centres, bilinearly where all four are known.
+            let fx = (x as f32 + 0.5) / k as f32 - 0.5;
+            let fy = (y as f32 + 0.5) / k as f32 - 0.5;
+            let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
+            let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+            let get =
+                |x: i64, y: i64| surface.get(x.clamp(0, sw - 1) as u32, y.clamp(0, sh - 1) as u32);
+            let q = [
+                get(x0, y0),
+                get(x0 + 1, y0),
+                get(x0, y0 + 1),
+                get(x0 + 1, y0 + 1),
+            ];
+            // (Not across a jump: a neighbour more than a pixel away is another surface.)
+            let v = if q.iter().all(|v| v.is_finite() && (v - d).abs() <= 1.0) {
+                (q[0] * (1.0 - tx) + q[1] * tx) * (1.0 - ty) + (q[2] * (1.0 - tx) + q[3] * tx) * ty
+            } else {
+                d
+            };
+            s_left[(y * w + x) as usize] = v * k as f32;
         }
     }
     // The right image's surface: each left pixel moved by its disparity, nearer winning.

@@ -25,6 +25,7 @@ fn main() {
         stop_after: None,
     };
     let mut sum = 0.0;
+    let mut refined_sum = 0.0;
     let mut count = 0;
     let mut scenes = vec![wedding_cake(64, 1), slanted_plane(64, 2), rocks(64, 4)];
     scenes.extend((3..8).map(|seed| random_bar(64, seed)));
@@ -35,14 +36,31 @@ fn main() {
         let message = fusion.to_message(0, w, h, scene.max_disparity);
         let camera = Rig::nominal(w).camera(w, h);
         let model = build(&message, &camera, &BuildParams::default());
-        let (dense, good) = scene.score(&disparity_map(&model, &camera).values);
+        let mold = disparity_map(&model, &camera);
+        let (dense, good) = scene.score(&mold.values);
+        let image = |i: &image::GrayImage| protocol::GreyImage {
+            width: w,
+            height: h,
+            pixels: i.as_raw().clone(),
+        };
+        let refined = build3d::refine::refine(
+            &mold,
+            1,
+            (&image(&scene.left), &image(&scene.right)),
+            scene.max_disparity,
+            &build3d::refine::RefineParams::default(),
+        );
+        let (rdense, rgood) = scene.score(&refined.values);
         println!(
-            "{}: {:.1} % with a disparity, {:.1} % within 1 px",
+            "{}: mold {:.1} % with a disparity, {:.1} % within 1 px; per-pixel step {:.1} %, {:.1} %",
             scene.name,
             100.0 * dense,
-            100.0 * good
+            100.0 * good,
+            100.0 * rdense,
+            100.0 * rgood
         );
         sum += good;
+        refined_sum += rgood;
         count += 1;
     }
     for (size, density, seed) in [(64, 50, 1), (64, 50, 2), (72, 35, 3)] {
@@ -55,4 +73,8 @@ fn main() {
         count += 1;
     }
     println!("mean within 1 px: {:.1} %", 100.0 * sum / count as f64);
+    println!(
+        "mean within 1 px of the synthetic scenes after the per-pixel step: {:.1} %",
+        100.0 * refined_sum / scenes.len() as f64
+    );
 }

@@ -6,11 +6,30 @@
 use build3d::{build, disparity::disparity_map, BuildParams, Rig};
 use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
 
-fn run(scene: &Scene) -> (f64, f64) {
-    run_with(scene, eyes::DEFAULT_SMOOTHNESS, eyes::DEFAULT_PHOTOMETRIC)
+/// The mold's score and the per-pixel step's (3-BUILD's `--refine on`, on the scene's images).
+fn run(scene: &Scene) -> ((f64, f64), (f64, f64)) {
+    let (w, h) = scene.left.dimensions();
+    let mold = mold(scene, eyes::DEFAULT_SMOOTHNESS, eyes::DEFAULT_PHOTOMETRIC);
+    let image = |i: &image::GrayImage| protocol::GreyImage {
+        width: w,
+        height: h,
+        pixels: i.as_raw().clone(),
+    };
+    let refined = build3d::refine::refine(
+        &mold,
+        1,
+        (&image(&scene.left), &image(&scene.right)),
+        scene.max_disparity,
+        &build3d::refine::RefineParams::default(),
+    );
+    (scene.score(&mold.values), scene.score(&refined.values))
 }
 
 fn run_with(scene: &Scene, smoothness: bool, photometric: bool) -> (f64, f64) {
+    scene.score(&mold(scene, smoothness, photometric).values)
+}
+
+fn mold(scene: &Scene, smoothness: bool, photometric: bool) -> build3d::disparity::DisparityMap {
     let (ln, rn) = tests::networks(&scene.left, &scene.right);
     let fusion = tests::fuse_networks_with(
         &ln,
@@ -28,17 +47,19 @@ fn run_with(scene: &Scene, smoothness: bool, photometric: bool) -> (f64, f64) {
     let message = fusion.to_message(0, w, h, scene.max_disparity);
     let camera = Rig::nominal(w).camera(w, h);
     let model = build(&message, &camera, &BuildParams::default());
-    scene.score(&disparity_map(&model, &camera).values)
+    disparity_map(&model, &camera)
 }
 
 #[test]
 fn synthetic_scenes_meet_their_floors() {
     let mut failures = Vec::new();
-    for (scene, floor) in [
-        (wedding_cake(64, 1), 0.81),
-        (slanted_plane(64, 2), 0.90),
-        (random_bar(64, 3), 0.58),
-        (rocks(64, 4), 0.77),
+    // (scene, floor of the mold, floor of the per-pixel step), measured at 89.4 / 90.5,
+    // 97.2 / 100, 83.9 / 87.1 and 80.5 / 89.4 % (issues 13 and 14).
+    for (scene, floor, refined_floor) in [
+        (wedding_cake(64, 1), 0.86, 0.88),
+        (slanted_plane(64, 2), 0.95, 0.98),
+        (random_bar(64, 3), 0.80, 0.84),
+        (rocks(64, 4), 0.77, 0.86),
     ] {
         if let Some(dir) = std::env::var_os("STEREOPSIS_SCENES") {
             // To look at them: STEREOPSIS_SCENES=DIR cargo test -p tests --test synthetic
@@ -46,15 +67,17 @@ fn synthetic_scenes_meet_their_floors() {
             scene.left.save(stem.with_extension("left.png")).unwrap();
             scene.right.save(stem.with_extension("right.png")).unwrap();
         }
-        let (dense, good) = run(&scene);
+        let ((dense, good), (_, refined)) = run(&scene);
         eprintln!(
-            "{}: {:.1} % with a disparity, {:.1} % within 1 px (floor {:.0} %)",
+            "{}: {:.1} % with a disparity, {:.1} % within 1 px (floor {:.0} %); after the per-pixel step {:.1} % (floor {:.0} %)",
             scene.name,
             100.0 * dense,
             100.0 * good,
-            100.0 * floor
+            100.0 * floor,
+            100.0 * refined,
+            100.0 * refined_floor
         );
-        if good < floor {
+        if good < floor || refined < refined_floor {
             failures.push(scene.name);
         }
     }
