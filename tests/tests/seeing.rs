@@ -1,0 +1,140 @@
+//! Issues 13 and 14: what the default pipeline sees on the real Middlebury pairs, at the
+//! images' own size, end to end through the four processes (`launch eval`): its disparity map
+//! meets floors the current code meets, well below the thesis's own process (`--thesis`) run
+//! the same way; and EYES's coarse-to-fine fusion with sub-pixel points, diagnosed against the
+//! ground truth (`tests::diagnose`), keeps its floors and is deterministic.
+
+use std::process::Command;
+use tests::{binary, block4, data, scratch};
+
+fn eval(out: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    for stage in ["l_eye", "r_eye", "eyes", "build3d"] {
+        binary(stage);
+    }
+    let o = Command::new(binary("launch"))
+        .args(["eval", "--scenes"])
+        .arg(data("middlebury2003"))
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "launch eval {extra:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
+    let dir = scratch("seeing");
+    let default = eval(&dir.join("default"), &[]);
+    let thesis = eval(&dir.join("thesis"), &["--thesis"]);
+    // (scene, most bad-1 with missing pixels counted as bad): measured 29.8 and 26.9 %.
+    for (k, (scene, most)) in [("cones", 0.32), ("teddy", 0.29)].into_iter().enumerate() {
+        let (d, t) = (&default[k], &thesis[k]);
+        assert_eq!(d["scene"], scene);
+        let bad1 = d["bad1"].as_f64().unwrap();
+        eprintln!(
+            "{scene}: bad-1 {:.1} % (thesis {:.1} %), density {:.1} %",
+            100.0 * bad1,
+            100.0 * t["bad1"].as_f64().unwrap(),
+            100.0 * d["density"].as_f64().unwrap()
+        );
+        assert!(bad1 <= most, "{scene}: bad-1 {bad1}");
+        assert!(
+            bad1 + 0.2 < t["bad1"].as_f64().unwrap(),
+            "{scene}: {d} vs {t}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
+    use eyes::{FusionParams, View};
+    // (scene, least share of fused points within 1 px at full size, most share of the
+    // ground-truth pixels in wrong matches): measured 55.0 / 55.0 % and 12.6 / 19.8 %.
+    for (scene, within, wrong) in [("teddy", 0.52, 0.16), ("cones", 0.52, 0.22)] {
+        let open = |name: &str, block: u32| {
+            let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
+                .unwrap()
+                .into_luma8();
+            let options = features::input::InputOptions {
+                window: None,
+                block,
+            };
+            features::input::prepare(&image, options).unwrap()
+        };
+        let network = |image: &image::GrayImage, side, block| {
+            let params = protocol::ExtractionParams {
+                block,
+                ..features::default_params()
+            };
+            let mut n = features::extract(image, side, 0, &params).network;
+            n.intensity_image = Some(image.as_raw().clone());
+            n
+        };
+        let (l4, r4) = (open("im2.png", 4), open("im6.png", 4));
+        let (l8, r8) = (open("im2.png", 8), open("im6.png", 8));
+        let (ln, rn) = (
+            network(&l4, protocol::Side::Left, 4),
+            network(&r4, protocol::Side::Right, 4),
+        );
+        let (cl, cr) = (
+            network(&l8, protocol::Side::Left, 8),
+            network(&r8, protocol::Side::Right, 8),
+        );
+        let (lv, rv, clv, crv) = (
+            View::new(&ln),
+            View::new(&rn),
+            View::new(&cl),
+            View::new(&cr),
+        );
+        let params = FusionParams {
+            max_disparity: l4.width() / 4,
+            seed: 1,
+            intensity: eyes::DEFAULT_INTENSITY,
+            smoothness: eyes::DEFAULT_SMOOTHNESS,
+            photometric: eyes::DEFAULT_PHOTOMETRIC,
+            stop_after: None,
+        };
+        let fuse = || {
+            eyes::coarse_to_fine::fuse_levels(
+                &[(&clv, &crv), (&lv, &rv)],
+                params,
+                eyes::coarse_to_fine::DEFAULT_WINDOW,
+                None,
+            )
+            .expect("fusion halts")
+        };
+        let fusion = fuse();
+        let message = |f: &eyes::Fusion| {
+            let mut m = f.to_message(0, l4.width(), l4.height(), params.max_disparity);
+            m.subpixel = eyes::subpixel::refine(&m.points, &lv, &rv, params.max_disparity);
+            protocol::encode_to_vec(&m, 0).unwrap()
+        };
+        assert!(
+            message(&fusion) == message(&fuse()),
+            "{scene}: not deterministic"
+        );
+        let points: Vec<eyes::FusedPoint> = fusion
+            .steregions
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .collect();
+        let refined = eyes::subpixel::refine(&points, &lv, &rv, params.max_disparity);
+        let gt = block4(scene, "disp2.png");
+        let d = tests::diagnose(&ln, &fusion, &gt, 16.0, 4, Some(&refined));
+        eprintln!("{}", tests::Diagnosis::HEADER);
+        eprintln!("{}", d.row(scene));
+        let share = tests::Diagnosis::share;
+        assert!(
+            share(d.within_1px_full, d.points) >= within,
+            "{scene}: {d:?}"
+        );
+        assert!(share(d.gt_in_wrong, d.gt_pixels) <= wrong, "{scene}: {d:?}");
+    }
+}
