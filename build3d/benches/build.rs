@@ -1,6 +1,6 @@
 //! 3-BUILD on the Cones and Teddy fusions (issue 4: under 10 ms on one core, rendering
 //! excluded): the model alone, the model with its disparity map and file encodings, and
-//! the three views separately.
+//! the three views separately; and the per-pixel step at the images' own size (issue 14).
 
 use build3d::{build, disparity, export, views, BuildParams, Rig};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -37,6 +37,32 @@ fn bench(c: &mut Criterion) {
             })
         });
         let model = build(&f, &camera, &params);
+        // Issue 14: the per-pixel step at the images' own size (450×375) on the block-4 mold.
+        let image = |file: &str| {
+            let path = format!(
+                "{}/../data/middlebury2003/{name}/{file}",
+                env!("CARGO_MANIFEST_DIR")
+            );
+            let grey = image::open(&path).expect("an image").into_luma8();
+            protocol::GreyImage {
+                width: grey.width(),
+                height: grey.height(),
+                pixels: grey.into_raw(),
+            }
+        };
+        let (left, right) = (image("im2.png"), image("im6.png"));
+        let mold = disparity::disparity_map(&model, &camera);
+        c.bench_function(&format!("build3d/{name}/refine (full size)"), |b| {
+            b.iter(|| {
+                build3d::refine::refine(
+                    &mold,
+                    4,
+                    (&left, &right),
+                    4 * f.max_disparity,
+                    &Default::default(),
+                )
+            })
+        });
         c.bench_function(&format!("build3d/{name}/views"), |b| {
             b.iter(|| {
                 [0.0, 23.0, 90.0].map(|yaw| {

@@ -55,13 +55,29 @@ fn census(image: &GreyImage) -> Vec<u64> {
     let (w, h) = (image.width as i64, image.height as i64);
     let at = |x: i64, y: i64| image.pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
     let mut out = Vec::with_capacity((w * h) as usize);
+    let r = CENSUS_RADIUS;
     for y in 0..h {
         for x in 0..w {
             let p = at(x, y);
             let mut bits = 0u64;
             let mut k = 0;
-            for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
-                for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
+            let inside = x >= r && y >= r && x + r < w && y + r < h;
+            for dy in -r..=r {
+                if inside {
+                    // Away from the edges, one slice of the line, no clamping.
+                    let start = ((y + dy) * w + x - r) as usize;
+                    for (i, &q) in image.pixels[start..start + (2 * r + 1) as usize]
+                        .iter()
+                        .enumerate()
+                    {
+                        if dy != 0 || i as i64 != r {
+                            bits |= ((q < p) as u64) << k;
+                            k += 1;
+                        }
+                    }
+                    continue;
+                }
+                for dx in -r..=r {
                     if dx != 0 || dy != 0 {
                         bits |= ((at(x + dx, y + dy) < p) as u64) << k;
                         k += 1;
@@ -82,39 +98,63 @@ struct Signatures {
 }
 
 impl Signatures {
-    /// The 5×5 box sum of Hamming distances between pixel (x, y) here and (x + shift, y)
-    /// in `other`; `None` where the shifted box leaves the other image.
-    fn cost(&self, other: &Signatures, x: i64, y: i64, shift: i64) -> Option<u32> {
-        let (x0, x1) = ((x - BOX_RADIUS).max(0), (x + BOX_RADIUS).min(self.w - 1));
-        if x0 + shift < 0 || x1 + shift >= other.w {
+    /// The Hamming distances of column x here and column x + shift in `other`, summed over
+    /// the box's lines around y; `None` where the shifted column leaves the other image.
+    fn column(&self, other: &Signatures, x: i64, y: i64, shift: i64) -> Option<u32> {
+        if x + shift < 0 || x + shift >= other.w {
             return None;
         }
         let mut sum = 0;
         for yy in (y - BOX_RADIUS).max(0)..=(y + BOX_RADIUS).min(self.h - 1) {
             let row = (yy * self.w) as usize;
-            for xx in x0..=x1 {
-                let a = self.bits[row + xx as usize];
-                let b = other.bits[row + (xx + shift) as usize];
-                sum += (a ^ b).count_ones();
-            }
+            sum +=
+                (self.bits[row + x as usize] ^ other.bits[row + (x + shift) as usize]).count_ones();
         }
         Some(sum)
     }
 }
 
-/// The best disparity within `lo..=hi` at (x, y) of `this` against `other` (shift −d for the
-/// left image, +d for the right), to a fraction of a pixel.
-fn best(
-    this: &Signatures,
-    other: &Signatures,
-    x: i64,
-    y: i64,
-    (lo, hi): (i64, i64),
-    sign: i64,
-) -> Option<f32> {
-    let costs: Vec<Option<u32>> = (lo..=hi)
-        .map(|d| this.cost(other, x, y, sign * d))
-        .collect();
+/// One line's column sums, each computed once for the disparities the line's bands need (a
+/// box's cost is five of them, and neighbouring pixels share four).
+struct Columns {
+    lo: i64,
+    n: usize,
+    sums: Vec<u32>,
+}
+
+const UNKNOWN: u32 = u32::MAX;
+const OUTSIDE: u32 = u32::MAX - 1;
+
+impl Columns {
+    /// The 5×5 box sum of Hamming distances between pixel (x, y) of `this` and the pixel
+    /// `sign × d` columns away in `other`; `None` where the box leaves the other image.
+    fn cost(
+        &mut self,
+        (this, other): (&Signatures, &Signatures),
+        x: i64,
+        y: i64,
+        d: i64,
+        sign: i64,
+    ) -> Option<u32> {
+        let k = (d - self.lo) as usize;
+        let mut sum = 0;
+        for xx in (x - BOX_RADIUS).max(0)..=(x + BOX_RADIUS).min(this.w - 1) {
+            let slot = &mut self.sums[xx as usize * self.n + k];
+            if *slot == UNKNOWN {
+                *slot = this.column(other, xx, y, sign * d).unwrap_or(OUTSIDE);
+            }
+            if *slot == OUTSIDE {
+                return None;
+            }
+            sum += *slot;
+        }
+        Some(sum)
+    }
+}
+
+/// The best disparity within `lo..=hi` of the costs `cost` gives, to a fraction of a pixel.
+fn best((lo, hi): (i64, i64), mut cost: impl FnMut(i64) -> Option<u32>) -> Option<f32> {
+    let costs: Vec<Option<u32>> = (lo..=hi).map(&mut cost).collect();
     let (k, c) = costs
         .iter()
         .enumerate()
@@ -217,15 +257,37 @@ pub fn refine(
     };
     let search = |this: &Signatures, other: &Signatures, s: &[f32], sign: i64| -> Vec<f32> {
         let mut out = vec![f32::INFINITY; (w * h) as usize];
+        let mut sums = Vec::new();
         for y in 0..h as i64 {
-            for x in 0..w as i64 {
-                let i = (y * w as i64 + x) as usize;
-                if let Some(range) = band(s[i]) {
-                    if let Some(d) = best(this, other, x, y, range, sign) {
-                        out[i] = d;
+            let row = (y * w as i64) as usize..((y + 1) * w as i64) as usize;
+            let bands: Vec<Option<(i64, i64)>> = s[row.clone()].iter().map(|&v| band(v)).collect();
+            let Some((lo, hi)) =
+                bands
+                    .iter()
+                    .flatten()
+                    .fold(None, |r: Option<(i64, i64)>, &(a, b)| {
+                        Some(r.map_or((a, b), |(lo, hi)| (lo.min(a), hi.max(b))))
+                    })
+            else {
+                continue;
+            };
+            let n = (hi - lo + 1) as usize;
+            sums.clear();
+            sums.resize(w as usize * n, UNKNOWN);
+            let mut columns = Columns {
+                lo,
+                n,
+                sums: std::mem::take(&mut sums),
+            };
+            for (x, range) in bands.iter().enumerate() {
+                if let Some(range) = *range {
+                    let x = x as i64;
+                    if let Some(d) = best(range, |d| columns.cost((this, other), x, y, d, sign)) {
+                        out[row.start + x as usize] = d;
                     }
                 }
             }
+            sums = columns.sums;
         }
         out
     };
