@@ -4,6 +4,9 @@
 //! quarter, half, three quarters and all of its area, maximum disparity 16 block-4 pixels, which
 //! covers the scene's 0–59 full-size pixels). Networks are extracted once, outside the timing.
 //!
+//! And (issue 13) the real pairs at block 4 fused on one level, coarse to fine, and as the
+//! thesis did.
+//!
 //! `cargo bench -p tests --bench fusion`
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
@@ -107,5 +110,76 @@ fn fusion_real(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, fusion, fusion_real);
+/// Issue 13: the default fusion of the real pairs at block 4 (with the intensity images the
+/// eyes send, so that the photometric evidence is on), one level against coarse to fine from
+/// block 8, and the thesis's process (no photometric evidence, one level).
+fn fusion_levels(c: &mut Criterion) {
+    let mut group = c.benchmark_group("fuse_levels");
+    group.sample_size(10);
+    for scene in ["cones", "teddy"] {
+        let network = |name: &str, side, block| {
+            let image = image::open(tests::data(&format!("middlebury2003/{scene}/{name}")))
+                .expect("the pair")
+                .into_luma8();
+            let options = InputOptions {
+                window: None,
+                block,
+            };
+            let image = prepare(&image, options).unwrap();
+            let params = protocol::ExtractionParams {
+                block,
+                ..features::default_params()
+            };
+            let mut n = features::extract(&image, side, 0, &params).network;
+            n.intensity_image = Some(image.as_raw().clone());
+            n
+        };
+        let (l4, r4) = (
+            network("im2.png", Side::Left, 4),
+            network("im6.png", Side::Right, 4),
+        );
+        let (l8, r8) = (
+            network("im2.png", Side::Left, 8),
+            network("im6.png", Side::Right, 8),
+        );
+        let (lv, rv, cl, cr) = (
+            View::new(&l4),
+            View::new(&r4),
+            View::new(&l8),
+            View::new(&r8),
+        );
+        let params = FusionParams {
+            max_disparity: l4.width / 4,
+            seed: 1,
+            intensity: eyes::DEFAULT_INTENSITY,
+            smoothness: eyes::DEFAULT_SMOOTHNESS,
+            photometric: true,
+            stop_after: None,
+        };
+        let thesis = FusionParams {
+            photometric: false,
+            ..params
+        };
+        group.bench_function(BenchmarkId::new(scene, "one level"), |b| {
+            b.iter(|| fuse(&lv, &rv, params).unwrap())
+        });
+        group.bench_function(BenchmarkId::new(scene, "coarse to fine 8-4"), |b| {
+            b.iter(|| {
+                eyes::coarse_to_fine::fuse_levels(
+                    &[(&cl, &cr), (&lv, &rv)],
+                    params,
+                    eyes::coarse_to_fine::DEFAULT_WINDOW,
+                    None,
+                )
+                .unwrap()
+            })
+        });
+        group.bench_function(BenchmarkId::new(scene, "thesis"), |b| {
+            b.iter(|| fuse(&lv, &rv, thesis).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, fusion, fusion_real, fusion_levels);
 criterion_main!(benches);
