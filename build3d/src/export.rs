@@ -1,5 +1,5 @@
 //! The files of a run (DESIGN.md, outputs): `mesh.ply` (binary little-endian, metres, robot
-//! frame, faces as vertex index lists with their steregion, lone rungs as edges), `mesh.obj`,
+//! frame, triangles with their steregion and polygon), `mesh.obj` (polygons, lone rungs as lines),
 //! and `disparity.pfm` (Middlebury's convention: float32, rows bottom to top, negative scale
 //! for little-endian, unknown = +inf). Writers produce bytes; the binary writes the files.
 
@@ -7,19 +7,21 @@ use crate::disparity::DisparityMap;
 use crate::model::Model;
 use std::fmt::Write as _;
 
-/// `mesh.ply`: vertices (float x, y, z), faces (uint-counted int lists, int steregion), edges.
+/// `mesh.ply`: vertices (float x, y, z) and triangles (uchar-counted int lists of 3) with the
+/// steregion and the polygon (of the thesis's covering, numbered in the model's order) each
+/// belongs to, so that trimesh, Open3D and MeshLab open it (issue 14). Lone rungs have no face:
+/// they are in `mesh.obj` as lines.
 pub fn ply(model: &Model) -> Vec<u8> {
+    let triangles: usize = model.polygons.iter().map(|p| p.triangles.len()).sum();
     let mut header = String::new();
     header.push_str("ply\nformat binary_little_endian 1.0\n");
     let _ = writeln!(header, "comment stereopsis 3-BUILD frame {}", model.frame);
     header.push_str("comment metres, robot frame: x right, y up, z forward\n");
     let _ = writeln!(header, "element vertex {}", model.positions.len());
     header.push_str("property float x\nproperty float y\nproperty float z\n");
-    let _ = writeln!(header, "element face {}", model.polygons.len());
-    header.push_str("property list uint int vertex_indices\nproperty int steregion\n");
-    let _ = writeln!(header, "element edge {}", model.edges.len());
+    let _ = writeln!(header, "element face {triangles}");
     header.push_str(
-        "property int vertex1\nproperty int vertex2\nproperty int steregion\nend_header\n",
+        "property list uchar int vertex_indices\nproperty int steregion\nproperty int polygon\nend_header\n",
     );
     let mut out = header.into_bytes();
     for p in &model.positions {
@@ -27,16 +29,14 @@ pub fn ply(model: &Model) -> Vec<u8> {
             out.extend((c as f32).to_le_bytes());
         }
     }
-    for polygon in &model.polygons {
-        out.extend((polygon.ring.len() as u32).to_le_bytes());
-        for &v in &polygon.ring {
-            out.extend((v as i32).to_le_bytes());
-        }
-        out.extend((polygon.steregion as i32).to_le_bytes());
-    }
-    for ([a, b], s) in &model.edges {
-        for v in [*a, *b, *s] {
-            out.extend((v as i32).to_le_bytes());
+    for (k, polygon) in model.polygons.iter().enumerate() {
+        for t in &polygon.triangles {
+            out.push(3);
+            for &v in t {
+                out.extend((v as i32).to_le_bytes());
+            }
+            out.extend((polygon.steregion as i32).to_le_bytes());
+            out.extend((k as i32).to_le_bytes());
         }
     }
     out

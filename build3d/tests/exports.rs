@@ -40,14 +40,22 @@ fn the_ply_parses_and_holds_the_model() {
             assert_eq!(v[axis], Property::Float(c as f32));
         }
     }
+    // Triangles, each with its steregion and polygon (issue 14: what trimesh and Open3D read).
     let faces = &parsed.payload["face"];
-    assert_eq!(faces.len(), model.polygons.len());
-    for (face, polygon) in faces.iter().zip(&model.polygons) {
-        let ring: Vec<i32> = polygon.ring.iter().map(|&v| v as i32).collect();
-        assert_eq!(face["vertex_indices"], Property::ListInt(ring));
+    let triangles: Vec<(usize, &build3d::polygons::Polygon, &[u32; 3])> = model
+        .polygons
+        .iter()
+        .enumerate()
+        .flat_map(|(k, p)| p.triangles.iter().map(move |t| (k, p, t)))
+        .collect();
+    assert_eq!(faces.len(), triangles.len());
+    for (face, (k, polygon, t)) in faces.iter().zip(&triangles) {
+        let t: Vec<i32> = t.iter().map(|&v| v as i32).collect();
+        assert_eq!(face["vertex_indices"], Property::ListInt(t));
         assert_eq!(face["steregion"], Property::Int(polygon.steregion as i32));
+        assert_eq!(face["polygon"], Property::Int(*k as i32));
     }
-    assert_eq!(parsed.payload["edge"].len(), model.edges.len());
+    assert!(!parsed.payload.contains_key("edge"));
 }
 
 #[test]
