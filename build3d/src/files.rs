@@ -34,14 +34,14 @@ fn png(picture: &image::RgbImage) -> Result<Vec<u8>> {
 /// Writes mesh.ply, mesh.obj, disparity.pfm, disparity.png and (with `views`) the views
 /// plots/view_{0,23,90}.png into `dir`.
 /// `map` is the disparity map to write (the mold's, or its per-pixel refinement at the input
-/// images' size), `max_disparity` in its pixels.
+/// images' size), `max_disparity` in its pixels and in those of the views' model; `views`, the
+/// model and camera the views are rendered from (the refined surfaces where there are some).
 pub fn write_frame(
     dir: &Path,
     model: &Model,
-    camera: &Camera,
     map: &disparity::DisparityMap,
     (max_disparity, view_max_disparity): (u32, u32),
-    views: bool,
+    views: Option<(&Model, &Camera)>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     write_atomically(&dir.join("mesh.ply"), &export::ply(model))?;
@@ -51,14 +51,14 @@ pub fn write_frame(
         &dir.join("disparity.png"),
         &png(&disparity::disparity_picture(map, max_disparity))?,
     )?;
-    if views {
+    if let Some((view_model, view_camera)) = views {
         let plots = dir.join("plots");
         std::fs::create_dir_all(&plots)
             .with_context(|| format!("{}: cannot create", plots.display()))?;
         for yaw in [0.0, 23.0, 90.0] {
             let picture = views::view(
-                model,
-                camera,
+                view_model,
+                view_camera,
                 view_max_disparity,
                 yaw,
                 &views::ViewParams::default(),

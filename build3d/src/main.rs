@@ -83,7 +83,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let rig = match &args.rig {
+    let rig_file = match &args.rig {
         None => None,
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -94,7 +94,7 @@ fn run(args: &Args) -> Result<()> {
             )
         }
     };
-    if let (true, Some(rig)) = (args.check_rig, &rig) {
+    if let (true, Some(rig)) = (args.check_rig, &rig_file) {
         let optional = |v: Option<f64>| v.map_or("null".to_string(), |v| v.to_string());
         println!(
             "{{\"focal_px\":{},\"baseline_m\":{},\"cx\":{},\"cy\":{},\"max_disparity\":{}}}",
@@ -144,7 +144,7 @@ fn run(args: &Args) -> Result<()> {
                 continue;
             }
             let (wall, cpu) = (Instant::now(), report::thread_cpu_ms());
-            let rig = match &rig {
+            let rig = match &rig_file {
                 Some(rig) => rig.block_averaged(args.block),
                 None => Rig::nominal(fusion.width),
             };
@@ -164,29 +164,44 @@ fn run(args: &Args) -> Result<()> {
             };
             let max_disparity = rig.max_disparity.unwrap_or(fusion.max_disparity);
             let mold = build3d::disparity::disparity_map(&model, &camera);
+            // The views of the per-pixel step's surfaces, in the images' own camera.
+            let mut surfaces = None;
             let (map, map_max) = match (&fusion.images, args.refine) {
                 (Some((left, right)), Switch::On) => {
                     let full = max_disparity * fusion.block;
                     let params = build3d::refine::RefineParams {
-                        fill: match args.fill {
-                            FillArg::None => build3d::refine::Fill::None,
-                            FillArg::Background => build3d::refine::Fill::Background,
-                        },
+                        fill: build3d::refine::Fill::None,
                         ..Default::default()
                     };
-                    let refined =
+                    let checked =
                         build3d::refine::refine(&mold, fusion.block, (left, right), full, &params);
+                    let full_rig = match &rig_file {
+                        Some(rig) => rig.clone(),
+                        None => Rig::nominal(left.width),
+                    };
+                    let full_camera = full_rig.camera(left.width, left.height);
+                    surfaces = Some((
+                        build3d::refine::surface_model(&checked, &full_camera, 2, fusion.frame),
+                        full_camera,
+                    ));
+                    let refined = match args.fill {
+                        FillArg::None => checked,
+                        FillArg::Background => build3d::refine::filled(&checked),
+                    };
                     (refined, full)
                 }
                 _ => (mold, max_disparity),
             };
+            let (view_model, view_camera, view_max) = match &surfaces {
+                Some((m, c)) => (m, c, map_max),
+                None => (&model, &camera, max_disparity),
+            };
             files::write_frame(
                 &dir,
                 &model,
-                &camera,
                 &map,
-                (map_max, max_disparity),
-                !args.no_views,
+                (map_max, view_max),
+                (!args.no_views).then_some((view_model, view_camera)),
             )?;
             let s = model.stats;
             let line = report::StageReport::of_frame(

@@ -311,14 +311,26 @@ pub fn refine(
             }
         }
     }
-    if params.fill == Fill::Background {
-        for row in values.chunks_mut(w as usize) {
-            fill_background(row);
-        }
-    }
-    DisparityMap {
+    let checked = DisparityMap {
         width: w,
         height: h,
+        values,
+    };
+    match params.fill {
+        Fill::None => checked,
+        Fill::Background => filled(&checked),
+    }
+}
+
+/// `map` with every line's unknown pixels filled from the background (see [`Fill`]).
+pub fn filled(map: &DisparityMap) -> DisparityMap {
+    let mut values = map.values.clone();
+    for row in values.chunks_mut(map.width.max(1) as usize) {
+        fill_background(row);
+    }
+    DisparityMap {
+        width: map.width,
+        height: map.height,
         values,
     }
 }
@@ -364,5 +376,143 @@ fn fill_background(row: &mut [f32]) {
             (false, true) => seen,
             (false, false) => f32::INFINITY,
         };
+    }
+}
+
+/// The refined surfaces as a model, for the views a person looks at (issue 14; given the map
+/// before any fill, so that only what the pixels confirmed is drawn): a vertex every
+/// `step` pixels of `map` where its disparity is known, two triangles per grid square whose four
+/// corners are known and lie within `step` pixels of disparity of each other (a disparity
+/// gradient of 1, as the mold's covering cuts; steeper is a jump between surfaces, not a
+/// surface). `camera` is the camera of the map's images.
+pub fn surface_model(
+    map: &DisparityMap,
+    camera: &crate::rig::Camera,
+    step: u32,
+    frame: u64,
+) -> crate::model::Model {
+    use crate::outline::StereoVertex;
+    let step = step.max(1);
+    let (gw, gh) = (map.width.div_ceil(step), map.height.div_ceil(step));
+    let mut index = vec![u32::MAX; (gw * gh) as usize];
+    let mut stereo = Vec::new();
+    for gy in 0..gh {
+        for gx in 0..gw {
+            let (x, y) = (
+                (gx * step).min(map.width - 1),
+                (gy * step).min(map.height - 1),
+            );
+            let d = map.get(x, y);
+            if d.is_finite() {
+                index[(gy * gw + gx) as usize] = stereo.len() as u32;
+                stereo.push(StereoVertex {
+                    line: y as f64,
+                    column_left: x as f64,
+                    disparity: d as f64,
+                });
+            }
+        }
+    }
+    let mut polygons = Vec::new();
+    for gy in 0..gh.saturating_sub(1) {
+        for gx in 0..gw.saturating_sub(1) {
+            let at = |dx: u32, dy: u32| index[((gy + dy) * gw + gx + dx) as usize];
+            let corners = [at(0, 0), at(1, 0), at(1, 1), at(0, 1)];
+            if corners.contains(&u32::MAX) {
+                continue;
+            }
+            let d = corners.map(|c| stereo[c as usize].disparity);
+            let spread = d.iter().copied().fold(f64::MIN, f64::max)
+                - d.iter().copied().fold(f64::MAX, f64::min);
+            if spread > step as f64 {
+                continue;
+            }
+            let [a, b, c, e] = corners;
+            polygons.push(crate::polygons::Polygon {
+                ring: vec![a, e, c, b],
+                triangles: vec![[a, e, c], [a, c, b]],
+                steregion: u32::MAX,
+            });
+        }
+    }
+    let positions = stereo
+        .iter()
+        .map(|v| camera.robot_point(v.line, v.column_left, v.disparity))
+        .collect();
+    crate::model::Model {
+        frame,
+        width: map.width,
+        height: map.height,
+        stereo,
+        positions,
+        polygons,
+        edges: Vec::new(),
+        stats: Default::default(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(width: u32, height: u32, d: impl Fn(u32, u32) -> f32) -> DisparityMap {
+        let values = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| d(x, y))
+            .collect();
+        DisparityMap {
+            width,
+            height,
+            values,
+        }
+    }
+
+    #[test]
+    fn the_background_fills_a_gap_with_the_farther_side() {
+        let m = map(6, 1, |x, _| match x {
+            0 => 9.0,
+            4 => 3.0,
+            _ => f32::INFINITY,
+        });
+        assert_eq!(filled(&m).values, vec![9.0, 3.0, 3.0, 3.0, 3.0, 3.0]);
+    }
+
+    #[test]
+    fn surfaces_are_covered_and_jumps_are_not() {
+        let camera = crate::rig::Rig::nominal(16).camera(16, 8);
+        // A slanted plane on the west half, a step of 6 px to the east half.
+        let m = map(
+            16,
+            8,
+            |x, _| if x < 8 { 4.0 + 0.25 * x as f32 } else { 12.0 },
+        );
+        let model = surface_model(&m, &camera, 2, 0);
+        assert_eq!(model.stereo.len(), 8 * 4);
+        // 7 × 3 grid squares, of which the column across the step is not covered.
+        assert_eq!(model.polygons.len(), 6 * 3);
+        assert!(model.polygons.iter().all(|p| p.triangles.len() == 2));
+    }
+
+    #[test]
+    fn a_pixel_is_found_within_its_band_and_checked() {
+        // A textured pair shifted by 5 px; a surface of 4 px: the band (±2) holds 5.
+        let (w, h) = (48u32, 24u32);
+        let texture = |x: i64, y: i64| ((x * 37 + y * 11) % 23 * 11) as u8;
+        let image = |shift: i64| GreyImage {
+            width: w,
+            height: h,
+            pixels: (0..h as i64)
+                .flat_map(|y| (0..w as i64).map(move |x| texture(x + shift, y)))
+                .collect(),
+        };
+        let (left, right) = (image(0), image(5));
+        let surface = map(w, h, |_, _| 4.0);
+        let params = RefineParams {
+            fill: Fill::None,
+            ..RefineParams::default()
+        };
+        let refined = refine(&surface, 1, (&left, &right), 16, &params);
+        let inner = refined.get(24, 12);
+        assert!((inner - 5.0).abs() < 0.25, "{inner}");
     }
 }
