@@ -11,7 +11,9 @@
 //! EYES's photometric evidence; the best integer disparity of the band is placed to a fraction
 //! of a pixel by a parabola through its neighbours' costs. The right image's surface is the
 //! left one's, each pixel moved by its disparity (the nearer surface wins where two land on one
-//! pixel; gaps of a pixel or two left by rounding take the farther side's).
+//! pixel; gaps of a pixel or two left by rounding take the farther side's). Where every
+//! disparity of the band costs the same (a patch without texture), the pixel has no evidence
+//! and no disparity.
 
 use protocol::pfm::DisparityMap;
 use protocol::GreyImage;
@@ -160,6 +162,11 @@ fn best((lo, hi): (i64, i64), mut cost: impl FnMut(i64) -> Option<u32>) -> Optio
         .enumerate()
         .filter_map(|(k, c)| c.map(|c| (k, c)))
         .min_by_key(|&(k, c)| (c, k))?;
+    // Every disparity of the band equally good (a textureless patch): no evidence, no
+    // disparity.
+    if costs.iter().flatten().all(|&other| other == c) && hi > lo {
+        return None;
+    }
     let fraction = match (
         k.checked_sub(1).and_then(|j| costs[j]),
         costs.get(k + 1).copied().flatten(),
