@@ -9,7 +9,7 @@ use crate::prior::Prior;
 use crate::view::View;
 
 /// The window added to each side of a region's known disparities at a finer level, in that
-/// level's pixels (measured: ARCHITECTURE.md, "EYES").
+/// level's pixels (measured: ARCHITECTURE.md, "Seeing right").
 pub const DEFAULT_WINDOW: u32 = 2;
 
 /// Fuses the pyramid `levels` (left and right views, coarsest first, each level's block factor

@@ -58,7 +58,7 @@ pub const DEFAULT_INTENSITY: crate::evaluate::IntensityComparison =
     crate::evaluate::IntensityComparison::LineByLine;
 
 /// Whether the photometric evidence is in local doubt unless asked otherwise (issue 13,
-/// chosen by measurement: ARCHITECTURE.md, "EYES").
+/// chosen by measurement: ARCHITECTURE.md, "Seeing right").
 pub const DEFAULT_PHOTOMETRIC: bool = true;
 
 /// Two total doubts closer than this are equal (the match is ambiguous).

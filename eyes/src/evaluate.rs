@@ -95,7 +95,7 @@ pub struct EvaluatorParams {
     /// tie breakers' range [0, 10] in the proportion of the fusible lines where the census sees
     /// texture; the thesis's intensity and shade differences keep the rest (the lines where
     /// the pixels have nothing to say). Measured against fixed shares of 0.5, 0.75 and 1 in
-    /// ARCHITECTURE.md, "EYES". Needs both intensity images; without them it is off.
+    /// ARCHITECTURE.md, "Seeing right". Needs both intensity images; without them it is off.
     pub photometric: bool,
 }
 
