@@ -419,6 +419,8 @@ pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result
             "right": right.display().to_string(),
             "sample": plan.sample.then_some(crate::sample::CITATION),
             "block": plan.block,
+            "levels": plan.levels,
+            "thesis": plan.thesis,
             "width": plan.width,
             "height": plan.height,
             "max_disparity": plan.max_disparity,
