@@ -266,13 +266,10 @@ fn publish_fusion(
             let picture = match step {
                 None => eyes::plot::fusion_picture(&lv, &rv, &fusion, args.plot_scale),
                 Some(n) => {
+                    // Part-way, at the finest level alone.
                     let params = FusionParams {
-                        max_disparity,
-                        seed: args.seed,
-                        intensity,
-                        smoothness: args.smoothness,
-                        photometric: args.photometric,
                         stop_after: Some(n),
+                        ..params
                     };
                     let partial = fuse(&lv, &rv, params).context("fusing")?;
                     eyes::plot::fusion_picture(&lv, &rv, &partial, args.plot_scale)

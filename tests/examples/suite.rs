@@ -38,18 +38,7 @@ fn main() {
         let model = build(&message, &camera, &BuildParams::default());
         let mold = disparity_map(&model, &camera);
         let (dense, good) = scene.score(&mold.values);
-        let image = |i: &image::GrayImage| protocol::GreyImage {
-            width: w,
-            height: h,
-            pixels: i.as_raw().clone(),
-        };
-        let refined = build3d::refine::refine(
-            &mold,
-            1,
-            (&image(&scene.left), &image(&scene.right)),
-            scene.max_disparity,
-            &build3d::refine::RefineParams::default(),
-        );
+        let refined = tests::per_pixel_step(&mold, &scene.left, &scene.right, scene.max_disparity);
         let (rdense, rgood) = scene.score(&refined.values);
         println!(
             "{}: mold {:.1} % with a disparity, {:.1} % within 1 px; per-pixel step {:.1} %, {:.1} %",

@@ -304,6 +304,28 @@ pub fn diagnose(
     d
 }
 
+/// 3-BUILD's per-pixel step (`build3d --refine on`, default parameters) of a mold made on
+/// `left` and `right` themselves (block 1).
+pub fn per_pixel_step(
+    mold: &build3d::disparity::DisparityMap,
+    left: &image::GrayImage,
+    right: &image::GrayImage,
+    max_disparity: u32,
+) -> build3d::disparity::DisparityMap {
+    let image = |i: &image::GrayImage| protocol::GreyImage {
+        width: i.width(),
+        height: i.height(),
+        pixels: i.as_raw().clone(),
+    };
+    build3d::refine::refine(
+        mold,
+        1,
+        (&image(left), &image(right)),
+        max_disparity,
+        &build3d::refine::RefineParams::default(),
+    )
+}
+
 /// A file of the repository's `data/` directory.
 pub fn data(relative: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -8,20 +8,8 @@ use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
 
 /// The mold's score and the per-pixel step's (3-BUILD's `--refine on`, on the scene's images).
 fn run(scene: &Scene) -> ((f64, f64), (f64, f64)) {
-    let (w, h) = scene.left.dimensions();
     let mold = mold(scene, eyes::DEFAULT_SMOOTHNESS, eyes::DEFAULT_PHOTOMETRIC);
-    let image = |i: &image::GrayImage| protocol::GreyImage {
-        width: w,
-        height: h,
-        pixels: i.as_raw().clone(),
-    };
-    let refined = build3d::refine::refine(
-        &mold,
-        1,
-        (&image(&scene.left), &image(&scene.right)),
-        scene.max_disparity,
-        &build3d::refine::RefineParams::default(),
-    );
+    let refined = tests::per_pixel_step(&mold, &scene.left, &scene.right, scene.max_disparity);
     (scene.score(&mold.values), scene.score(&refined.values))
 }
 
