@@ -48,7 +48,8 @@ struct Args {
     #[arg(long, value_enum, default_value_t = Switch::On)]
     refine: Switch,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
-    /// (the farther of their neighbours along the line).
+    /// (the lower median of the nearest checked pixels west, east, north and south: of a west
+    /// and an east one, the farther).
     #[arg(long, value_enum, default_value_t = FillArg::Background)]
     fill: FillArg,
     /// Do not render the views of the apparent scene.

@@ -4,7 +4,7 @@
 //! a band around its surface: the fusion stays the decision-maker, the pixels only place its
 //! surfaces. A pixel is kept where the right-referenced map, made the same way, agrees (the
 //! left-right check); where it does not, or no steregion covers it, it is unknown, or filled
-//! from the farther of its two neighbours along the line (the occluded background).
+//! from its checked neighbours, the background first (see [`Fill`]).
 //!
 //! Readings: the cost of a disparity at a pixel is the Hamming distance of census signatures
 //! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box, the family of
@@ -23,8 +23,10 @@ use protocol::GreyImage;
 pub enum Fill {
     /// Left unknown (+inf).
     None,
-    /// From the farther (smaller-disparity) of the nearest checked pixels west and east on
-    /// the same line: the surface an occluder hides is the background.
+    /// From the nearest checked pixels west, east, north and south: the lower median of those
+    /// found, so that of a west and an east one the farther (smaller-disparity) one, the surface
+    /// an occluder hides being the background; with more, a vote that does not streak along
+    /// the line.
     #[default]
     Background,
 }
@@ -329,11 +331,62 @@ pub fn refine(
     }
 }
 
-/// `map` with every line's unknown pixels filled from the background (see [`Fill`]).
+/// `map` with its unknown pixels filled from the background (see [`Fill`]).
 pub fn filled(map: &DisparityMap) -> DisparityMap {
-    let mut values = map.values.clone();
-    for row in values.chunks_mut(map.width.max(1) as usize) {
-        fill_background(row);
+    let (w, h) = (map.width as usize, map.height as usize);
+    let v = &map.values;
+    // The nearest known disparity in each of the four directions, by one sweep each.
+    let mut nearest = [(); 4].map(|_| vec![f32::INFINITY; w * h]);
+    let sweep = |out: &mut Vec<f32>, cells: &mut dyn Iterator<Item = usize>, restart: usize| {
+        let mut seen = f32::INFINITY;
+        for (k, i) in cells.enumerate() {
+            if k % restart == 0 {
+                seen = f32::INFINITY;
+            }
+            if v[i].is_finite() {
+                seen = v[i];
+            }
+            out[i] = seen;
+        }
+    };
+    let [west, east, north, south] = &mut nearest;
+    sweep(
+        west,
+        &mut (0..h).flat_map(|y| (0..w).map(move |x| y * w + x)),
+        w,
+    );
+    sweep(
+        east,
+        &mut (0..h).flat_map(|y| (0..w).rev().map(move |x| y * w + x)),
+        w,
+    );
+    sweep(
+        north,
+        &mut (0..w).flat_map(|x| (0..h).map(move |y| y * w + x)),
+        h,
+    );
+    sweep(
+        south,
+        &mut (0..w).flat_map(|x| (0..h).rev().map(move |y| y * w + x)),
+        h,
+    );
+    let mut values = v.clone();
+    for (i, value) in values.iter_mut().enumerate() {
+        if value.is_finite() {
+            continue;
+        }
+        let mut found: Vec<f32> = nearest
+            .iter()
+            .map(|n| n[i])
+            .filter(|d| d.is_finite())
+            .collect();
+        if found.is_empty() {
+            continue;
+        }
+        found.sort_by(f32::total_cmp);
+        // The lower median: of two, the farther (the occluded background); of three or four, a
+        // vote that one stray neighbour does not carry.
+        *value = found[(found.len() - 1) / 2];
     }
     DisparityMap {
         width: map.width,
@@ -356,33 +409,6 @@ fn close_small_gaps(row: &mut [f32], widest: usize) {
             }
         }
         last = Some(x);
-    }
-}
-
-/// Every unknown pixel of a line takes the farther (smaller) of the nearest known disparities
-/// west and east of it; beyond the last known one on a side, the one it has.
-fn fill_background(row: &mut [f32]) {
-    let n = row.len();
-    let mut west = vec![f32::INFINITY; n];
-    let mut seen = f32::INFINITY;
-    for x in 0..n {
-        if row[x].is_finite() {
-            seen = row[x];
-        }
-        west[x] = seen;
-    }
-    let mut seen = f32::INFINITY;
-    for x in (0..n).rev() {
-        if row[x].is_finite() {
-            seen = row[x];
-            continue;
-        }
-        row[x] = match (west[x].is_finite(), seen.is_finite()) {
-            (true, true) => west[x].min(seen),
-            (true, false) => west[x],
-            (false, true) => seen,
-            (false, false) => f32::INFINITY,
-        };
     }
 }
 
@@ -482,6 +508,19 @@ mod tests {
             _ => f32::INFINITY,
         });
         assert_eq!(filled(&m).values, vec![9.0, 3.0, 3.0, 3.0, 3.0, 3.0]);
+    }
+
+    #[test]
+    fn a_hole_takes_the_lower_median_of_its_four_neighbours() {
+        // A hole at the centre of a 3×3 map: west 2, east 8, north 5, south 6.
+        let m = map(3, 3, |x, y| match (x, y) {
+            (0, 1) => 2.0,
+            (2, 1) => 8.0,
+            (1, 0) => 5.0,
+            (1, 2) => 6.0,
+            _ => f32::INFINITY,
+        });
+        assert_eq!(filled(&m).get(1, 1), 5.0);
     }
 
     #[test]
