@@ -6,6 +6,9 @@
 //! left-right check); where it does not, or no steregion covers it, it is unknown, or filled
 //! from its checked neighbours, the background first (see [`Fill`]).
 //!
+//! Connected pieces of checked pixels smaller than a thousandth of the image are speckles and
+//! unknown too.
+//!
 //! Readings: the cost of a disparity at a pixel is the Hamming distance of census signatures
 //! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box, the family of
 //! EYES's photometric evidence; the best integer disparity of the band is placed to a fraction
@@ -37,6 +40,10 @@ pub struct RefineParams {
     pub band: f32,
     /// The largest disagreement of the left and right maps a pixel keeps.
     pub check: f32,
+    /// Connected pieces of checked pixels (4-neighbours whose disparities differ by at most
+    /// `check`) smaller than this share of the image are speckles, made unknown before the fill
+    /// (as OpenCV's filterSpeckles; measured in ARCHITECTURE.md, "Seeing right").
+    pub speckle_share: f64,
     pub fill: Fill,
 }
 
@@ -45,6 +52,7 @@ impl Default for RefineParams {
         RefineParams {
             band: 2.0,
             check: 1.0,
+            speckle_share: 0.001,
             fill: Fill::Background,
         }
     }
@@ -320,6 +328,10 @@ pub fn refine(
             }
         }
     }
+    // Speckles: pieces too small to be a surface a robot would care about, and mostly wrong
+    // (a scatter of pixels whose band's best happened to agree), are unknown, to be filled.
+    let smallest = ((w as f64 * h as f64) * params.speckle_share).round() as usize;
+    remove_speckles(&mut values, w as usize, h as usize, smallest, params.check);
     let checked = DisparityMap {
         width: w,
         height: h,
@@ -392,6 +404,52 @@ pub fn filled(map: &DisparityMap) -> DisparityMap {
         width: map.width,
         height: map.height,
         values,
+    }
+}
+
+/// Pixels of connected pieces (4-neighbours within `step` of each other) smaller than
+/// `smallest` pixels become unknown.
+fn remove_speckles(values: &mut [f32], w: usize, h: usize, smallest: usize, step: f32) {
+    let mut label = vec![u32::MAX; w * h];
+    let mut stack = Vec::new();
+    let mut piece = Vec::new();
+    for start in 0..w * h {
+        if !values[start].is_finite() || label[start] != u32::MAX {
+            continue;
+        }
+        piece.clear();
+        stack.push(start);
+        label[start] = start as u32;
+        while let Some(i) = stack.pop() {
+            piece.push(i);
+            let (x, y) = (i % w, i / w);
+            let mut visit = |j: usize| {
+                if label[j] == u32::MAX
+                    && values[j].is_finite()
+                    && (values[j] - values[i]).abs() <= step
+                {
+                    label[j] = start as u32;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
+            }
+        }
+        if piece.len() < smallest {
+            for &i in &piece {
+                values[i] = f32::INFINITY;
+            }
+        }
     }
 }
 
@@ -521,6 +579,23 @@ mod tests {
             _ => f32::INFINITY,
         });
         assert_eq!(filled(&m).get(1, 1), 5.0);
+    }
+
+    #[test]
+    fn a_speckle_is_removed_and_a_surface_kept() {
+        // A 2×2 piece at 9 px inside a 6×6 surface at 3 px: smaller than 5 pixels, it goes.
+        let mut values: Vec<f32> = (0..36)
+            .map(|i| {
+                if [14, 15, 20, 21].contains(&i) {
+                    9.0
+                } else {
+                    3.0
+                }
+            })
+            .collect();
+        remove_speckles(&mut values, 6, 6, 5, 1.0);
+        assert!([14, 15, 20, 21].iter().all(|&i| values[i].is_infinite()));
+        assert_eq!(values.iter().filter(|v| v.is_finite()).count(), 32);
     }
 
     #[test]

@@ -32,8 +32,8 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let dir = scratch("seeing");
     let default = eval(&dir.join("default"), &[]);
     let thesis = eval(&dir.join("thesis"), &["--thesis"]);
-    // (scene, most bad-1 with missing pixels counted as bad): measured 26.2 and 24.2 %.
-    for (k, (scene, most)) in [("cones", 0.28), ("teddy", 0.26)].into_iter().enumerate() {
+    // (scene, most bad-1 with missing pixels counted as bad): measured 18.7 and 19.4 %.
+    for (k, (scene, most)) in [("cones", 0.21), ("teddy", 0.22)].into_iter().enumerate() {
         let (d, t) = (&default[k], &thesis[k]);
         assert_eq!(d["scene"], scene);
         let bad1 = d["bad1"].as_f64().unwrap();
