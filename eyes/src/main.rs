@@ -44,7 +44,7 @@ struct Args {
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
     #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
-    window: u32,
+    prior_window: u32,
     /// Seed of the random choice made when every unfused region is postponed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -183,7 +183,7 @@ fn publish_fusion(
             .collect();
         let mut levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
         levels.push((&lv, &rv));
-        eyes::coarse_to_fine::fuse_levels(&levels, params, args.window, None)
+        eyes::coarse_to_fine::fuse_levels(&levels, params, args.prior_window, None)
     } else {
         if blocks(left) != blocks(right) {
             tracing::warn!(
