@@ -17,6 +17,7 @@ pub const DEFAULT_WINDOW: u32 = 2;
 /// level's fusion, its stats the sum over the levels. `params.max_disparity` is in the finest
 /// level's pixels; each coarser level fuses up to that range divided by its factor, rounded up.
 /// `prior` (the previous frame's fusion, say), at the coarsest level's size, narrows that level.
+/// `levels` must not be empty (the eyes process calls it with at least the finest level).
 pub fn fuse_levels(
     levels: &[(&View, &View)],
     params: FusionParams,
@@ -28,7 +29,9 @@ pub fn fuse_levels(
     let mut stats = FusionStats::default();
     let mut above: Option<(Fusion, &View, &View)> = None;
     for &(left, right) in levels {
-        let factor = block(left) / finest;
+        // (Decoded networks' pyramids are checked to be coarser multiples; a caller's levels out
+        // of order fuse as if finest.)
+        let factor = (block(left) / finest).max(1);
         let level_params = FusionParams {
             max_disparity: params.max_disparity.div_ceil(factor),
             ..params
@@ -36,7 +39,8 @@ pub fn fuse_levels(
         let known = match &above {
             Some((fusion, l, r)) => {
                 let coarse = Prior::of_fusion(fusion, l, r, 0);
-                Some(coarse.refined(block(l) / block(left), left.width(), left.height(), window))
+                let f = (block(l) / block(left)).max(1);
+                Some(coarse.refined(f, left.width(), left.height(), window))
             }
             None => prior.cloned(),
         };
