@@ -101,9 +101,9 @@ pub fn common_size(pairs: &[(PathBuf, PathBuf)]) -> Result<(u32, u32)> {
 }
 
 /// `--block`: a factor, or `auto`.
-pub fn block_for(block: &str, (w, h): (u32, u32), auto_side: u32) -> Result<u32> {
+pub fn block_for(block: &str, (w, h): (u32, u32)) -> Result<u32> {
     let k = if block == "auto" {
-        w.max(h).div_ceil(auto_side).max(1)
+        w.max(h).div_ceil(AUTO_SIDE).max(1)
     } else {
         match block.parse::<u32>() {
             Ok(k) if k >= 1 => k,

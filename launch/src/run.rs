@@ -98,8 +98,14 @@ pub fn plan(
 ) -> Result<Plan> {
     let binaries = Binaries::resolve(stages)?;
     let size = inputs::common_size(&pairs)?;
-    let block = inputs::block_for(block, size, inputs::AUTO_SIDE)?;
+    let block = inputs::block_for(block, size)?;
     let (width, height) = (size.0 / block, size.1 / block);
+    // The thesis's process has no levels unless asked for some.
+    let levels = if thesis && levels == "auto" {
+        Vec::new()
+    } else {
+        levels_for(levels, block, size)?
+    };
     let rig = match rig {
         None => None,
         Some(path) => {
@@ -124,7 +130,7 @@ pub fn plan(
     std::fs::write(&probe, b"")
         .with_context(|| format!("{}: cannot write into the output directory", out.display()))?;
     let _ = std::fs::remove_file(probe);
-    let mut plan = Plan {
+    Ok(Plan {
         pairs,
         sample,
         out,
@@ -138,27 +144,12 @@ pub fn plan(
         timeout: timeout.map(Duration::from_secs),
         env: Vec::new(),
         record: None,
-        thesis: false,
-        levels: Vec::new(),
-    };
-    plan.configure(thesis, levels)?;
-    Ok(plan)
+        thesis,
+        levels,
+    })
 }
 
 impl Plan {
-    /// As the thesis built it (`--thesis`), or with this project's refinements and the
-    /// coarse-to-fine `levels` (`auto`, `none` or a list).
-    pub fn configure(&mut self, thesis: bool, levels: &str) -> Result<()> {
-        self.thesis = thesis;
-        let size = (self.width * self.block, self.height * self.block);
-        self.levels = if thesis && levels == "auto" {
-            Vec::new()
-        } else {
-            levels_for(levels, self.block, size)?
-        };
-        Ok(())
-    }
-
     /// The build3d stage's arguments beyond the frames, block and rig.
     pub fn build3d_flags(&self) -> Vec<String> {
         if self.thesis {
