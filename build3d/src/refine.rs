@@ -67,29 +67,13 @@ fn census(image: &GreyImage) -> Vec<u64> {
     let (w, h) = (image.width as i64, image.height as i64);
     let at = |x: i64, y: i64| image.pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
     let mut out = Vec::with_capacity((w * h) as usize);
-    let r = CENSUS_RADIUS;
     for y in 0..h {
         for x in 0..w {
             let p = at(x, y);
             let mut bits = 0u64;
             let mut k = 0;
-            let inside = x >= r && y >= r && x + r < w && y + r < h;
-            for dy in -r..=r {
-                if inside {
-                    // Away from the edges, one slice of the line, no clamping.
-                    let start = ((y + dy) * w + x - r) as usize;
-                    for (i, &q) in image.pixels[start..start + (2 * r + 1) as usize]
-                        .iter()
-                        .enumerate()
-                    {
-                        if dy != 0 || i as i64 != r {
-                            bits |= ((q < p) as u64) << k;
-                            k += 1;
-                        }
-                    }
-                    continue;
-                }
-                for dx in -r..=r {
+            for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
                     if dx != 0 || dy != 0 {
                         bits |= ((at(x + dx, y + dy) < p) as u64) << k;
                         k += 1;
