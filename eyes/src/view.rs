@@ -31,8 +31,8 @@ pub struct View<'a> {
     prefix: Option<Vec<[f64; 2]>>,
     /// When the network carries its intensity image: each pixel's ternary census signature
     /// (see [`census`]), row by row, for the photometric evidence of III D's line-by-line
-    /// comparison.
-    census: Option<Vec<u128>>,
+    /// comparison; made on first use (a fusion without that evidence never needs it).
+    census: std::cell::OnceCell<Option<Vec<u128>>>,
 }
 
 /// Half the side of the census window: 7×7, 48 neighbours, two bits each.
@@ -118,10 +118,6 @@ impl<'a> View<'a> {
             }
             prefix
         });
-        let census = network
-            .intensity_image
-            .as_ref()
-            .map(|image| census(image, w, h, network.params.contrast / 2));
         let mut view = View {
             network,
             labels,
@@ -129,7 +125,7 @@ impl<'a> View<'a> {
             conjuring: Vec::new(),
             conjuring_at: Vec::with_capacity(network.regions.len() + 1),
             prefix,
-            census,
+            census: std::cell::OnceCell::new(),
         };
         let contrast = network.params.contrast as f64;
         for p in 0..network.regions.len() as u32 {
@@ -179,9 +175,15 @@ impl<'a> View<'a> {
 
     /// The census signatures of `line`, if the network carries its intensity image.
     pub fn census_row(&self, line: u32) -> Option<&[u128]> {
-        let w = self.network.width as usize;
-        let census = self.census.as_ref()?;
-        Some(&census[line as usize * w..(line as usize + 1) * w])
+        let (w, h) = (self.network.width as usize, self.network.height as usize);
+        let census = self.census.get_or_init(|| {
+            let contrast = self.network.params.contrast;
+            self.network
+                .intensity_image
+                .as_ref()
+                .map(|image| census(image, w, h, contrast / 2))
+        });
+        Some(&census.as_ref()?[line as usize * w..(line as usize + 1) * w])
     }
 
     /// The sums of I and of x·I over columns `start..=end` of `line` of the intensity image,
