@@ -117,23 +117,7 @@ fn fusion_levels(c: &mut Criterion) {
     let mut group = c.benchmark_group("fuse_levels");
     group.sample_size(10);
     for scene in ["cones", "teddy"] {
-        let network = |name: &str, side, block| {
-            let image = image::open(tests::data(&format!("middlebury2003/{scene}/{name}")))
-                .expect("the pair")
-                .into_luma8();
-            let options = InputOptions {
-                window: None,
-                block,
-            };
-            let image = prepare(&image, options).unwrap();
-            let params = protocol::ExtractionParams {
-                block,
-                ..features::default_params()
-            };
-            let mut n = features::extract(&image, side, 0, &params).network;
-            n.intensity_image = Some(image.as_raw().clone());
-            n
-        };
+        let network = |name: &str, side, block| tests::network_at(scene, name, side, block);
         let (l4, r4) = (
             network("im2.png", Side::Left, 4),
             network("im6.png", Side::Right, 4),

@@ -119,6 +119,32 @@ pub fn block4(scene: &str, name: &str) -> image::GrayImage {
     features::input::prepare(&image, options).unwrap()
 }
 
+/// The network of a Middlebury 2003 image (`data/middlebury2003/SCENE/NAME`) averaged in
+/// blocks of `block`, extracted with the default parameters (its `block` recorded) and carrying
+/// its intensity image, as `l_eye --block` sends it: a level of a coarse-to-fine pyramid.
+pub fn network_at(
+    scene: &str,
+    name: &str,
+    side: protocol::Side,
+    block: u32,
+) -> protocol::RegionNetwork {
+    let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
+        .unwrap()
+        .into_luma8();
+    let options = features::input::InputOptions {
+        window: None,
+        block,
+    };
+    let image = features::input::prepare(&image, options).unwrap();
+    let params = protocol::ExtractionParams {
+        block,
+        ..features::default_params()
+    };
+    let mut network = features::extract(&image, side, 0, &params).network;
+    network.intensity_image = Some(image.as_raw().clone());
+    network
+}
+
 /// How a fusion of a real pair scores against its ground truth (issue 3): `gt` is the left
 /// ground-truth image as prepared with the images (windowed, block-averaged), whose grey level
 /// is `scale` times the disparity in the fused image's pixels (0: unknown).

@@ -5,7 +5,7 @@
 //! ground truth (`tests::diagnose`), keeps its floors and is deterministic.
 
 use std::process::Command;
-use tests::{binary, block4, data, scratch};
+use tests::{binary, block4, data, network_at, scratch};
 
 fn eval(out: &std::path::Path, extra: &[&str]) -> serde_json::Value {
     for stage in ["l_eye", "r_eye", "eyes", "build3d"] {
@@ -58,34 +58,14 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
     // (scene, least share of fused points within 1 px at full size, most share of the
     // ground-truth pixels in wrong matches): measured 55.0 / 55.0 % and 12.6 / 19.8 %.
     for (scene, within, wrong) in [("teddy", 0.52, 0.16), ("cones", 0.52, 0.22)] {
-        let open = |name: &str, block: u32| {
-            let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
-                .unwrap()
-                .into_luma8();
-            let options = features::input::InputOptions {
-                window: None,
-                block,
-            };
-            features::input::prepare(&image, options).unwrap()
-        };
-        let network = |image: &image::GrayImage, side, block| {
-            let params = protocol::ExtractionParams {
-                block,
-                ..features::default_params()
-            };
-            let mut n = features::extract(image, side, 0, &params).network;
-            n.intensity_image = Some(image.as_raw().clone());
-            n
-        };
-        let (l4, r4) = (open("im2.png", 4), open("im6.png", 4));
-        let (l8, r8) = (open("im2.png", 8), open("im6.png", 8));
+        use protocol::Side::{Left, Right};
         let (ln, rn) = (
-            network(&l4, protocol::Side::Left, 4),
-            network(&r4, protocol::Side::Right, 4),
+            network_at(scene, "im2.png", Left, 4),
+            network_at(scene, "im6.png", Right, 4),
         );
         let (cl, cr) = (
-            network(&l8, protocol::Side::Left, 8),
-            network(&r8, protocol::Side::Right, 8),
+            network_at(scene, "im2.png", Left, 8),
+            network_at(scene, "im6.png", Right, 8),
         );
         let (lv, rv, clv, crv) = (
             View::new(&ln),
@@ -94,7 +74,7 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
             View::new(&cr),
         );
         let params = FusionParams {
-            max_disparity: l4.width() / 4,
+            max_disparity: ln.width / 4,
             seed: 1,
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
@@ -112,7 +92,7 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
         };
         let fusion = fuse();
         let message = |f: &eyes::Fusion| {
-            let mut m = f.to_message(0, l4.width(), l4.height(), params.max_disparity);
+            let mut m = f.to_message(0, ln.width, ln.height, params.max_disparity);
             m.subpixel = eyes::subpixel::refine(&m.points, &lv, &rv, params.max_disparity);
             protocol::encode_to_vec(&m, 0).unwrap()
         };
