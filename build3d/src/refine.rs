@@ -62,25 +62,43 @@ const CENSUS_RADIUS: i64 = 3;
 const BOX_RADIUS: i64 = 2;
 
 /// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
-/// (clamped at the edges) is darker than it.
+/// (clamped at the edges) is darker than it. Made one neighbour at a time over a whole line of
+/// an edge-replicated copy, so that the comparisons run as vectors.
 fn census(image: &GreyImage) -> Vec<u64> {
-    let (w, h) = (image.width as i64, image.height as i64);
-    let at = |x: i64, y: i64| image.pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
-    let mut out = Vec::with_capacity((w * h) as usize);
-    for y in 0..h {
-        for x in 0..w {
-            let p = at(x, y);
-            let mut bits = 0u64;
-            let mut k = 0;
-            for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
-                for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
-                    if dx != 0 || dy != 0 {
-                        bits |= ((at(x + dx, y + dy) < p) as u64) << k;
-                        k += 1;
-                    }
+    let (w, h) = (image.width as usize, image.height as usize);
+    if w == 0 || h == 0 {
+        return Vec::new();
+    }
+    let r = CENSUS_RADIUS as usize;
+    let pw = w + 2 * r;
+    let mut padded = vec![0u8; pw * (h + 2 * r)];
+    for (py, line) in padded.chunks_exact_mut(pw).enumerate() {
+        let y = py.saturating_sub(r).min(h - 1);
+        for (px, p) in line.iter_mut().enumerate() {
+            *p = image.pixels[y * w + px.saturating_sub(r).min(w - 1)];
+        }
+    }
+    // The neighbours in the signature's bit order, eight to a byte of comparisons.
+    let offsets: Vec<usize> = (0..=2 * r)
+        .flat_map(|dy| (0..=2 * r).map(move |dx| (dx, dy)))
+        .filter(|&(dx, dy)| dx != r || dy != r)
+        .map(|(dx, dy)| dy * pw + dx)
+        .collect();
+    let mut out = vec![0u64; w * h];
+    let mut byte = vec![0u8; w];
+    for (y, bits) in out.chunks_exact_mut(w).enumerate() {
+        let centre = &padded[(y + r) * pw + r..][..w];
+        for (g, group) in offsets.chunks(8).enumerate() {
+            byte.fill(0);
+            for (j, &offset) in group.iter().enumerate() {
+                let neighbour = &padded[y * pw + offset..][..w];
+                for ((b, &n), &c) in byte.iter_mut().zip(neighbour).zip(centre) {
+                    *b |= ((n < c) as u8) << j;
                 }
             }
-            out.push(bits);
+            for (b, &v) in bits.iter_mut().zip(&byte) {
+                *b |= (v as u64) << (8 * g);
+            }
         }
     }
     out
@@ -93,64 +111,109 @@ struct Signatures {
     h: i64,
 }
 
-impl Signatures {
-    /// The Hamming distances of column x here and column x + shift in `other`, summed over
-    /// the box's lines around y; `None` where the shifted column leaves the other image.
-    fn column(&self, other: &Signatures, x: i64, y: i64, shift: i64) -> Option<u32> {
-        if x + shift < 0 || x + shift >= other.w {
-            return None;
-        }
-        let mut sum = 0;
-        for yy in (y - BOX_RADIUS).max(0)..=(y + BOX_RADIUS).min(self.h - 1) {
-            let row = (yy * self.w) as usize;
-            sum +=
-                (self.bits[row + x as usize] ^ other.bits[row + (x + shift) as usize]).count_ones();
-        }
-        Some(sum)
-    }
-}
-
-/// One line's column sums, each computed once for the disparities the line's bands need (a
-/// box's cost is five of them, and neighbouring pixels share four).
+/// One search's column sums: the Hamming distances of one column of the box's lines, for one
+/// disparity, kept per disparity and column with the line they were made for. The next line's
+/// sum is the last one less the line that leaves the box and plus the line that enters, and
+/// each box's cost is five of them: the same integers as summing afresh.
 struct Columns {
-    lo: i64,
-    n: usize,
     sums: Vec<u32>,
+    /// The line each sum was made for, plus one (0: never).
+    made_for: Vec<u32>,
+    /// Per disparity, the last box's cost and the (line + 1, column + 1) it serves next.
+    box_sum: Vec<u32>,
+    box_at: Vec<(u32, usize)>,
 }
 
-const UNKNOWN: u32 = u32::MAX;
-const OUTSIDE: u32 = u32::MAX - 1;
-
-impl Columns {
-    /// The 5×5 box sum of Hamming distances between pixel (x, y) of `this` and the pixel
-    /// `sign × d` columns away in `other`; `None` where the box leaves the other image.
-    fn cost(
-        &mut self,
-        (this, other): (&Signatures, &Signatures),
-        x: i64,
-        y: i64,
-        d: i64,
-        sign: i64,
-    ) -> Option<u32> {
-        let k = (d - self.lo) as usize;
-        let mut sum = 0;
-        for xx in (x - BOX_RADIUS).max(0)..=(x + BOX_RADIUS).min(this.w - 1) {
-            let slot = &mut self.sums[xx as usize * self.n + k];
-            if *slot == UNKNOWN {
-                *slot = this.column(other, xx, y, sign * d).unwrap_or(OUTSIDE);
+/// The best disparity of each pixel of `this` within its `band` (a disparity d pairs column
+/// x with column x + sign × d of `other`), to a fraction of a pixel; +inf where it has none.
+fn search(
+    (this, other): (&Signatures, &Signatures),
+    sign: i64,
+    bands: impl Fn(usize) -> Option<(i64, i64)>,
+    max_disparity: u32,
+) -> Vec<f32> {
+    let (w, h) = (this.w as usize, this.h as usize);
+    let mut out = vec![f32::INFINITY; w * h];
+    // A disparity of the image's width or more leaves the other image everywhere.
+    let disparities = (max_disparity as usize).min(w.saturating_sub(1)) + 1;
+    let mut columns = Columns {
+        sums: vec![0; w * disparities],
+        made_for: vec![0; w * disparities],
+        box_sum: vec![0; disparities],
+        box_at: vec![(0, 0); disparities],
+    };
+    let distance = |y: usize, x: usize, xo: usize| {
+        (this.bits[y * w + x] ^ other.bits[y * w + xo]).count_ones()
+    };
+    let r = BOX_RADIUS as usize;
+    let mut costs = Vec::new();
+    for y in 0..h {
+        let stamp = y as u32 + 1;
+        let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
+        for x in 0..w {
+            let Some((a, b)) = bands(y * w + x) else {
+                continue;
+            };
+            let (x0, x1) = (x.saturating_sub(r), (x + r).min(w - 1));
+            costs.clear();
+            for d in a..=b {
+                let d = d as usize;
+                let inside = if sign < 0 { x0 >= d } else { x1 + d < w };
+                if !inside {
+                    costs.push(None);
+                    continue;
+                }
+                // The box of (x − 1, d) less its west column plus the east one, where this
+                // line has it; else its five columns.
+                let rolled = columns.box_at[d] == (stamp, x);
+                let mut sum = if rolled { columns.box_sum[d] } else { 0 };
+                let span = if rolled {
+                    if x > r {
+                        sum -= columns.sums[d * w + x - r - 1];
+                    }
+                    if x + r < w {
+                        x1..=x1
+                    } else {
+                        1..=0
+                    }
+                } else {
+                    x0..=x1
+                };
+                for xx in span {
+                    let i = d * w + xx;
+                    if columns.made_for[i] != stamp {
+                        let xo = if sign < 0 { xx - d } else { xx + d };
+                        columns.sums[i] = if stamp > 1 && columns.made_for[i] == stamp - 1 {
+                            let mut s = columns.sums[i];
+                            if y > r {
+                                s -= distance(y - r - 1, xx, xo);
+                            }
+                            if y + r < h {
+                                s += distance(y + r, xx, xo);
+                            }
+                            s
+                        } else {
+                            lines.clone().map(|yy| distance(yy, xx, xo)).sum()
+                        };
+                        columns.made_for[i] = stamp;
+                    }
+                    sum += columns.sums[i];
+                }
+                columns.box_sum[d] = sum;
+                columns.box_at[d] = (stamp, x + 1);
+                costs.push(Some(sum));
             }
-            if *slot == OUTSIDE {
-                return None;
+            if let Some(d) = best(a, &costs) {
+                out[y * w + x] = d;
             }
-            sum += *slot;
         }
-        Some(sum)
     }
+    out
 }
 
-/// The best disparity within `lo..=hi` of the costs `cost` gives, to a fraction of a pixel.
-fn best((lo, hi): (i64, i64), mut cost: impl FnMut(i64) -> Option<u32>) -> Option<f32> {
-    let costs: Vec<Option<u32>> = (lo..=hi).map(&mut cost).collect();
+/// The best disparity of a band starting at `lo`, given its `costs` (`None` where the box
+/// leaves the other image), to a fraction of a pixel.
+fn best(lo: i64, costs: &[Option<u32>]) -> Option<f32> {
     let (k, c) = costs
         .iter()
         .enumerate()
@@ -158,7 +221,7 @@ fn best((lo, hi): (i64, i64), mut cost: impl FnMut(i64) -> Option<u32>) -> Optio
         .min_by_key(|&(k, c)| (c, k))?;
     // Every disparity of the band equally good (a textureless patch): no evidence, no
     // disparity.
-    if costs.iter().flatten().all(|&other| other == c) && hi > lo {
+    if costs.iter().flatten().all(|&other| other == c) && costs.len() > 1 {
         return None;
     }
     let fraction = match (
@@ -256,44 +319,8 @@ pub fn refine(
         let hi = ((s + params.band).floor() as i64).min(max_disparity as i64);
         (lo <= hi).then_some((lo, hi))
     };
-    let search = |this: &Signatures, other: &Signatures, s: &[f32], sign: i64| -> Vec<f32> {
-        let mut out = vec![f32::INFINITY; (w * h) as usize];
-        let mut sums = Vec::new();
-        for y in 0..h as i64 {
-            let row = (y * w as i64) as usize..((y + 1) * w as i64) as usize;
-            let bands: Vec<Option<(i64, i64)>> = s[row.clone()].iter().map(|&v| band(v)).collect();
-            let Some((lo, hi)) =
-                bands
-                    .iter()
-                    .flatten()
-                    .fold(None, |r: Option<(i64, i64)>, &(a, b)| {
-                        Some(r.map_or((a, b), |(lo, hi)| (lo.min(a), hi.max(b))))
-                    })
-            else {
-                continue;
-            };
-            let n = (hi - lo + 1) as usize;
-            sums.clear();
-            sums.resize(w as usize * n, UNKNOWN);
-            let mut columns = Columns {
-                lo,
-                n,
-                sums: std::mem::take(&mut sums),
-            };
-            for (x, range) in bands.iter().enumerate() {
-                if let Some(range) = *range {
-                    let x = x as i64;
-                    if let Some(d) = best(range, |d| columns.cost((this, other), x, y, d, sign)) {
-                        out[row.start + x as usize] = d;
-                    }
-                }
-            }
-            sums = columns.sums;
-        }
-        out
-    };
-    let d_left = search(&cl, &cr, &s_left, -1);
-    let d_right = search(&cr, &cl, &s_right, 1);
+    let d_left = search((&cl, &cr), -1, |i| band(s_left[i]), max_disparity);
+    let d_right = search((&cr, &cl), 1, |i| band(s_right[i]), max_disparity);
     let mut values = vec![f32::INFINITY; (w * h) as usize];
     for y in 0..h {
         for x in 0..w {
@@ -539,6 +566,34 @@ mod tests {
             width,
             height,
             values,
+        }
+    }
+
+    #[test]
+    fn the_census_is_the_clamped_7x7_comparison() {
+        let (w, h) = (11i64, 9i64);
+        let pixels: Vec<u8> = (0..w * h).map(|i| ((i * 97 + 13) % 251) as u8).collect();
+        let image = GreyImage {
+            width: w as u32,
+            height: h as u32,
+            pixels: pixels.clone(),
+        };
+        let at = |x: i64, y: i64| pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
+        let fast = census(&image);
+        for y in 0..h {
+            for x in 0..w {
+                let mut bits = 0u64;
+                let mut k = 0;
+                for dy in -3..=3 {
+                    for dx in -3..=3 {
+                        if dx != 0 || dy != 0 {
+                            bits |= ((at(x + dx, y + dy) < at(x, y)) as u64) << k;
+                            k += 1;
+                        }
+                    }
+                }
+                assert_eq!(fast[(y * w + x) as usize], bits, "({x}, {y})");
+            }
         }
     }
 
