@@ -158,7 +158,7 @@ fn search(
             costs.clear();
             for d in a..=b {
                 let d = d as usize;
-                let inside = if sign < 0 { x0 >= d } else { x1 + d < w };
+                let inside = d < disparities && if sign < 0 { x0 >= d } else { x1 + d < w };
                 if !inside {
                     costs.push(None);
                     continue;
@@ -167,19 +167,16 @@ fn search(
                 // line has it; else its five columns.
                 let rolled = columns.box_at[d] == (stamp, x);
                 let mut sum = if rolled { columns.box_sum[d] } else { 0 };
-                let span = if rolled {
-                    if x > r {
-                        sum -= columns.sums[d * w + x - r - 1];
-                    }
-                    if x + r < w {
-                        x1..=x1
-                    } else {
-                        1..=0
-                    }
-                } else {
-                    x0..=x1
+                if rolled && x > r {
+                    sum -= columns.sums[d * w + x - r - 1];
+                }
+                // (At the east edge the box only shrinks.)
+                let first = match (rolled, x + r < w) {
+                    (false, _) => x0,
+                    (true, true) => x1,
+                    (true, false) => x1 + 1,
                 };
-                for xx in span {
+                for xx in first..=x1 {
                     let i = d * w + xx;
                     if columns.made_for[i] != stamp {
                         let xo = if sign < 0 { xx - d } else { xx + d };
@@ -593,6 +590,66 @@ mod tests {
                     }
                 }
                 assert_eq!(fast[(y * w + x) as usize], bits, "({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn the_carried_sums_are_the_box_sums() {
+        // Random-looking signatures and bands: every pixel's result as summing each box afresh.
+        let (w, h) = (37usize, 23usize);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let signatures = |bits: Vec<u64>| Signatures {
+            bits,
+            w: w as i64,
+            h: h as i64,
+        };
+        let this = signatures((0..w * h).map(|_| next()).collect());
+        let other = signatures((0..w * h).map(|_| next()).collect());
+        let bands: Vec<Option<(i64, i64)>> = (0..w * h)
+            .map(|_| {
+                let lo = (next() % 11) as i64;
+                (next() % 5 != 0).then_some((lo, lo + (next() % 5) as i64))
+            })
+            .collect();
+        for sign in [-1i64, 1] {
+            let fast = search((&this, &other), sign, |i| bands[i], 14);
+            for y in 0..h as i64 {
+                for x in 0..w as i64 {
+                    let i = y as usize * w + x as usize;
+                    let expected = bands[i].and_then(|(a, b)| {
+                        let costs: Vec<Option<u32>> = (a..=b)
+                            .map(|d| {
+                                let mut sum = 0;
+                                for xx in (x - 2).max(0)..=(x + 2).min(w as i64 - 1) {
+                                    let xo = xx + sign * d;
+                                    if xo < 0 || xo >= w as i64 {
+                                        return None;
+                                    }
+                                    for yy in (y - 2).max(0)..=(y + 2).min(h as i64 - 1) {
+                                        let k = yy as usize * w;
+                                        sum += (this.bits[k + xx as usize]
+                                            ^ other.bits[k + xo as usize])
+                                            .count_ones();
+                                    }
+                                }
+                                Some(sum)
+                            })
+                            .collect();
+                        best(a, &costs)
+                    });
+                    let got = fast[i];
+                    match expected {
+                        Some(e) => assert_eq!(got, e, "({x}, {y}) sign {sign}"),
+                        None => assert!(got.is_infinite(), "({x}, {y}) sign {sign}"),
+                    }
+                }
             }
         }
     }
