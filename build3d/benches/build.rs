@@ -63,6 +63,18 @@ fn bench(c: &mut Criterion) {
                 )
             })
         });
+        c.bench_function(
+            &format!("build3d/{name}/refine (full size, 2 threads)"),
+            |b| {
+                let params = build3d::refine::RefineParams {
+                    threads: 2,
+                    ..Default::default()
+                };
+                b.iter(|| {
+                    build3d::refine::refine(&mold, 4, (&left, &right), 4 * f.max_disparity, &params)
+                })
+            },
+        );
         c.bench_function(&format!("build3d/{name}/views"), |b| {
             b.iter(|| {
                 [0.0, 23.0, 90.0].map(|yaw| {

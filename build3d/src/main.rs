@@ -64,6 +64,10 @@ struct Args {
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
+    /// Threads for the per-pixel step [default: the machine's cores]; the output is the same
+    /// with any number.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -109,6 +113,7 @@ fn run(args: &Args) -> Result<()> {
         return Ok(());
     }
     files::check_writable(&args.out)?;
+    let threads = protocol::process::threads(args.threads).map_err(anyhow::Error::msg)?;
     let params = BuildParams {
         order: if args.whole_matches {
             OrderRule::WholeMatches
@@ -172,6 +177,7 @@ fn run(args: &Args) -> Result<()> {
                     let full = max_disparity * fusion.block;
                     let params = build3d::refine::RefineParams {
                         fill: build3d::refine::Fill::None,
+                        threads,
                         ..Default::default()
                     };
                     let checked =

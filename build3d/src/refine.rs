@@ -45,6 +45,9 @@ pub struct RefineParams {
     /// (as OpenCV's filterSpeckles; measured in ARCHITECTURE.md, "Seeing right").
     pub speckle_share: f64,
     pub fill: Fill,
+    /// Threads: with two or more, the left and right images' census and searches run side by
+    /// side (the same result; issue 15).
+    pub threads: usize,
 }
 
 impl Default for RefineParams {
@@ -54,6 +57,7 @@ impl Default for RefineParams {
             check: 1.0,
             speckle_share: 0.001,
             fill: Fill::Background,
+            threads: 1,
         }
     }
 }
@@ -301,7 +305,8 @@ pub fn refine(
         }
         close_small_gaps(&mut s_right[(y * w) as usize..((y + 1) * w) as usize], 2);
     }
-    let (cl, cr) = (census(left), census(right));
+    let parallel = params.threads > 1;
+    let (cl, cr) = both(parallel, || census(left), || census(right));
     let sig = |bits| Signatures {
         bits,
         w: w as i64,
@@ -316,8 +321,11 @@ pub fn refine(
         let hi = ((s + params.band).floor() as i64).min(max_disparity as i64);
         (lo <= hi).then_some((lo, hi))
     };
-    let d_left = search((&cl, &cr), -1, |i| band(s_left[i]), max_disparity);
-    let d_right = search((&cr, &cl), 1, |i| band(s_right[i]), max_disparity);
+    let (d_left, d_right) = both(
+        parallel,
+        || search((&cl, &cr), -1, |i| band(s_left[i]), max_disparity),
+        || search((&cr, &cl), 1, |i| band(s_right[i]), max_disparity),
+    );
     let mut values = vec![f32::INFINITY; (w * h) as usize];
     for y in 0..h {
         for x in 0..w {
@@ -351,62 +359,81 @@ pub fn refine(
     }
 }
 
+/// `a` and `b`, on two threads when `parallel`.
+fn both<A: Send, B: Send>(
+    parallel: bool,
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    if !parallel {
+        return (a(), b());
+    }
+    std::thread::scope(|scope| {
+        let b = scope.spawn(b);
+        let a = a();
+        (a, b.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+    })
+}
+
 /// `map` with its unknown pixels filled from the background (see [`Fill`]).
 pub fn filled(map: &DisparityMap) -> DisparityMap {
     let (w, h) = (map.width as usize, map.height as usize);
     let v = &map.values;
-    // The nearest known disparity in each of the four directions, by one sweep each.
+    // The nearest known disparity in each of the four directions, by one sweep each (line by
+    // line, the north and south ones carrying a line of what each column saw last).
     let mut nearest = [(); 4].map(|_| vec![f32::INFINITY; w * h]);
-    let sweep = |out: &mut Vec<f32>, cells: &mut dyn Iterator<Item = usize>, restart: usize| {
+    let [west, east, north, south] = &mut nearest;
+    for y in 0..h {
+        let line = y * w..(y + 1) * w;
         let mut seen = f32::INFINITY;
-        for (k, i) in cells.enumerate() {
-            if k % restart == 0 {
-                seen = f32::INFINITY;
-            }
+        for i in line.clone() {
             if v[i].is_finite() {
                 seen = v[i];
             }
-            out[i] = seen;
+            west[i] = seen;
         }
-    };
-    let [west, east, north, south] = &mut nearest;
-    sweep(
-        west,
-        &mut (0..h).flat_map(|y| (0..w).map(move |x| y * w + x)),
-        w,
-    );
-    sweep(
-        east,
-        &mut (0..h).flat_map(|y| (0..w).rev().map(move |x| y * w + x)),
-        w,
-    );
-    sweep(
-        north,
-        &mut (0..w).flat_map(|x| (0..h).map(move |y| y * w + x)),
-        h,
-    );
-    sweep(
-        south,
-        &mut (0..w).flat_map(|x| (0..h).rev().map(move |y| y * w + x)),
-        h,
-    );
+        seen = f32::INFINITY;
+        for i in line.rev() {
+            if v[i].is_finite() {
+                seen = v[i];
+            }
+            east[i] = seen;
+        }
+    }
+    let mut seen = vec![f32::INFINITY; w];
+    for (lines, out) in [
+        (&mut (0..h) as &mut dyn Iterator<Item = usize>, north),
+        (&mut (0..h).rev(), south),
+    ] {
+        seen.fill(f32::INFINITY);
+        for y in lines {
+            for (x, s) in seen.iter_mut().enumerate() {
+                let i = y * w + x;
+                if v[i].is_finite() {
+                    *s = v[i];
+                }
+                out[i] = *s;
+            }
+        }
+    }
     let mut values = v.clone();
     for (i, value) in values.iter_mut().enumerate() {
         if value.is_finite() {
             continue;
         }
-        let mut found: Vec<f32> = nearest
-            .iter()
-            .map(|n| n[i])
-            .filter(|d| d.is_finite())
-            .collect();
-        if found.is_empty() {
+        let mut found = [f32::INFINITY; 4];
+        let mut n = 0;
+        for d in nearest.iter().map(|m| m[i]).filter(|d| d.is_finite()) {
+            found[n] = d;
+            n += 1;
+        }
+        if n == 0 {
             continue;
         }
-        found.sort_by(f32::total_cmp);
+        found[..n].sort_by(f32::total_cmp);
         // The lower median: of two, the farther (the occluded background); of three or four, a
         // vote that one stray neighbour does not carry.
-        *value = found[(found.len() - 1) / 2];
+        *value = found[(n - 1) / 2];
     }
     DisparityMap {
         width: map.width,
@@ -731,5 +758,19 @@ mod tests {
         let refined = refine(&surface, 1, (&left, &right), 16, &params);
         let inner = refined.get(24, 12);
         assert!((inner - 5.0).abs() < 0.25, "{inner}");
+        // Two threads give the same map.
+        let two = RefineParams {
+            threads: 2,
+            ..params
+        };
+        let again = refine(&surface, 1, (&left, &right), 16, &two);
+        assert_eq!(
+            refined
+                .values
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>(),
+            again.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
     }
 }

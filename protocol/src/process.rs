@@ -22,13 +22,26 @@ pub fn keep_freed_memory() {
     }
 }
 
+/// The log on standard error, coloured only when that is a terminal (a log file under the
+/// launcher holds plain text).
 pub fn init_logging() {
+    use std::io::IsTerminal;
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .init();
+}
+
+/// The worker threads a stage uses: `requested` (`--threads`), or the machine's cores.
+pub fn threads(requested: Option<usize>) -> Result<usize, String> {
+    match requested {
+        Some(0) => Err("--threads 0: a stage needs at least one thread".into()),
+        Some(n) => Ok(n),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
 }
 
 /// 0 for success; otherwise prints `program: error: …` (with the causes, `{:#}`) and gives 2.
