@@ -15,6 +15,7 @@ pub mod raster;
 pub mod refine;
 pub mod rig;
 pub mod scope;
+pub mod surfaces;
 pub mod views;
 
 pub use model::{build, BuildParams, BuildStats, Model};

@@ -52,6 +52,10 @@ struct Args {
     /// and an east one, the farther).
     #[arg(long, value_enum, default_value_t = FillArg::Background)]
     fill: FillArg,
+    /// The centre of the per-pixel step's band in each steregion: planes (a robust plane of its
+    /// boundary points where one holds, else its polygons) or polygons (the mold's, always).
+    #[arg(long, value_enum, default_value_t = SurfaceArg::Planes)]
+    surface: SurfaceArg,
     /// Do not render the views of the apparent scene.
     #[arg(long)]
     no_views: bool,
@@ -68,6 +72,12 @@ struct Args {
     /// with any number.
     #[arg(long)]
     threads: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum SurfaceArg {
+    Planes,
+    Polygons,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -169,7 +179,6 @@ fn run(args: &Args) -> Result<()> {
                 args.out.clone()
             };
             let max_disparity = rig.max_disparity.unwrap_or(fusion.max_disparity);
-            let mold = build3d::disparity::disparity_map(&model, &camera);
             // The views of the per-pixel step's surfaces, in the images' own camera.
             let mut surfaces = None;
             let (map, map_max) = match (&fusion.images, args.refine) {
@@ -180,8 +189,19 @@ fn run(args: &Args) -> Result<()> {
                         threads,
                         ..Default::default()
                     };
-                    let checked =
-                        build3d::refine::refine(&mold, fusion.block, (left, right), full, &params);
+                    let surface = build3d::surfaces::SurfaceParams {
+                        planes: args.surface == SurfaceArg::Planes,
+                        ..Default::default()
+                    };
+                    let centre =
+                        build3d::surfaces::band_centre(&model, &camera, fusion.block, &surface);
+                    let checked = build3d::refine::refine(
+                        &centre,
+                        fusion.block,
+                        (left, right),
+                        full,
+                        &params,
+                    );
                     let full_rig = match &rig_file {
                         Some(rig) => rig.clone(),
                         None => Rig::nominal(left.width),
@@ -197,7 +217,10 @@ fn run(args: &Args) -> Result<()> {
                     };
                     (refined, full)
                 }
-                _ => (mold, max_disparity),
+                _ => (
+                    build3d::disparity::disparity_map(&model, &camera),
+                    max_disparity,
+                ),
             };
             let (view_model, view_camera, view_max) = match &surfaces {
                 Some((m, c)) => (m, c, map_max),

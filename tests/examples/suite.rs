@@ -38,7 +38,13 @@ fn main() {
         let model = build(&message, &camera, &BuildParams::default());
         let mold = disparity_map(&model, &camera);
         let (dense, good) = scene.score(&mold.values);
-        let refined = tests::per_pixel_step(&mold, &scene.left, &scene.right, scene.max_disparity);
+        let refined = tests::per_pixel_step(
+            &model,
+            &camera,
+            &scene.left,
+            &scene.right,
+            scene.max_disparity,
+        );
         let (rdense, rgood) = scene.score(&refined.values);
         println!(
             "{}: mold {:.1} % with a disparity, {:.1} % within 1 px; per-pixel step {:.1} %, {:.1} %",

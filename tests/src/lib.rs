@@ -330,10 +330,11 @@ pub fn diagnose(
     d
 }
 
-/// 3-BUILD's per-pixel step (`build3d --refine on`, default parameters) of a mold made on
-/// `left` and `right` themselves (block 1).
+/// 3-BUILD's per-pixel step (`build3d --refine on`, default parameters) of a model made on
+/// `left` and `right` themselves (block 1), the band centred as `build3d` centres it.
 pub fn per_pixel_step(
-    mold: &build3d::disparity::DisparityMap,
+    model: &build3d::Model,
+    camera: &build3d::Camera,
     left: &image::GrayImage,
     right: &image::GrayImage,
     max_disparity: u32,
@@ -343,8 +344,9 @@ pub fn per_pixel_step(
         height: i.height(),
         pixels: i.as_raw().clone(),
     };
+    let centre = build3d::surfaces::band_centre(model, camera, 1, &Default::default());
     build3d::refine::refine(
-        mold,
+        &centre,
         1,
         (&image(left), &image(right)),
         max_disparity,

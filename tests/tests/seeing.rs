@@ -32,8 +32,9 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let dir = scratch("seeing");
     let default = eval(&dir.join("default"), &[]);
     let thesis = eval(&dir.join("thesis"), &["--thesis"]);
-    // (scene, most bad-1 with missing pixels counted as bad): measured 18.7 and 19.4 %.
-    for (k, (scene, most)) in [("cones", 0.21), ("teddy", 0.22)].into_iter().enumerate() {
+    // (scene, most bad-1 with missing pixels counted as bad): measured 18.0 and 17.0 % (session
+    // 8, with the robust planes).
+    for (k, (scene, most)) in [("cones", 0.20), ("teddy", 0.19)].into_iter().enumerate() {
         let (d, t) = (&default[k], &thesis[k]);
         assert_eq!(d["scene"], scene);
         let bad1 = d["bad1"].as_f64().unwrap();

@@ -8,16 +8,24 @@ use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake, Scene};
 
 /// The mold's score and the per-pixel step's (3-BUILD's `--refine on`, on the scene's images).
 fn run(scene: &Scene) -> ((f64, f64), (f64, f64)) {
-    let mold = mold(scene, eyes::DEFAULT_SMOOTHNESS, eyes::DEFAULT_PHOTOMETRIC);
-    let refined = tests::per_pixel_step(&mold, &scene.left, &scene.right, scene.max_disparity);
+    let (model, camera) = model(scene, eyes::DEFAULT_SMOOTHNESS, eyes::DEFAULT_PHOTOMETRIC);
+    let mold = disparity_map(&model, &camera);
+    let refined = tests::per_pixel_step(
+        &model,
+        &camera,
+        &scene.left,
+        &scene.right,
+        scene.max_disparity,
+    );
     (scene.score(&mold.values), scene.score(&refined.values))
 }
 
 fn run_with(scene: &Scene, smoothness: bool, photometric: bool) -> (f64, f64) {
-    scene.score(&mold(scene, smoothness, photometric).values)
+    let (model, camera) = model(scene, smoothness, photometric);
+    scene.score(&disparity_map(&model, &camera).values)
 }
 
-fn mold(scene: &Scene, smoothness: bool, photometric: bool) -> build3d::disparity::DisparityMap {
+fn model(scene: &Scene, smoothness: bool, photometric: bool) -> (build3d::Model, build3d::Camera) {
     let (ln, rn) = tests::networks(&scene.left, &scene.right);
     let fusion = tests::fuse_networks_with(
         &ln,
@@ -35,19 +43,20 @@ fn mold(scene: &Scene, smoothness: bool, photometric: bool) -> build3d::disparit
     let message = fusion.to_message(0, w, h, scene.max_disparity);
     let camera = Rig::nominal(w).camera(w, h);
     let model = build(&message, &camera, &BuildParams::default());
-    disparity_map(&model, &camera)
+    (model, camera)
 }
 
 #[test]
 fn synthetic_scenes_meet_their_floors() {
     let mut failures = Vec::new();
     // (scene, floor of the mold, floor of the per-pixel step), measured at 89.4 / 90.5,
-    // 97.2 / 100, 83.9 / 87.1 and 80.5 / 89.4 % (issues 13 and 14).
+    // 97.2 / 100, 83.9 / 87.1 and 80.5 / 91.9 % (issues 13 and 14; the rocks after the
+    // robust planes of session 8).
     for (scene, floor, refined_floor) in [
         (wedding_cake(64, 1), 0.86, 0.88),
         (slanted_plane(64, 2), 0.95, 0.98),
         (random_bar(64, 3), 0.80, 0.84),
-        (rocks(64, 4), 0.77, 0.86),
+        (rocks(64, 4), 0.77, 0.89),
     ] {
         if let Some(dir) = std::env::var_os("STEREOPSIS_SCENES") {
             // To look at them: STEREOPSIS_SCENES=DIR cargo test -p tests --test synthetic
