@@ -42,6 +42,40 @@ pub fn ply(model: &Model) -> Vec<u8> {
     out
 }
 
+/// `cloud.ply` (issue 16): one point per pixel of `map` with a finite disparity, in metres in
+/// the robot frame of `camera` (the camera of the map's images), coloured from `left` (the left
+/// image at the map's size; grey 128 without one). Binary little-endian, float x, y, z and uchar
+/// red, green, blue: what trimesh, Open3D and PCL read. Points are in the map's line order.
+pub fn cloud(
+    map: &DisparityMap,
+    camera: &crate::rig::Camera,
+    left: Option<&protocol::GreyImage>,
+) -> Vec<u8> {
+    let left = left.filter(|i| i.width == map.width && i.height == map.height);
+    let known = map.values.iter().filter(|d| d.is_finite()).count();
+    let mut header = String::new();
+    header.push_str("ply\nformat binary_little_endian 1.0\n");
+    header.push_str("comment stereopsis 3-BUILD: metres, robot frame: x right, y up, z forward\n");
+    let _ = writeln!(header, "element vertex {known}");
+    header.push_str("property float x\nproperty float y\nproperty float z\n");
+    header.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n");
+    let mut out = header.into_bytes();
+    out.reserve(known * 15);
+    for (i, &d) in map.values.iter().enumerate() {
+        if !d.is_finite() {
+            continue;
+        }
+        let (x, y) = (i as u32 % map.width, i as u32 / map.width);
+        let p = camera.robot_point(y as f64, x as f64, d as f64);
+        for c in [p.x, p.y, p.z] {
+            out.extend((c as f32).to_le_bytes());
+        }
+        let grey = left.map_or(128, |l| l.pixels[i]);
+        out.extend([grey; 3]);
+    }
+    out
+}
+
 /// `mesh.obj`: one group per steregion (`g steregion_N`), faces and lines 1-based.
 pub fn obj(model: &Model) -> String {
     let mut out = String::new();

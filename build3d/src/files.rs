@@ -31,8 +31,8 @@ fn png(picture: &image::RgbImage) -> Result<Vec<u8>> {
     Ok(encoded)
 }
 
-/// Writes mesh.ply, mesh.obj, disparity.pfm, disparity.png and (with `views`) the views
-/// plots/view_{0,23,90}.png into `dir`.
+/// Writes mesh.ply, mesh.obj, disparity.pfm, disparity.png, cloud.ply (when given) and (with
+/// `views`) the views plots/view_{0,23,90}.png into `dir`.
 /// `map` is the disparity map to write (the mold's, or its per-pixel refinement at the input
 /// images' size), `max_disparity` in its pixels and in those of the views' model; `views`, the
 /// model and camera the views are rendered from (the refined surfaces where there are some).
@@ -42,8 +42,12 @@ pub fn write_frame(
     map: &disparity::DisparityMap,
     (max_disparity, view_max_disparity): (u32, u32),
     views: Option<(&Model, &Camera)>,
+    cloud: Option<&[u8]>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    if let Some(cloud) = cloud {
+        write_atomically(&dir.join("cloud.ply"), cloud)?;
+    }
     write_atomically(&dir.join("mesh.ply"), &export::ply(model))?;
     write_atomically(&dir.join("mesh.obj"), export::obj(model).as_bytes())?;
     write_atomically(&dir.join("disparity.pfm"), &export::pfm(map))?;

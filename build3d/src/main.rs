@@ -59,6 +59,10 @@ struct Args {
     /// Do not render the views of the apparent scene.
     #[arg(long)]
     no_views: bool,
+    /// Do not write cloud.ply (a point per pixel with a checked disparity, metres, robot frame,
+    /// coloured from the left image).
+    #[arg(long)]
+    no_cloud: bool,
     /// Stop after this many frames (default: run until SIGINT or SIGTERM).
     #[arg(long)]
     frames: Option<u64>,
@@ -181,6 +185,10 @@ fn run(args: &Args) -> Result<()> {
             let max_disparity = rig.max_disparity.unwrap_or(fusion.max_disparity);
             // The views of the per-pixel step's surfaces, in the images' own camera.
             let mut surfaces = None;
+            let export_cloud = |map: &_, camera: &_, left| {
+                (!args.no_cloud).then(|| build3d::export::cloud(map, camera, left))
+            };
+            let cloud;
             let (map, map_max) = match (&fusion.images, args.refine) {
                 (Some((left, right)), Switch::On) => {
                     let full = max_disparity * fusion.block;
@@ -207,6 +215,8 @@ fn run(args: &Args) -> Result<()> {
                         None => Rig::nominal(left.width),
                     };
                     let full_camera = full_rig.camera(left.width, left.height);
+                    // The cloud holds the checked pixels only: a point is evidence, never fill.
+                    cloud = export_cloud(&checked, &full_camera, Some(left));
                     surfaces = Some((
                         build3d::refine::surface_model(&checked, &full_camera, 2, fusion.frame),
                         full_camera,
@@ -217,10 +227,11 @@ fn run(args: &Args) -> Result<()> {
                     };
                     (refined, full)
                 }
-                _ => (
-                    build3d::disparity::disparity_map(&model, &camera),
-                    max_disparity,
-                ),
+                _ => {
+                    let mold = build3d::disparity::disparity_map(&model, &camera);
+                    cloud = export_cloud(&mold, &camera, None);
+                    (mold, max_disparity)
+                }
             };
             let (view_model, view_camera, view_max) = match &surfaces {
                 Some((m, c)) => (m, c, map_max),
@@ -232,6 +243,7 @@ fn run(args: &Args) -> Result<()> {
                 &map,
                 (map_max, view_max),
                 (!args.no_views).then_some((view_model, view_camera)),
+                cloud.as_deref(),
             )?;
             let s = model.stats;
             let line = report::StageReport::of_frame(

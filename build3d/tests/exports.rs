@@ -96,3 +96,34 @@ fn the_pfm_round_trips_with_unknown_as_infinity() {
     assert!(read_pfm(b"Pf\n4 4\n-1\n\0\0").is_err());
     assert!(read_pfm(b"P6\n4 4\n255\n").is_err());
 }
+
+#[test]
+fn the_cloud_parses_with_a_point_per_known_pixel() {
+    use ply_rs::parser::Parser;
+    use ply_rs::ply::{DefaultElement, Property};
+    let (model, camera) = model();
+    let map = disparity_map(&model, &camera);
+    let left = protocol::GreyImage {
+        width: map.width,
+        height: map.height,
+        pixels: (0..map.width * map.height)
+            .map(|i| (i % 251) as u8)
+            .collect(),
+    };
+    let bytes = build3d::export::cloud(&map, &camera, Some(&left));
+    let parsed = Parser::<DefaultElement>::new()
+        .read_ply(&mut bytes.as_slice())
+        .expect("a valid PLY");
+    let points = &parsed.payload["vertex"];
+    let known: Vec<usize> = (0..map.values.len())
+        .filter(|&i| map.values[i].is_finite())
+        .collect();
+    assert!(!known.is_empty());
+    assert_eq!(points.len(), known.len());
+    for (p, &i) in points.iter().zip(&known) {
+        let (x, y) = (i as u32 % map.width, i as u32 / map.width);
+        let q = camera.robot_point(y as f64, x as f64, map.values[i] as f64);
+        assert_eq!(p["z"], Property::Float(q.z as f32));
+        assert_eq!(p["red"], Property::UChar(left.pixels[i]));
+    }
+}

@@ -92,6 +92,7 @@ fn a_full_run_writes_every_output_and_reports_four_processes() {
         "disparity.pfm",
         "disparity.png",
         "mesh.ply",
+        "cloud.ply",
         "mesh.obj",
         "report.json",
         "plots/view_0.png",
