@@ -20,7 +20,7 @@ struct Args {
     rig: Option<PathBuf>,
     /// The block averaging the eyes applied (their `--block`): the rig file describes the
     /// full-size camera.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     block: u32,
     /// Output directory.
     #[arg(long, default_value = "out")]
@@ -76,6 +76,10 @@ struct Args {
     /// with any number.
     #[arg(long)]
     threads: Option<usize>,
+    /// Print the protocol version this build speaks and exit (the launcher asks each stage
+    /// before it starts one).
+    #[arg(long, exclusive = true)]
+    protocol_version: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -102,6 +106,10 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
+    if args.protocol_version {
+        println!("{}", protocol::PROTOCOL_VERSION);
+        return Ok(());
+    }
     let rig_file = match &args.rig {
         None => None,
         Some(path) => {

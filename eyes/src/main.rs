@@ -16,11 +16,20 @@ use protocol::{ipc, services, RegionNetwork, Side};
 use std::time::{Duration, Instant};
 
 /// Fuse the left and right region networks of each frame (thesis chapter III).
+/// A count that must be positive.
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
-    /// Largest disparity fused [default: a quarter of the image width].
-    #[arg(long)]
+    /// Largest disparity fused, at least 1 [default: a quarter of the image width].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     max_disparity: Option<u32>,
     /// How INT_DIF compares intensities: line by line over the fusible groups at the regions'
     /// mean intensities (the thesis's "best way"), area to area (its implementation), or by
@@ -49,7 +58,7 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Frames a network may wait for its partner before it is dropped.
-    #[arg(long, default_value_t = ipc::BUFFER + 1)]
+    #[arg(long, default_value_t = ipc::BUFFER + 1, value_parser = at_least_one)]
     pairing_capacity: usize,
     /// Stop after fusing this many frames (default: run until SIGINT or SIGTERM).
     #[arg(long)]
@@ -61,11 +70,15 @@ struct Args {
     #[arg(long, value_delimiter = ',')]
     plot_steps: Vec<u64>,
     /// Screen pixels per image pixel in the plots.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
     plot_scale: u32,
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
+    /// Print the protocol version this build speaks and exit (the launcher asks each stage
+    /// before it starts one).
+    #[arg(long, exclusive = true)]
+    protocol_version: bool,
 }
 
 /// The values of `--intensity`.
@@ -83,6 +96,10 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
+    if args.protocol_version {
+        println!("{}", protocol::PROTOCOL_VERSION);
+        return Ok(());
+    }
     let node = ipc::node("eyes").context("starting iceoryx2")?;
     let subscribe = |side| {
         let name = services::network(&args.prefix, side);

@@ -55,7 +55,7 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
     /// Screen pixels per image pixel in the pictures.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
     pub plot_scale: u32,
     /// Do not publish over iceoryx2 (files only).
     #[arg(long)]
@@ -67,6 +67,10 @@ pub struct Args {
     /// subscribers) until SIGINT or SIGTERM.
     #[arg(long)]
     pub hold: bool,
+    /// Print the protocol version this build speaks and exit (the launcher asks each stage
+    /// before it starts one).
+    #[arg(long, exclusive = true)]
+    pub protocol_version: bool,
 }
 
 fn parse_window(text: &str) -> Result<Window, String> {
@@ -117,6 +121,10 @@ fn program(side: Side) -> &'static str {
 
 /// Extracts and publishes every frame of `args`.
 pub fn run(side: Side, args: &Args) -> Result<()> {
+    if args.protocol_version {
+        println!("{}", protocol::PROTOCOL_VERSION);
+        return Ok(());
+    }
     let params = args.params();
     // The original image is decoded once (windowed); each level averages it.
     let options = InputOptions {

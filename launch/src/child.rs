@@ -21,16 +21,26 @@ pub struct Stage {
 }
 
 impl Stage {
-    /// Starts `binary` with `args`; its standard error goes to `log`.
+    /// Starts `binary` with `args`; its standard error goes to `log`, appended to what is
+    /// there when `append` (a restarted stage keeps its predecessor's log, after a marker line).
     pub fn start(
         name: &str,
         binary: &Path,
         args: &[String],
-        log: &Path,
+        (log, append): (&Path, bool),
         env: &[(String, String)],
     ) -> Result<Stage> {
-        let log_file = std::fs::File::create(log)
+        use std::io::Write as _;
+        let mut log_file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append)
+            .truncate(!append)
+            .open(log)
             .with_context(|| format!("{}: cannot create the log", log.display()))?;
+        if append {
+            let _ = writeln!(log_file, "--- launch: {name} restarted ---");
+        }
         let mut child = Command::new(binary)
             .args(args)
             .envs(env.iter().map(|(k, v)| (k, v)))

@@ -27,26 +27,51 @@ fn describe(bytes: &[u8]) -> Value {
     })
 }
 
+/// Writes a line to `out`, returning early (with success) when the reader has gone: `launch
+/// inspect … | head` ends quietly.
+macro_rules! outln {
+    ($out:expr, $($arg:tt)*) => {
+        if let Err(e) = writeln!($out, $($arg)*) {
+            return closed(e);
+        }
+    };
+}
+
+fn closed(e: std::io::Error) -> Result<()> {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Ok(())
+    } else {
+        Err(anyhow::Error::new(e).context("writing to standard output"))
+    }
+}
+
 pub fn inspect(file: &Path, as_json: bool) -> Result<()> {
+    use std::io::Write as _;
     let recording = record::read(file)?;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     if as_json {
         for m in &recording.messages {
             let mut v = describe(&m.bytes);
             v["topic"] = json!(m.topic);
             v["log_time_ns"] = json!(m.log_time);
             v["bytes"] = json!(m.bytes.len());
-            println!("{v}");
+            outln!(out, "{v}");
         }
-        return Ok(());
+        return out.flush().or_else(closed);
     }
-    println!("{}: {} messages", file.display(), recording.messages.len());
+    outln!(
+        out,
+        "{}: {} messages",
+        file.display(),
+        recording.messages.len()
+    );
     for (k, v) in &recording.metadata {
         let v = if v.contains('\n') {
             format!("({} lines)", v.lines().count())
         } else {
             v.clone()
         };
-        println!("  {k} = {v}");
+        outln!(out, "  {k} = {v}");
     }
     let mut per: BTreeMap<&str, (usize, usize, u64, u64, Vec<u64>)> = BTreeMap::new();
     for m in &recording.messages {
@@ -63,12 +88,13 @@ pub fn inspect(file: &Path, as_json: bool) -> Result<()> {
     }
     for (topic, (count, bytes, first, last, frames)) in per {
         let (lo, hi) = (frames.iter().min(), frames.iter().max());
-        println!(
+        outln!(
+            out,
             "  {topic}: {count} messages, {bytes} bytes, frames {}–{}, over {:.3} s",
             lo.map_or("-".into(), |f| f.to_string()),
             hi.map_or("-".into(), |f| f.to_string()),
             (last - first) as f64 / 1e9
         );
     }
-    Ok(())
+    out.flush().or_else(closed)
 }

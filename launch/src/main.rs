@@ -62,7 +62,7 @@ enum Command {
         #[arg(long, value_name = "NAME=PATH")]
         stage: Vec<String>,
         /// Give up after this many seconds.
-        #[arg(long)]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         timeout: Option<u64>,
     },
     /// Run scenes with ground truth through the pipeline and score their disparity maps.
@@ -70,6 +70,7 @@ enum Command {
         /// Left image of one scene.
         #[arg(long, requires_all = ["right", "gt"], conflicts_with = "scenes")]
         left: Option<PathBuf>,
+        /// Right image of that scene.
         #[arg(long)]
         right: Option<PathBuf>,
         /// Left ground-truth disparity (grey image, `gt_scale` levels per pixel, 0 unknown).
@@ -84,6 +85,7 @@ enum Command {
         /// Grey levels per pixel of disparity in the ground truth.
         #[arg(long, default_value_t = 4.0)]
         gt_scale: f32,
+        /// Output directory: each scene's run in its own subdirectory, eval.md and eval.json.
         #[arg(long, default_value = "out/eval")]
         out: PathBuf,
         /// Block averaging k×k of the finest level, or `auto` (see `launch run --help`).
@@ -95,18 +97,25 @@ enum Command {
         /// Coarse-to-fine levels: `auto`, `none` or block factors (see `launch run --help`).
         #[arg(long, default_value = "auto")]
         levels: String,
-        #[arg(long)]
+        /// Largest disparity searched, in pixels of the input images [default: the rig file's,
+        /// else a quarter of the image width].
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
         max_disparity: Option<u32>,
+        /// Rig file (see `launch run --help`).
         #[arg(long)]
         rig: Option<PathBuf>,
+        /// Run another binary for one stage: NAME=PATH (l_eye, r_eye, eyes, build3d).
         #[arg(long, value_name = "NAME=PATH")]
         stage: Vec<String>,
-        #[arg(long)]
+        /// Give up on a scene after this many seconds, naming the stage still working.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         timeout: Option<u64>,
     },
     /// Summarise a recording; with --json, print its messages.
     Inspect {
+        /// The recording (MCAP, from `launch run --record` or `launch up --record`).
         file: PathBuf,
+        /// One JSON object per message (topic, kind, frame, sizes, a summary of the body).
         #[arg(long)]
         json: bool,
     },
@@ -123,6 +132,7 @@ struct RunArgs {
     /// Directory of left frames of a stereo movie (paired with --right-dir by sorted name).
     #[arg(long, requires = "right_dir")]
     left_dir: Option<PathBuf>,
+    /// Directory of right frames of a stereo movie.
     #[arg(long, requires = "left_dir")]
     right_dir: Option<PathBuf>,
     /// Rig file (TOML: focal_px, baseline_m, optional cx, cy, max_disparity, [pose]).
@@ -132,8 +142,8 @@ struct RunArgs {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Largest disparity, in pixels of the full-size images [default: the rig's, else a
-    /// quarter of the width].
-    #[arg(long)]
+    /// quarter of the width]; at least 1.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     max_disparity: Option<u32>,
     /// Block averaging k×k before extraction (the finest level of the fusion), or `auto`:
     /// longer side at most 128 pixels, the thesis's working size (3-BUILD's per-pixel step
@@ -156,7 +166,7 @@ struct RunArgs {
     #[arg(long)]
     prefix: Option<String>,
     /// Give up after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     timeout: Option<u64>,
     /// Record every message between stages into this MCAP file.
     #[arg(long)]

@@ -87,7 +87,7 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
             name,
             binaries.of(name),
             a,
-            &logs.join(format!("{name}.log")),
+            (&logs.join(format!("{name}.log")), false),
             &env,
         )
     };

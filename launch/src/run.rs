@@ -208,7 +208,7 @@ pub fn run(plan: &Plan) -> Result<()> {
             name,
             plan.binaries.of(name),
             args,
-            &logs.join(format!("{name}.log")),
+            (&logs.join(format!("{name}.log")), false),
             &plan.env,
         )
     };

@@ -29,7 +29,10 @@ impl Binaries {
                     STAGES.join(", ")
                 );
             }
-            let path = PathBuf::from(path);
+            // Absolute, so that a relative path is not looked up on PATH (nor against the
+            // stage's own working directory).
+            let path = std::path::absolute(path)
+                .with_context(|| format!("--stage {o}: cannot resolve the path"))?;
             if !path.is_file() {
                 bail!("--stage {o}: {}: no such file", path.display());
             }
@@ -37,21 +40,26 @@ impl Binaries {
         }
         let exe = std::env::current_exe().context("locating the launcher")?;
         let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
-        for name in STAGES {
-            if paths.iter().any(|(n, _)| n == name) {
-                continue;
-            }
+        let own: Vec<&str> = STAGES
+            .into_iter()
+            .filter(|name| !paths.iter().any(|(n, _)| n == name))
+            .collect();
+        // Under cargo, the stages are built every time (cargo builds only the launcher's own
+        // package; a no-op when they are fresh), so that an edited stage never runs stale.
+        build_under_cargo(&own, &dir)?;
+        for name in own {
             let path = dir.join(name);
-            if !path.is_file() {
-                build_under_cargo(name, &dir)?;
-            }
             if !path.is_file() {
                 bail!(
                     "{}: stage binary not found beside the launcher (build the workspace: cargo build --release --workspace)",
                     path.display()
                 );
             }
+            not_older_than_its_sources(name, &path)?;
             paths.push((name.to_string(), path));
+        }
+        for (name, path) in &paths {
+            speaks_our_protocol(name, path)?;
         }
         Ok(Binaries { paths })
     }
@@ -66,22 +74,125 @@ impl Binaries {
     }
 }
 
-/// When the launcher runs under cargo, builds a missing stage binary with cargo.
-fn build_under_cargo(name: &str, dir: &Path) -> Result<()> {
+/// When the launcher runs under cargo and some of its stages are its own (`names`), builds the
+/// workspace's binaries with cargo, with the launcher's profile.
+fn build_under_cargo(names: &[&str], dir: &Path) -> Result<()> {
     let Some(cargo) = std::env::var_os("CARGO") else {
         return Ok(());
     };
-    eprintln!("launch: building the {name} stage");
+    if names.is_empty() {
+        return Ok(());
+    }
+    // The workspace the launcher was built from, whatever the working directory.
+    let Some(manifest) = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(|w| w.join("Cargo.toml"))
+        .filter(|m| m.is_file())
+    else {
+        return Ok(());
+    };
     let mut command = std::process::Command::new(cargo);
-    command.args(["build", "--quiet", "-p", name, "--bin", name]);
+    // All the workspace's binaries, as `cargo build --workspace` builds them: the same
+    // features for every shared crate, so that this build and the user's own do not undo each
+    // other's (a build of a few packages can resolve features differently).
+    command.args(["build", "--quiet", "--workspace", "--bins", "--manifest-path"]);
+    command.arg(manifest);
     if dir.ends_with("release") {
         command.arg("--release");
     }
     let status = command
         .status()
-        .with_context(|| format!("running cargo build -p {name}"))?;
+        .context("running cargo build for the stages")?;
     if !status.success() {
-        bail!("cargo build -p {name} failed");
+        bail!("cargo build of the stages ({}) failed", names.join(", "));
     }
     Ok(())
+}
+
+/// The workspace the launcher was built from, if it is still there (a developer's checkout):
+/// a stage binary beside the launcher that is older than a source it is built from is stale.
+fn not_older_than_its_sources(name: &str, binary: &Path) -> Result<()> {
+    let Some(workspace) = Path::new(env!("CARGO_MANIFEST_DIR")).parent() else {
+        return Ok(());
+    };
+    // The stage's crate and the workspace crates it is built from (its Cargo.toml's).
+    let mut sources = vec![workspace.join(name), workspace.join("protocol")];
+    if name.ends_with("_eye") {
+        sources.extend([workspace.join("l_eye"), workspace.join("features")]);
+    }
+    if !sources.iter().all(|d| d.join("Cargo.toml").is_file()) {
+        return Ok(());
+    }
+    let built = std::fs::metadata(binary)
+        .and_then(|m| m.modified())
+        .with_context(|| format!("{}: cannot read its time", binary.display()))?;
+    let mut newest: Option<(std::time::SystemTime, PathBuf)> = None;
+    let mut stack: Vec<PathBuf> = sources
+        .iter()
+        .flat_map(|d| [d.join("src"), d.join("Cargo.toml")])
+        .collect();
+    while let Some(path) = stack.pop() {
+        let Ok(meta) = std::fs::metadata(&path) else {
+            continue;
+        };
+        if meta.is_dir() {
+            if let Ok(entries) = std::fs::read_dir(&path) {
+                stack.extend(entries.flatten().map(|e| e.path()));
+            }
+        } else if let Ok(t) = meta.modified() {
+            if newest.as_ref().is_none_or(|(n, _)| t > *n) {
+                newest = Some((t, path));
+            }
+        }
+    }
+    match newest {
+        Some((t, source)) if t > built => bail!(
+            "{}: the {name} stage is older than its source {}: build the workspace (cargo build --release --workspace)",
+            binary.display(),
+            source.display()
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// Asks `binary` which protocol version it speaks (`--protocol-version`) and refuses a stage
+/// that speaks another than this launcher's, or none.
+fn speaks_our_protocol(name: &str, binary: &Path) -> Result<()> {
+    let mut child = std::process::Command::new(binary)
+        .arg("--protocol-version")
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .with_context(|| format!("{}: cannot start the {name} stage", binary.display()))?;
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while child.try_wait()?.is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!(
+                "{}: the {name} stage did not answer --protocol-version within 10 s",
+                binary.display()
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let mut text = String::new();
+    if let Some(mut out) = child.stdout.take() {
+        use std::io::Read as _;
+        let _ = out.read_to_string(&mut text);
+    }
+    match text.trim().parse::<u16>() {
+        Ok(v) if v == protocol::PROTOCOL_VERSION => Ok(()),
+        Ok(v) => bail!(
+            "{}: the {name} stage speaks protocol version {v}, this launcher {}: refused (rebuild it)",
+            binary.display(),
+            protocol::PROTOCOL_VERSION
+        ),
+        Err(_) => bail!(
+            "{}: the {name} stage does not report its protocol version (`--protocol-version` printed {:?}): refused",
+            binary.display(),
+            text.trim()
+        ),
+    }
 }

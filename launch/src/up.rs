@@ -179,7 +179,7 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
         args.extend(["--prefix".to_string(), launch.prefix.clone()]);
         let env: Vec<(String, String)> = s.spec.env.clone().into_iter().collect();
         let log = logs.join(format!("{}.log", s.spec.name));
-        let stage = Stage::start(&s.spec.name, &s.binary, &args, &log, &env)?;
+        let stage = Stage::start(&s.spec.name, &s.binary, &args, (&log, s.restarts > 0), &env)?;
         eprintln!("launch: {} started (pid {})", s.spec.name, stage.pid());
         s.stage = Some(stage);
         s.restart_at = None;

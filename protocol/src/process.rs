@@ -23,7 +23,8 @@ pub fn keep_freed_memory() {
 }
 
 /// The log on standard error, coloured only when that is a terminal (a log file under the
-/// launcher holds plain text).
+/// launcher holds plain text), without the crate's name (r_eye runs l_eye's library: its lines
+/// would say `l_eye`; each stage has its own log).
 pub fn init_logging() {
     use std::io::IsTerminal;
     tracing_subscriber::fmt()
@@ -31,6 +32,7 @@ pub fn init_logging() {
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .with_ansi(std::io::stderr().is_terminal())
+        .with_target(false)
         .with_writer(std::io::stderr)
         .init();
 }

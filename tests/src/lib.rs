@@ -21,8 +21,9 @@ pub fn binary(name: &str) -> PathBuf {
     if !built.iter().any(|b| b == name) {
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let mut build = std::process::Command::new(cargo);
-        // Each stage binary lives in the package of its own name.
-        build.args(["build", "--quiet", "-p", name, "--bin", name]);
+        // All the binaries, as the launcher and `cargo build --workspace` build them (the same
+        // features for the shared crates: no build undoes another's).
+        build.args(["build", "--quiet", "--workspace", "--bins"]);
         if dir.ends_with("release") {
             build.arg("--release");
         }

@@ -284,3 +284,80 @@ fn bad_input_is_an_error_naming_the_file() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn stages_and_parameters_that_cannot_work_are_refused_by_name() {
+    let dir = scratch("launch_refused");
+    let sg = Stereogram::new(32, 50, 1);
+    let (l, r) = write_pair(&dir, "rds", &sg);
+    let out = dir.join("out");
+    // A stage of another protocol version (issue 17): refused before anything runs, by name.
+    let old = dir.join("old_eyes.sh");
+    std::fs::write(&old, "#!/bin/sh\necho 1\n").unwrap();
+    std::fs::set_permissions(&old, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let mut args = run_args([("--left", &l), ("--right", &r)], &out);
+    let stage = format!("eyes={}", old.display());
+    args.extend(["--stage", &stage]);
+    let o = launch(&args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("eyes stage speaks protocol version 1") && stderr.contains("old_eyes.sh"),
+        "{stderr}"
+    );
+    // A relative --stage path is the file in the working directory, not one on PATH.
+    std::fs::copy(binary("eyes"), dir.join("my_eyes")).unwrap();
+    let o = Command::new(launcher())
+        .current_dir(&dir)
+        .args(run_args([("--left", &l), ("--right", &r)], &out))
+        .args(["--stage", "eyes=my_eyes"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        report(&out)["stages"]["eyes"]["binary"],
+        dir.join("my_eyes").display().to_string()
+    );
+    // Degenerate parameters exit 2 naming the flag.
+    for bad in [["--max-disparity", "0"], ["--timeout", "0"]] {
+        let o = launch(&[
+            "run",
+            "--left",
+            l.to_str().unwrap(),
+            "--right",
+            r.to_str().unwrap(),
+            bad[0],
+            bad[1],
+        ]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(bad[0]), "{stderr}");
+    }
+    // The stage logs are plain text, tagged by no other stage's name.
+    let log = std::fs::read_to_string(out.join("logs/r_eye.log")).unwrap();
+    assert!(!log.contains('\u{1b}') && !log.contains("l_eye"), "{log}");
+}
+
+#[test]
+fn inspect_ends_quietly_when_its_reader_goes() {
+    use std::io::Read as _;
+    let recording = tests::data("../tests/data/replay/rds64.mcap");
+    let mut child = Command::new(launcher())
+        .args(["inspect", recording.to_str().unwrap(), "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes at once (as `| head -c 0` would): the launcher's first line meets a
+    // closed pipe (it reads the recording first).
+    drop(child.stdout.take());
+    let mut stderr = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(status.success() && !stderr.contains("panicked"), "{stderr}");
+}
