@@ -294,6 +294,45 @@ fn run_metadata(plan: &Plan) -> Result<BTreeMap<String, String>> {
     Ok(m)
 }
 
+/// Which stage was still working, on what, and how far each had come: the first stage (upstream
+/// first) with fewer frames done than `frames`, and its log's last line.
+fn still_working(stages: &[Stage], frames: usize) -> String {
+    let done: Vec<(String, usize)> = stages
+        .iter()
+        .map(|s| {
+            let mut reported: Vec<u64> = s.reports().iter().map(|r| r.frame).collect();
+            reported.sort_unstable();
+            reported.dedup();
+            (s.name.clone(), reported.len())
+        })
+        .collect();
+    let order = |name: &str| crate::stages::STAGES.iter().position(|s| *s == name);
+    let mut by_order: Vec<&(String, usize)> = done.iter().collect();
+    by_order.sort_by_key(|(name, _)| order(name));
+    let counts = by_order
+        .iter()
+        .map(|(name, n)| format!("{name} {n}/{frames}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let Some((name, n)) = by_order.iter().find(|(_, n)| *n < frames) else {
+        return format!("every stage had done its frames ({counts}), build3d had not exited");
+    };
+    let doing = match name.as_str() {
+        "eyes" => "fusing",
+        "build3d" => "building",
+        _ => "extracting",
+    };
+    let last = stages
+        .iter()
+        .find(|s| &s.name == name)
+        .map(|s| s.log_tail(1))
+        .filter(|l| !l.trim().is_empty())
+        .map_or(String::new(), |l| format!("; its log's last line: {l}"));
+    format!(
+        "{name} was still {doing}, {n} of {frames} frames done (l_eye … build3d: {counts}){last}"
+    )
+}
+
 /// Watches the stages until build3d has built `frames` frames and exited; any other stage
 /// ending first is a failure (the eyes hold until stopped), as are SIGINT, SIGTERM and the
 /// timeout. With more than one frame on a terminal, shows the progress.
@@ -323,8 +362,9 @@ pub fn until_built(
         if let Some(limit) = timeout {
             if began.elapsed() > limit {
                 break Err(anyhow::anyhow!(
-                    "the run took longer than {} s",
-                    limit.as_secs()
+                    "the run took longer than {} s: {}",
+                    limit.as_secs(),
+                    still_working(stages, frames)
                 ));
             }
         }

@@ -15,8 +15,8 @@ pub struct Binaries {
 
 impl Binaries {
     /// Resolves each stage: an override from `overrides` (`NAME=PATH`), else the binary of that
-    /// name beside the running launcher. Under `cargo run` a missing stage is built first
-    /// (cargo builds only the launcher's own package), with the launcher's profile.
+    /// name beside the running launcher (under cargo, built first). Refuses a stage that is
+    /// stale or speaks another protocol, and removes dead nodes' files.
     pub fn resolve(overrides: &[String]) -> Result<Binaries> {
         let mut paths = Vec::new();
         for o in overrides {
@@ -61,6 +61,21 @@ impl Binaries {
         for (name, path) in &paths {
             speaks_our_protocol(name, path)?;
         }
+        // What killed stages of earlier runs left under iceoryx2's directories goes before a
+        // pipeline starts (each stage's node also tries, but a run whose stages all died left
+        // no one to).
+        match protocol::ipc::remove_dead_nodes() {
+            Ok((0, 0)) => {}
+            Ok((removed, failed)) => eprintln!(
+                "launch: removed the files of {removed} dead iceoryx2 node(s){}",
+                if failed > 0 {
+                    format!("; {failed} could not be removed")
+                } else {
+                    String::new()
+                }
+            ),
+            Err(e) => eprintln!("launch: warning: listing iceoryx2's nodes: {e}"),
+        }
         Ok(Binaries { paths })
     }
 
@@ -95,7 +110,13 @@ fn build_under_cargo(names: &[&str], dir: &Path) -> Result<()> {
     // All the workspace's binaries, as `cargo build --workspace` builds them: the same
     // features for every shared crate, so that this build and the user's own do not undo each
     // other's (a build of a few packages can resolve features differently).
-    command.args(["build", "--quiet", "--workspace", "--bins", "--manifest-path"]);
+    command.args([
+        "build",
+        "--quiet",
+        "--workspace",
+        "--bins",
+        "--manifest-path",
+    ]);
     command.arg(manifest);
     if dir.ends_with("release") {
         command.arg("--release");

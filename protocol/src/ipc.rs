@@ -58,6 +58,25 @@ pub fn node(name: &str) -> Result<Node, IpcError> {
     Ok(node)
 }
 
+/// Removes the files every dead node left behind (a process killed before it could clean up),
+/// as the launcher does before it starts a pipeline; returns how many were removed and how
+/// many could not be (another user's, or in use).
+pub fn remove_dead_nodes() -> Result<(usize, usize), IpcError> {
+    set_log_level(LogLevel::Error);
+    let (mut removed, mut failed) = (0, 0);
+    iceoryx2::node::Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            match view.try_remove_stale_resources() {
+                Ok(_) => removed += 1,
+                Err(_) => failed += 1,
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(iox)?;
+    Ok((removed, failed))
+}
+
 fn pubsub(node: &Node, service: &str) -> Result<PubSubFactory<ipc::Service, [u8], ()>, IpcError> {
     node.service_builder(&service.try_into().map_err(iox)?)
         .publish_subscribe::<[u8]>()
