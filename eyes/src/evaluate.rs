@@ -1028,6 +1028,19 @@ fn evaluate_lines(
     if !lines.iter().any(Line::possible) {
         return Alone::Impossible;
     }
+    // No evidence, no match (issue 17): a match's disparity is told by its fused boundaries,
+    // and a boundary at the border of either image is where that image ends, not an edge of
+    // the scene. A match none of whose fused boundaries lies inside both images (a whole-image
+    // region of a covered lens, of a uniform grey) has nothing that tells one disparity from
+    // another.
+    let (last_left, last_right) = (left.width() as i64 - 1, right.width() as i64 - 1);
+    let seen = lines.iter().flat_map(|l| l.groups.iter()).any(|g| {
+        (g.west.is_some() && g.left.west > 0 && g.right.west > 0)
+            || (g.east.is_some() && g.left.east < last_left && g.right.east < last_right)
+    });
+    if !seen {
+        return Alone::Impossible;
+    }
     let minimum_disparity = lines
         .iter()
         .flat_map(|l| l.groups.iter().flat_map(|g| [g.west, g.east]))

@@ -106,3 +106,40 @@ fn the_smoothness_test_helps_fuse_random_bar_stereograms() {
     }
     assert!(with > without + 0.01, "{with} vs {without}");
 }
+
+/// Issue 17: no evidence, no surface. A covered lens (two black images) and two uniform grey
+/// images hold one region each, bounded only by the images' borders: nothing tells one
+/// disparity from another, so nothing is fused, and 3-BUILD has no polygon and no pixel.
+#[test]
+fn images_without_evidence_give_no_surface() {
+    for grey in [0u8, 128] {
+        let image = image::GrayImage::from_pixel(64, 48, image::Luma([grey]));
+        let (ln, rn) = tests::networks(&image, &image);
+        let fusion = tests::fuse_networks_with(
+            &ln,
+            &rn,
+            eyes::FusionParams {
+                max_disparity: 16,
+                seed: 1,
+                intensity: eyes::DEFAULT_INTENSITY,
+                smoothness: eyes::DEFAULT_SMOOTHNESS,
+                photometric: eyes::DEFAULT_PHOTOMETRIC,
+                stop_after: None,
+            },
+        );
+        assert!(
+            fusion.steregions.is_empty(),
+            "grey {grey}: {} matches",
+            fusion.steregions.len()
+        );
+        let message = fusion.to_message(0, 64, 48, 16);
+        let camera = Rig::nominal(64).camera(64, 48);
+        let model = build(&message, &camera, &BuildParams::default());
+        assert!(model.polygons.is_empty());
+        let refined = tests::per_pixel_step(&model, &camera, &image, &image, 16);
+        assert!(
+            refined.values.iter().all(|d| d.is_infinite()),
+            "grey {grey}"
+        );
+    }
+}
