@@ -30,7 +30,7 @@ fn the_example_launch_file_builds_its_frame() {
     }
     let out = root().join("target/example/out");
     let _ = std::fs::remove_dir_all(root().join("target/example"));
-    let mut launch = Command::new(binary("launch"))
+    let launch = Command::new(binary("launch"))
         .current_dir(root())
         .args(["up", "examples/robot.launch.toml"])
         .stderr(Stdio::piped())
