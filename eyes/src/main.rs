@@ -75,6 +75,11 @@ struct Args {
     /// Prefix of the service names, to run pipelines side by side.
     #[arg(long, default_value = "")]
     prefix: String,
+    /// Publish the fusion of frame n only once 3-BUILD has published the mesh of frame n − W
+    /// (issue 17: a restarted 3-BUILD then finds every frame it had not finished in this
+    /// stage's history; the launcher gives 7). Default: no pacing.
+    #[arg(long, value_name = "W")]
+    pace: Option<u64>,
     /// Print the protocol version this build speaks and exit (the launcher asks each stage
     /// before it starts one).
     #[arg(long, exclusive = true)]
@@ -108,6 +113,16 @@ fn run(args: &Args) -> Result<()> {
     let (left, right) = (subscribe(Side::Left)?, subscribe(Side::Right)?);
     let publisher = ipc::Publisher::new(&node, &services::fusion(&args.prefix))
         .context("opening the fusion service")?;
+    let mut progress = match args.pace {
+        Some(window) => {
+            let name = services::mesh(&args.prefix);
+            Some(
+                ipc::Progress::new(&node, &name, window)
+                    .with_context(|| format!("following {name}"))?,
+            )
+        }
+        None => None,
+    };
     let mut pairer = Pairer::new(args.pairing_capacity);
     let mut fused = 0u64;
     let mut captured = std::collections::BTreeMap::<u64, u64>::new();
@@ -147,7 +162,8 @@ fn run(args: &Args) -> Result<()> {
                         Pairing::Paired { frame, left, right } => {
                             let timestamp = captured.get(&frame).copied().unwrap_or(0);
                             captured.retain(|&f, _| f > frame);
-                            publish_fusion(args, &publisher, frame, timestamp, &left, &right)?;
+                            let out = (&publisher, &mut progress);
+                            publish_fusion(args, out, frame, timestamp, &left, &right)?;
                             fused += 1;
                         }
                     }
@@ -166,7 +182,7 @@ fn run(args: &Args) -> Result<()> {
 
 fn publish_fusion(
     args: &Args,
-    publisher: &ipc::Publisher,
+    (publisher, progress): (&ipc::Publisher, &mut Option<ipc::Progress>),
     frame: u64,
     timestamp_ns: u64,
     left: &RegionNetwork,
@@ -210,13 +226,21 @@ fn publish_fusion(
         }
         fuse(&lv, &rv, params)
     };
-    let fusion = match fusion {
-        Ok(fusion) => fusion,
-        // The progress guard tripped (a violation of the breakable condition): this frame has
-        // no fusion, and the process goes on with the next one.
+    let (fusion, failed) = match fusion {
+        Ok(fusion) => (fusion, false),
+        // The progress guard tripped (a violation of the breakable condition): the frame goes
+        // on with nothing fused, so that 3-BUILD still answers it ("unknown" everywhere)
+        // instead of the frame vanishing; the report counts it as failed.
         Err(error) => {
-            tracing::error!(frame, %error, "fusion failed; frame skipped");
-            return Ok(());
+            tracing::error!(frame, %error, "fusion failed; the frame goes on with nothing fused");
+            let all = |n: &RegionNetwork| (0..n.regions.len() as u32).collect();
+            let fusion = eyes::Fusion {
+                steregions: Vec::new(),
+                unfused_left: all(left),
+                unfused_right: all(right),
+                stats: Default::default(),
+            };
+            (fusion, true)
         }
     };
     let ms = start.elapsed().as_secs_f64() * 1e3;
@@ -238,6 +262,15 @@ fn publish_fusion(
         if (l.width, l.height) == (r.width, r.height) {
             message.block = left.params.block.max(1);
             message.images = Some((l, r));
+        }
+    }
+    if let Some(progress) = progress {
+        if !progress
+            .wait_for_turn(frame, publisher)
+            .context("waiting for 3-BUILD to build")?
+        {
+            tracing::info!(frame, "stopped before publishing");
+            return Ok(());
         }
     }
     let bytes = publisher
@@ -262,6 +295,7 @@ fn publish_fusion(
             ("broken", s.broken as f64),
             ("grown", s.grown as f64),
             ("random_choices", s.random_choices as f64),
+            ("failed", failed as u8 as f64),
             ("mean_total_doubt", mean_doubt),
             (
                 "max_total_doubt",

@@ -67,6 +67,11 @@ pub struct Args {
     /// subscribers) until SIGINT or SIGTERM.
     #[arg(long)]
     pub hold: bool,
+    /// Publish frame n only once EYES has published the fusion of frame n − W (issue 17: a
+    /// restarted EYES then finds every frame it had not finished in this stage's history; the
+    /// launcher gives 7). Default: no pacing.
+    #[arg(long, value_name = "W")]
+    pub pace: Option<u64>,
     /// Print the protocol version this build speaks and exit (the launcher asks each stage
     /// before it starts one).
     #[arg(long, exclusive = true)]
@@ -160,6 +165,16 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             .with_context(|| format!("opening service {service}"))?;
         Some((node, publisher))
     };
+    let mut progress = match (&publisher, args.pace) {
+        (Some((node, _)), Some(window)) => {
+            let service = protocol::services::fusion(&args.prefix);
+            Some(
+                protocol::ipc::Progress::new(node, &service, window)
+                    .with_context(|| format!("following {service}"))?,
+            )
+        }
+        _ => None,
+    };
     for (k, path) in args.images.iter().enumerate() {
         let frame = args.first_frame + k as u64;
         let captured = SystemTime::now()
@@ -225,6 +240,15 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             .filter(|r| r.region_type == RegionType::Point)
             .count();
         let mut bytes = 0;
+        if let (Some(progress), Some((_, publisher))) = (&mut progress, &publisher) {
+            if !progress
+                .wait_for_turn(frame, publisher)
+                .context("waiting for EYES to fuse")?
+            {
+                tracing::info!(frame, "stopped before publishing");
+                return Ok(());
+            }
+        }
         if let Some((_, publisher)) = &publisher {
             bytes = publisher
                 .publish(net, captured)
@@ -281,6 +305,8 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             }
         }
     }
+    // Holding, this stage no longer paces itself (nor holds EYES's publisher back).
+    drop(progress);
     if args.hold {
         if let Some((node, publisher)) = &publisher {
             tracing::info!("holding until SIGINT or SIGTERM");

@@ -183,6 +183,9 @@ pub fn run(plan: &Plan) -> Result<()> {
     build3d_args.extend(plan.build3d_flags());
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
+    // Each stage paces itself by the next, so that a restarted stage loses no frame.
+    let pace = vec!["--pace".to_string(), s(&protocol::ipc::WINDOW)];
+    eyes_args.extend(pace.clone());
     let eye_args = |side: usize| {
         let mut a: Vec<String> = plan
             .pairs
@@ -194,6 +197,7 @@ pub fn run(plan: &Plan) -> Result<()> {
             [
                 common.clone(),
                 vec!["--block".into(), s(&plan.block), "--hold".into()],
+                pace.clone(),
             ]
             .concat(),
         );

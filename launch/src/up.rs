@@ -177,6 +177,11 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
     let start = |s: &mut Supervised| -> Result<()> {
         let mut args = s.spec.args.clone();
         args.extend(["--prefix".to_string(), launch.prefix.clone()]);
+        // Each stage paces itself by the next (unless the launch file says otherwise), so
+        // that a restarted or swapped stage finds every frame it had not finished.
+        if s.spec.name != "build3d" && !args.iter().any(|a| a == "--pace") {
+            args.extend(["--pace".to_string(), protocol::ipc::WINDOW.to_string()]);
+        }
         let env: Vec<(String, String)> = s.spec.env.clone().into_iter().collect();
         let log = logs.join(format!("{}.log", s.spec.name));
         let stage = Stage::start(&s.spec.name, &s.binary, &args, (&log, s.restarts > 0), &env)?;
@@ -187,6 +192,7 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
         Ok(())
     };
     let mut reported = BTreeMap::<String, usize>::new();
+    let mut ledger = Ledger::default();
     // Per stage: the newest frame it has reported and since when (for liveness).
     let mut ready: BTreeMap<String, (u64, Instant)> = BTreeMap::new();
     while !signals::stop_requested() {
@@ -196,6 +202,7 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
                 let reports = stage.reports();
                 let seen = reported.entry(s.spec.name.clone()).or_default();
                 for r in &reports[(*seen).min(reports.len())..] {
+                    ledger.note(&s.spec.name, r);
                     if s.spec.name == "build3d" {
                         eprintln!("launch: frame {} built ({:.0} ms)", r.frame, r.wall_ms);
                     }
@@ -281,5 +288,75 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
     if let Some(recorder) = recorder {
         eprintln!("launch: recorded {} messages", recorder.finish()?);
     }
+    eprintln!("launch: {}", ledger.summary());
     Ok(())
+}
+
+/// Which frames the eyes extracted, EYES failed and 3-BUILD built, so that a frame that is
+/// lost is reported by number, never silently (issue 17).
+#[derive(Default)]
+struct Ledger {
+    /// Per frame, how many eyes extracted it (2: both).
+    extracted: BTreeMap<u64, u8>,
+    built: std::collections::BTreeSet<u64>,
+    failed: std::collections::BTreeSet<u64>,
+    dropped: std::collections::BTreeSet<u64>,
+}
+
+impl Ledger {
+    fn note(&mut self, stage: &str, report: &protocol::report::StageReport) {
+        let frame = report.frame;
+        match stage {
+            "l_eye" | "r_eye" => *self.extracted.entry(frame).or_default() += 1,
+            "eyes"
+                if report.counts.get("failed").is_some_and(|&f| f > 0.0)
+                    && self.failed.insert(frame) =>
+            {
+                eprintln!(
+                    "launch: frame {frame}: EYES's fusion failed; it is built with nothing fused (see eyes.log)"
+                );
+            }
+            "build3d" => {
+                self.built.insert(frame);
+                // A frame both eyes extracted, further behind the newest built than any
+                // restart can bring back (the publishers' history), will not come.
+                let reach = protocol::ipc::HISTORY as u64 + 1;
+                let lost: Vec<u64> = self
+                    .extracted
+                    .iter()
+                    .filter(|&(&k, &n)| n >= 2 && k + reach < frame)
+                    .map(|(&k, _)| k)
+                    .filter(|k| !self.built.contains(k) && !self.dropped.contains(k))
+                    .collect();
+                for k in lost {
+                    eprintln!("launch: frame {k} was dropped: extracted, never built");
+                    self.dropped.insert(k);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn summary(&self) -> String {
+        let unbuilt: Vec<u64> = self
+            .extracted
+            .iter()
+            .filter(|&(k, &n)| n >= 2 && !self.built.contains(k))
+            .map(|(&k, _)| k)
+            .collect();
+        let list = |v: &[u64]| {
+            if v.is_empty() {
+                "none".to_string()
+            } else {
+                v.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+            }
+        };
+        let failed: Vec<u64> = self.failed.iter().copied().collect();
+        format!(
+            "{} frame(s) built; extracted but not built: {}; fusion failed (built empty): {}",
+            self.built.len(),
+            list(&unbuilt),
+            list(&failed)
+        )
+    }
 }

@@ -23,8 +23,9 @@ pub const HISTORY: usize = 8;
 pub const BUFFER: usize = HISTORY;
 /// Publishers per service: the running stage plus a swapped-in replacement.
 pub const MAX_PUBLISHERS: usize = 2;
-/// Subscribers per service: the consumer, a recorder, a replacement, a monitor.
-pub const MAX_SUBSCRIBERS: usize = 4;
+/// Subscribers per service: the consumer, a recorder, a replacement, a monitor, and the
+/// upstream stages that pace themselves by it ([`Progress`]) with their replacements.
+pub const MAX_SUBSCRIBERS: usize = 8;
 /// How long a publisher waits for a full subscriber before that subscriber loses the frame.
 pub const BACKPRESSURE_LIMIT: core::time::Duration = core::time::Duration::from_secs(120);
 /// First allocation of a publisher's sample memory; it grows by powers of two.
@@ -167,6 +168,66 @@ impl Publisher {
 /// One received message: its header, the decoded message and its size on the wire; or why
 /// it did not decode.
 pub type Received<M> = Result<(Header, M, usize), DecodeError>;
+
+/// How far the stage downstream has come, for a stage that paces itself by it (issue 17, no
+/// frame lost): a stage publishes frame n only once the stage downstream has published frame
+/// n − `window` (or, before it has published anything, while n is within `window` of the first
+/// frame). The frames downstream has received and not finished are then never more than
+/// `window` + 1 behind the newest published, so with `window` below [`HISTORY`] a restarted or
+/// swapped downstream stage finds every one of them in the publisher's history.
+pub struct Progress {
+    subscriber: Subscriber,
+    newest: Option<u64>,
+    first: Option<u64>,
+    window: u64,
+}
+
+/// The window the launcher gives the stages it starts: everything a restart must recover stays
+/// in the history.
+pub const WINDOW: u64 = HISTORY as u64 - 1;
+
+impl Progress {
+    /// Follows the messages of `service` (the downstream stage's output).
+    pub fn new(node: &Node, service: &str, window: u64) -> Result<Self, IpcError> {
+        Ok(Progress {
+            subscriber: Subscriber::new(node, service)?,
+            newest: None,
+            first: None,
+            window,
+        })
+    }
+
+    /// The newest frame downstream has published (reading every waiting header).
+    pub fn newest(&mut self) -> Result<Option<u64>, IpcError> {
+        let _ = self.subscriber.listener.try_wait(|_| {});
+        while let Some(sample) = self.subscriber.subscriber.receive().map_err(iox)? {
+            if let Ok(header) = crate::decode_header(sample.payload()) {
+                self.newest = self.newest.max(Some(header.frame));
+            }
+        }
+        Ok(self.newest)
+    }
+
+    /// Waits until frame `frame` may be published by `publisher`; false when the process was
+    /// asked to stop. Meanwhile `publisher` serves its history to subscribers that connect (a
+    /// restarted downstream stage, which is what the wait is for).
+    pub fn wait_for_turn(&mut self, frame: u64, publisher: &Publisher) -> Result<bool, IpcError> {
+        let first = *self.first.get_or_insert(frame);
+        loop {
+            let allowed = match self.newest()? {
+                Some(done) => frame <= done + self.window,
+                None => frame < first + self.window,
+            };
+            if allowed {
+                return Ok(true);
+            }
+            publisher.update_connections()?;
+            if !wait_for_any(&[&self.subscriber], core::time::Duration::from_millis(200))? {
+                return Ok(false);
+            }
+        }
+    }
+}
 
 /// Receives messages of one service; `listener` is attached to a WaitSet by the caller.
 pub struct Subscriber {

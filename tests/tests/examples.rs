@@ -2,7 +2,9 @@
 //! checks, and `launch up examples/robot.launch.toml`, run from the repository's root as its
 //! comments say, builds the Teddy frame into its output directory and stops cleanly on SIGTERM.
 
+use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tests::binary;
 
@@ -30,17 +32,27 @@ fn the_example_launch_file_builds_its_frame() {
     }
     let out = root().join("target/example/out");
     let _ = std::fs::remove_dir_all(root().join("target/example"));
-    let launch = Command::new(binary("launch"))
+    let mut launch = Command::new(binary("launch"))
         .current_dir(root())
         .args(["up", "examples/robot.launch.toml"])
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let lines = Arc::new(Mutex::new(Vec::<String>::new()));
+    let sink = Arc::clone(&lines);
+    let stderr = launch.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            sink.lock().unwrap().push(line);
+        }
+    });
     let began = Instant::now();
-    while !out.join("mesh.ply").is_file() {
+    let text = || lines.lock().unwrap().join("\n");
+    while !text().contains("launch: frame 0 built") {
         assert!(
             began.elapsed() < Duration::from_secs(120),
-            "no frame built in 120 s"
+            "no frame built in 120 s:\n{}",
+            text()
         );
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -49,11 +61,15 @@ fn the_example_launch_file_builds_its_frame() {
         .status()
         .unwrap();
     assert!(term.success());
-    let o = launch.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{stderr}");
-    assert!(stderr.contains("launch: frame 0 built"), "{stderr}");
-    for file in ["disparity.pfm", "cloud.ply", "mesh.obj"] {
+    let status = launch.wait().unwrap();
+    reader.join().unwrap();
+    assert!(status.success(), "{}", text());
+    assert!(
+        text().contains("1 frame(s) built; extracted but not built: none"),
+        "{}",
+        text()
+    );
+    for file in ["disparity.pfm", "cloud.ply", "mesh.ply", "mesh.obj"] {
         assert!(out.join(file).is_file(), "{file}");
     }
 }

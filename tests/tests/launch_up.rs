@@ -209,3 +209,39 @@ fn a_hung_stage_is_detected_killed_and_restarted() {
     let children: Vec<u32> = STAGES.iter().map(|s| up.pid_of(s).unwrap()).collect();
     up.stop(&children);
 }
+
+/// Issue 17, no frame lost: each of the other three stages killed in turn (kill -9) in the
+/// middle of a movie; every frame is built, and the launcher's closing account says so.
+#[test]
+fn every_stage_killed_in_turn_loses_no_frame() {
+    let frames = 10;
+    let up = Up::start("launch_kill_each", frames, 96, "");
+    for (stage, after) in [("l_eye", 1), ("build3d", 3), ("r_eye", 5)] {
+        until(60, &format!("frame {after}"), || up.built(after));
+        let pid = up.pid_of(stage).unwrap();
+        signal(pid, "-KILL");
+        until(30, &format!("{stage} restarted"), || {
+            up.pid_of(stage).is_some_and(|p| p != pid)
+        });
+    }
+    until(120, "every frame", || {
+        (0..frames as usize).all(|k| up.built(k))
+    });
+    let children: Vec<u32> = ["l_eye", "r_eye", "eyes", "build3d"]
+        .iter()
+        .map(|s| up.pid_of(s).unwrap())
+        .collect();
+    let lines = Arc::clone(&up.lines);
+    up.stop(&children);
+    // (The launcher's last lines reach the reader thread after it exits.)
+    until(10, "the closing account", || {
+        lines
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.contains("frame(s) built;"))
+    });
+    let text = lines.lock().unwrap().join("\n");
+    assert!(text.contains("extracted but not built: none"), "{text}");
+    assert!(!text.contains("was dropped"), "{text}");
+}
