@@ -2,9 +2,7 @@
 //! checks, and `launch up examples/robot.launch.toml`, run from the repository's root as its
 //! comments say, builds the Teddy frame into its output directory and stops cleanly on SIGTERM.
 
-use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tests::binary;
 
@@ -38,14 +36,7 @@ fn the_example_launch_file_builds_its_frame() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let lines = Arc::new(Mutex::new(Vec::<String>::new()));
-    let sink = Arc::clone(&lines);
-    let stderr = launch.stderr.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            sink.lock().unwrap().push(line);
-        }
-    });
+    let (lines, reader) = tests::lines_of(launch.stderr.take().unwrap());
     let began = Instant::now();
     let text = || lines.lock().unwrap().join("\n");
     while !text().contains("launch: frame 0 built") {

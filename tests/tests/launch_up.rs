@@ -2,7 +2,6 @@
 //! is restarted and no frame is lost; a stage stopped by hand and replaced by the user's own
 //! build carries on the stream without the others restarting; SIGTERM stops everything.
 
-use std::io::BufRead;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
@@ -86,17 +85,7 @@ impl Up {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        let lines = Arc::new(Mutex::new(Vec::<String>::new()));
-        let sink = Arc::clone(&lines);
-        let stderr = launch.stderr.take().unwrap();
-        std::thread::spawn(move || {
-            for line in std::io::BufReader::new(stderr)
-                .lines()
-                .map_while(Result::ok)
-            {
-                sink.lock().unwrap().push(line);
-            }
-        });
+        let (lines, _reader) = tests::lines_of(launch.stderr.take().unwrap());
         Up {
             dir,
             out,
@@ -224,8 +213,11 @@ fn every_stage_killed_in_turn_loses_no_frame() {
             up.pid_of(stage).is_some_and(|p| p != pid)
         });
     }
+    // Built, and the launcher has heard so (a frame's files come before its report).
     until(120, "every frame", || {
-        (0..frames as usize).all(|k| up.built(k))
+        let text = up.log();
+        (0..frames as usize)
+            .all(|k| up.built(k) && text.contains(&format!("launch: frame {k} built")))
     });
     let children: Vec<u32> = ["l_eye", "r_eye", "eyes", "build3d"]
         .iter()
