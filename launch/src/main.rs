@@ -121,6 +121,13 @@ enum Command {
     },
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+enum Plots {
+    #[default]
+    All,
+    None,
+}
+
 #[derive(Debug, Args, Default)]
 struct RunArgs {
     /// Left image [default: the embedded sample pair].
@@ -165,6 +172,10 @@ struct RunArgs {
     /// Prefix of the service names [default: one of this run's own].
     #[arg(long)]
     prefix: Option<String>,
+    /// The thesis's pictures in OUT/plots beside the views: `all` (each eye's gradient arrows
+    /// and region boundaries, the fusion's match links) or `none` (faster).
+    #[arg(long, value_enum, default_value_t = Plots::All)]
+    plots: Plots,
     /// Give up after this many seconds.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     timeout: Option<u64>,
@@ -294,6 +305,7 @@ fn run(args: RunArgs) -> Result<()> {
         args.timeout,
     )?;
     plan.record = args.record;
+    plan.plots = args.plots == Plots::All;
     run::run(&plan)?;
     eprintln!(
         "launch: {} frame(s) written to {}",

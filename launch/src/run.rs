@@ -42,6 +42,9 @@ pub struct Plan {
     /// The coarser block factors the eyes extract too, for coarse-to-fine fusion (coarsest
     /// first; empty: none).
     pub levels: Vec<u32>,
+    /// The thesis's pictures (issue 16): each eye's gradient arrows and region boundaries and
+    /// the fusion's match links, into `out/plots` beside the views.
+    pub plots: bool,
 }
 
 /// The coarsest level of the default coarse-to-fine pyramid keeps its longer side at least
@@ -146,6 +149,7 @@ pub fn plan(
         record: None,
         thesis,
         levels,
+        plots: false,
     })
 }
 
@@ -183,6 +187,18 @@ pub fn run(plan: &Plan) -> Result<()> {
     build3d_args.extend(plan.build3d_flags());
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
+    // The thesis's pictures at a size a person reads: the fused images scaled to about 900
+    // pixels along the longer side.
+    let plots = plan.plots.then(|| {
+        let scale = (900 / plan.width.max(plan.height).max(1)).clamp(1, 8);
+        vec![
+            "--plots".to_string(),
+            plan.out.join("plots").display().to_string(),
+            "--plot-scale".to_string(),
+            s(&scale),
+        ]
+    });
+    eyes_args.extend(plots.clone().unwrap_or_default());
     // Each stage paces itself by the next, so that a restarted stage loses no frame.
     let pace = vec!["--pace".to_string(), s(&protocol::ipc::WINDOW)];
     eyes_args.extend(pace.clone());
@@ -198,6 +214,7 @@ pub fn run(plan: &Plan) -> Result<()> {
                 common.clone(),
                 vec!["--block".into(), s(&plan.block), "--hold".into()],
                 pace.clone(),
+                plots.clone().unwrap_or_default(),
             ]
             .concat(),
         );

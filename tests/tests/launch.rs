@@ -98,6 +98,11 @@ fn a_full_run_writes_every_output_and_reports_four_processes() {
         "plots/view_0.png",
         "plots/view_23.png",
         "plots/view_90.png",
+        "plots/l_eye_0_arrows.png",
+        "plots/l_eye_0_regions.png",
+        "plots/r_eye_0_arrows.png",
+        "plots/r_eye_0_regions.png",
+        "plots/fusion_0.png",
     ] {
         assert!(out.join(file).is_file(), "{file} missing");
     }
