@@ -25,8 +25,18 @@ pub fn keep_freed_memory() {
 /// The log on standard error, coloured only when that is a terminal (a log file under the
 /// launcher holds plain text), without the crate's name (r_eye runs l_eye's library: its lines
 /// would say `l_eye`; each stage has its own log).
+///
+/// Also restores the default action of SIGPIPE (Rust ignores it, so that a report line
+/// written to a closed standard output panics): a stage whose reader has gone — `l_eye … |
+/// head`, or a launcher killed outright — ends quietly at its next line, as Unix tools do,
+/// instead of panicking or running on as an orphan.
 pub fn init_logging() {
     use std::io::IsTerminal;
+    #[cfg(unix)]
+    // SAFETY: signal(2) with SIG_DFL changes only what this process does on SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
