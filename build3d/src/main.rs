@@ -171,7 +171,7 @@ fn run(args: &Args) -> Result<()> {
                 tracing::info!(frame = fusion.frame, "already built; skipped");
                 continue;
             }
-            let (wall, cpu) = (Instant::now(), report::thread_cpu_ms());
+            let (wall, cpu) = (Instant::now(), report::cpu_ms());
             let rig = match &rig_file {
                 Some(rig) => rig.block_averaged(args.block),
                 None => Rig::nominal(fusion.width),

@@ -195,7 +195,7 @@ fn publish_fusion(
         Intensity::AreaToArea => IntensityComparison::AreaToArea,
         Intensity::Correlation => IntensityComparison::Correlation,
     };
-    let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
+    let (start, cpu) = (Instant::now(), protocol::report::cpu_ms());
     let (lv, rv) = (View::new(left), View::new(right));
     let params = FusionParams {
         max_disparity,

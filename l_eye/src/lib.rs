@@ -199,7 +199,7 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
         } else {
             averaged(args.block)?
         };
-        let (start, cpu) = (Instant::now(), protocol::report::thread_cpu_ms());
+        let (start, cpu) = (Instant::now(), protocol::report::cpu_ms());
         let mut extraction = features::extract(&image, side, frame, &params);
         if !args.no_intensity_image {
             extraction.network.intensity_image = Some(image.as_raw().clone());

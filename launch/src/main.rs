@@ -172,6 +172,10 @@ struct RunArgs {
     /// Prefix of the service names [default: one of this run's own].
     #[arg(long)]
     prefix: Option<String>,
+    /// Threads of each stage that uses several (today 3-BUILD's per-pixel step) [default:
+    /// the machine's cores]; the outputs are the same with any number.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    threads: Option<u64>,
     /// The thesis's pictures in OUT/plots beside the views: `all` (each eye's gradient arrows
     /// and region boundaries, the fusion's match links) or `none` (faster).
     #[arg(long, value_enum, default_value_t = Plots::All)]
@@ -306,6 +310,7 @@ fn run(args: RunArgs) -> Result<()> {
     )?;
     plan.record = args.record;
     plan.plots = args.plots == Plots::All;
+    plan.threads = args.threads.map(|n| n as usize);
     run::run(&plan)?;
     eprintln!(
         "launch: {} frame(s) written to {}",

@@ -45,6 +45,9 @@ pub struct Plan {
     /// The thesis's pictures (issue 16): each eye's gradient arrows and region boundaries and
     /// the fusion's match links, into `out/plots` beside the views.
     pub plots: bool,
+    /// Threads of the stages that use several (`--threads`; today 3-BUILD's per-pixel step);
+    /// `None`: the machine's cores. Outputs are the same with any number.
+    pub threads: Option<usize>,
 }
 
 /// The coarsest level of the default coarse-to-fine pyramid keeps its longer side at least
@@ -150,6 +153,7 @@ pub fn plan(
         thesis,
         levels,
         plots: false,
+        threads: None,
     })
 }
 
@@ -185,6 +189,9 @@ pub fn run(plan: &Plan) -> Result<()> {
     let rig = plan.rig.as_ref().map(|(path, _)| path.as_path());
     let mut build3d_args = build3d_args(&plan.prefix, frames, &plan.out, &s(&plan.block), rig);
     build3d_args.extend(plan.build3d_flags());
+    if let Some(n) = plan.threads {
+        build3d_args.extend(["--threads".to_string(), n.to_string()]);
+    }
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
     // The thesis's pictures at a size a person reads: the fused images scaled to about 900

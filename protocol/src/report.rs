@@ -36,14 +36,15 @@ pub fn peak_rss_kib() -> u64 {
         .unwrap_or(0)
 }
 
-/// CPU time of the calling thread, in milliseconds (the frame's work runs on the main thread).
-pub fn thread_cpu_ms() -> f64 {
+/// CPU time of the process, all its threads, in milliseconds: over a frame, more than the wall
+/// time when the frame's work runs on several threads (`build3d --threads`).
+pub fn cpu_ms() -> f64 {
     let mut t = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: clock_gettime writes one timespec through the pointer it is given.
-    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } != 0 {
+    if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) } != 0 {
         return 0.0;
     }
     t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 / 1e6
@@ -51,7 +52,7 @@ pub fn thread_cpu_ms() -> f64 {
 
 impl StageReport {
     /// The report of `stage`'s work on `frame`, begun at `started` with the thread's CPU clock
-    /// at `cpu_started` ([`thread_cpu_ms`]).
+    /// at `cpu_started` ([`cpu_ms`]).
     pub fn of_frame(
         stage: &str,
         frame: u64,
@@ -65,7 +66,7 @@ impl StageReport {
             frame,
             pid: std::process::id(),
             wall_ms: started.elapsed().as_secs_f64() * 1e3,
-            cpu_ms: thread_cpu_ms() - cpu_started,
+            cpu_ms: cpu_ms() - cpu_started,
             bytes: bytes as u64,
             peak_rss_kib: peak_rss_kib(),
             counts: counts.iter().map(|&(k, v)| (k.to_string(), v)).collect(),
