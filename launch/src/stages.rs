@@ -107,6 +107,12 @@ fn build_under_cargo(names: &[&str], dir: &Path) -> Result<()> {
         return Ok(());
     };
     let mut command = std::process::Command::new(cargo);
+    // From the workspace's root, whatever the launcher's working directory: cargo finds its
+    // configuration (`.cargo/config.toml`, the target CPU) from there, and a build without it
+    // would rebuild everything for another CPU, undoing the user's build and the next one.
+    if let Some(root) = manifest.parent() {
+        command.current_dir(root);
+    }
     // All the workspace's binaries, as `cargo build --workspace` builds them: the same
     // features for every shared crate, so that this build and the user's own do not undo each
     // other's (a build of a few packages can resolve features differently).

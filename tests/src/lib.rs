@@ -21,6 +21,9 @@ pub fn binary(name: &str) -> PathBuf {
     if !built.iter().any(|b| b == name) {
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let mut build = std::process::Command::new(cargo);
+        // From the workspace's root, where cargo finds `.cargo/config.toml`, as the launcher
+        // builds (the same flags: no build undoes another's).
+        build.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
         // All the binaries, as the launcher and `cargo build --workspace` build them (the same
         // features for the shared crates: no build undoes another's).
         build.args(["build", "--quiet", "--workspace", "--bins"]);
