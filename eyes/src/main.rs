@@ -15,7 +15,6 @@ use eyes::{fuse, FusionParams, IntensityComparison, View};
 use protocol::{ipc, services, RegionNetwork, Side};
 use std::time::{Duration, Instant};
 
-/// Fuse the left and right region networks of each frame (thesis chapter III).
 /// A count that must be positive.
 fn at_least_one(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
@@ -25,6 +24,7 @@ fn at_least_one(text: &str) -> Result<usize, String> {
     }
 }
 
+/// Fuse the left and right region networks of each frame (thesis chapter III).
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {

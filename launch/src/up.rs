@@ -296,8 +296,8 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
 /// lost is reported by number, never silently (issue 17).
 #[derive(Default)]
 struct Ledger {
-    /// Per frame, how many eyes extracted it (2: both).
-    extracted: BTreeMap<u64, u8>,
+    /// Per frame, which eyes extracted it (left, right; a restarted eye extracts again).
+    extracted: BTreeMap<u64, [bool; 2]>,
     built: std::collections::BTreeSet<u64>,
     failed: std::collections::BTreeSet<u64>,
     dropped: std::collections::BTreeSet<u64>,
@@ -307,7 +307,9 @@ impl Ledger {
     fn note(&mut self, stage: &str, report: &protocol::report::StageReport) {
         let frame = report.frame;
         match stage {
-            "l_eye" | "r_eye" => *self.extracted.entry(frame).or_default() += 1,
+            "l_eye" | "r_eye" => {
+                self.extracted.entry(frame).or_default()[(stage == "r_eye") as usize] = true
+            }
             "eyes"
                 if report.counts.get("failed").is_some_and(|&f| f > 0.0)
                     && self.failed.insert(frame) =>
@@ -324,7 +326,7 @@ impl Ledger {
                 let lost: Vec<u64> = self
                     .extracted
                     .iter()
-                    .filter(|&(&k, &n)| n >= 2 && k + reach < frame)
+                    .filter(|&(&k, &both)| both == [true; 2] && k + reach < frame)
                     .map(|(&k, _)| k)
                     .filter(|k| !self.built.contains(k) && !self.dropped.contains(k))
                     .collect();
@@ -341,7 +343,7 @@ impl Ledger {
         let unbuilt: Vec<u64> = self
             .extracted
             .iter()
-            .filter(|&(k, &n)| n >= 2 && !self.built.contains(k))
+            .filter(|&(k, &both)| both == [true; 2] && !self.built.contains(k))
             .map(|(&k, _)| k)
             .collect();
         let list = |v: &[u64]| {
