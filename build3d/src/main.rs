@@ -158,6 +158,11 @@ fn run(args: &Args) -> Result<()> {
     let mut built = 0u64;
     let mut last_built: Option<u64> = None;
     while ipc::wait_for_any(&[&subscriber], Duration::from_millis(200))? {
+        // EYES, pacing itself by the meshes, learns how far this stage has come from the
+        // history, which only a publisher delivers: idle, it still does.
+        publisher
+            .update_connections()
+            .context("serving late subscribers")?;
         while let Some(received) = subscriber.receive::<Fusion>()? {
             let (header, fusion) = match received {
                 Ok((header, fusion, _)) => (header, fusion),

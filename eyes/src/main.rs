@@ -127,6 +127,9 @@ fn run(args: &Args) -> Result<()> {
     let mut fused = 0u64;
     let mut captured = std::collections::BTreeMap::<u64, u64>::new();
     while ipc::wait_for_any(&[&left, &right], Duration::from_millis(200))? {
+        // A stage that paces itself by this one and has just (re)started learns how far it
+        // has come from the history, which only a publisher delivers: idle, it still does.
+        publisher.update_connections()?;
         // One network from each side in turn, so that a side running ahead cannot push its
         // partner's frames out of the pairer.
         let mut any = true;

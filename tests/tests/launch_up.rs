@@ -200,10 +200,12 @@ fn a_hung_stage_is_detected_killed_and_restarted() {
 }
 
 /// Issue 17, no frame lost: each of the other three stages killed in turn (kill -9) in the
-/// middle of a movie; every frame is built, and the launcher's closing account says so.
+/// middle of a movie; every frame is built, and the launcher's closing account says so. The
+/// movie is long enough that a restarted eye must learn from EYES's history how far the fusion
+/// has come before it may go on (an idle EYES still serves that history).
 #[test]
 fn every_stage_killed_in_turn_loses_no_frame() {
-    let frames = 10;
+    let frames = 18;
     let up = Up::start("launch_kill_each", frames, 96, "");
     for (stage, after) in [("l_eye", 1), ("build3d", 3), ("r_eye", 5)] {
         until(60, &format!("frame {after}"), || up.built(after));
