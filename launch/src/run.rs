@@ -507,8 +507,20 @@ pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result
         )?;
         frames.push(report);
     }
+    // Frames whose fusion failed (built with nothing fused), by number (issue 17).
+    let failed: Vec<u64> = reports
+        .iter()
+        .filter(|(stage, _)| stage.name == "eyes")
+        .flat_map(|(_, list)| list.iter())
+        .filter(|r| r.counts.get("failed").is_some_and(|&f| f > 0.0))
+        .map(|r| r.frame)
+        .collect();
+    if !failed.is_empty() {
+        eprintln!("launch: the fusion of frame(s) {failed:?} failed; built with nothing fused (see eyes.log)");
+    }
     let summary = json!({
         "frames": plan.pairs.len(),
+        "fusion_failed_frames": failed,
         "seconds": elapsed.as_secs_f64(),
         "frames_per_second": plan.pairs.len() as f64 / elapsed.as_secs_f64(),
         "per_frame": frames,
