@@ -242,6 +242,11 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
                         Restart::OnFailure => crashed,
                         Restart::Never => false,
                     } && s.restarts < s.spec.max_restarts;
+                    if !crashed && !again && !signals::stop_requested() {
+                        // Ended cleanly on its own or stopped by someone else (a hand swap,
+                        // whose replacement this launcher does not watch).
+                        ledger.swapped.insert(s.spec.name.clone());
+                    }
                     eprintln!(
                         "launch: {} (pid {}) exited with {status}{}",
                         s.spec.name,
@@ -301,6 +306,9 @@ struct Ledger {
     built: std::collections::BTreeSet<u64>,
     failed: std::collections::BTreeSet<u64>,
     dropped: std::collections::BTreeSet<u64>,
+    /// Stages that ended cleanly while the pipeline ran (done, or swapped by hand): what a
+    /// replacement did is not in this ledger.
+    swapped: std::collections::BTreeSet<String>,
 }
 
 impl Ledger {
@@ -354,8 +362,17 @@ impl Ledger {
             }
         };
         let failed: Vec<u64> = self.failed.iter().copied().collect();
+        let swapped = if self.swapped.is_empty() {
+            String::new()
+        } else {
+            let names: Vec<&str> = self.swapped.iter().map(String::as_str).collect();
+            format!(
+                " (as far as this launcher saw: {} ended cleanly while the pipeline ran; a hand swap's replacement is not watched)",
+                names.join(", ")
+            )
+        };
         format!(
-            "{} frame(s) built; extracted but not built: {}; fusion failed (built empty): {}",
+            "{} frame(s) built; extracted but not built: {}; fusion failed (built empty): {}{swapped}",
             self.built.len(),
             list(&unbuilt),
             list(&failed)
