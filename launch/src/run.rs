@@ -512,7 +512,7 @@ pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result
         .iter()
         .filter(|(stage, _)| stage.name == "eyes")
         .flat_map(|(_, list)| list.iter())
-        .filter(|r| r.counts.get("failed").is_some_and(|&f| f > 0.0))
+        .filter(|r| r.fusion_failed())
         .map(|r| r.frame)
         .collect();
     if !failed.is_empty() {

@@ -318,10 +318,7 @@ impl Ledger {
             "l_eye" | "r_eye" => {
                 self.extracted.entry(frame).or_default()[(stage == "r_eye") as usize] = true
             }
-            "eyes"
-                if report.counts.get("failed").is_some_and(|&f| f > 0.0)
-                    && self.failed.insert(frame) =>
-            {
+            "eyes" if report.fusion_failed() && self.failed.insert(frame) => {
                 eprintln!(
                     "launch: frame {frame}: EYES's fusion failed; it is built with nothing fused (see eyes.log)"
                 );

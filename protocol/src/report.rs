@@ -81,6 +81,12 @@ impl StageReport {
         )
     }
 
+    /// Whether this is EYES's report of a frame whose fusion failed (its `failed` count; the
+    /// frame went on with nothing fused).
+    pub fn fusion_failed(&self) -> bool {
+        self.counts.get("failed").is_some_and(|&f| f > 0.0)
+    }
+
     /// Parses a line printed by [`StageReport::line`]; `None` for any other line.
     pub fn parse(line: &str) -> Option<StageReport> {
         serde_json::from_str(line.strip_prefix(REPORT_PREFIX)?).ok()
