@@ -64,6 +64,19 @@ pub const DEFAULT_PHOTOMETRIC: bool = true;
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
 
+/// How many times growth may absorb a region unfused without the common condition. Absorbing
+/// an unfused region (III E, change 2a) lowers the grown match's doubt and breaks nothing, but
+/// its new boundary can raise a neighbour's contextual doubt above where that neighbour was
+/// made. Unchecked, that lets a fusion cycle: a neighbour steals a part of the grown match
+/// (breaking it), the freed regions fuse and grow back, the neighbour's doubt rises, it is
+/// broken, and the steal is possible again (a 400×340 window of Cones at block 4 made 200 000
+/// changes so). From a region's third absorption on, growth into it must pass the common
+/// condition like every other change, so the unchecked changes are bounded by twice the
+/// regions. Checking every absorption also halts, but measured worse (synthetic suite
+/// within 1 px 85.2 → 84.6 %; Cones' points in wrong matches 15.4 → 17.0 %); with two free
+/// absorptions Teddy's fusion and the suite are unchanged.
+pub const FREE_ABSORPTIONS: u32 = 2;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FusionParams {
     pub max_disparity: u32,
@@ -255,6 +268,9 @@ pub struct Fuser<'a> {
     line_caches: Vec<Option<LineCache>>,
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
+    /// Per image and region: how many times growth has absorbed it unfused without the
+    /// common condition (see [`FREE_ABSORPTIONS`]).
+    absorbed: [Vec<u32>; 2],
 }
 
 /// An opposing region of an unfused region R_u, and which of R_u's possible matches with it
@@ -315,6 +331,10 @@ impl<'a> Fuser<'a> {
             growable: Vec::new(),
             line_caches: Vec::new(),
             windows: [Vec::new(), Vec::new()],
+            absorbed: [
+                vec![0; left.network.regions.len()],
+                vec![0; right.network.regions.len()],
+            ],
         };
         for side in [Side::Left, Side::Right] {
             let view = fuser.view(side);
@@ -1168,6 +1188,7 @@ impl<'a> Fuser<'a> {
             }
         };
         let mut best: Option<Candidate> = None;
+        let mut best_added = (Side::Left, 0);
         let mut local_improves = false;
         let mut total_bound = if s.needs == Needs::Exists {
             s.total_doubt
@@ -1232,13 +1253,16 @@ impl<'a> Fuser<'a> {
                 continue;
             }
             // Absorbing an unfused region lowers local doubt and replaces no context (III E,
-            // change 2a): no check. (With the smoothness test the grown boundary may roughen a
-            // neighbour's trend; checking that here measured worse, and halting held without
-            // it on every property-test case and real pair; the progress guard stays.)
-            if breaks.len() > 1 && !self.breakable(&left, &right, &evaluation, &breaks) {
+            // change 2a): the first times a region is absorbed, no check. But the grown
+            // boundary can worsen a neighbour below the grown match's doubt, and a region
+            // absorbed again and again is in such a cycle (see `FREE_ABSORPTIONS`).
+            let free =
+                breaks.len() == 1 && self.absorbed[side_index(side)][q as usize] < FREE_ABSORPTIONS;
+            if !free && !self.breakable(&left, &right, &evaluation, &breaks) {
                 continue;
             }
             total_bound = evaluation.total_doubt;
+            best_added = (side, q);
             best = Some(Candidate {
                 left,
                 right,
@@ -1263,6 +1287,10 @@ impl<'a> Fuser<'a> {
             if b != m {
                 self.break_and_unsettle(b);
             }
+        }
+        if candidate.breaks.len() == 1 {
+            let (side, q) = best_added;
+            self.absorbed[side_index(side)][q as usize] += 1;
         }
         self.net.break_match(m);
         self.forget_lines(m);

@@ -4,7 +4,7 @@
 pub mod rds;
 pub mod scenes;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The path of a workspace binary built beside the running test. `cargo test --workspace`
 /// builds another package's binaries only in test mode, so each binary is built here (once per
@@ -132,9 +132,16 @@ pub fn network_at(
     side: protocol::Side,
     block: u32,
 ) -> protocol::RegionNetwork {
-    let image = image::open(data(&format!("middlebury2003/{scene}/{name}")))
-        .unwrap()
-        .into_luma8();
+    network_of(
+        &data(&format!("middlebury2003/{scene}/{name}")),
+        side,
+        block,
+    )
+}
+
+/// [`network_at`] for any image file.
+pub fn network_of(path: &Path, side: protocol::Side, block: u32) -> protocol::RegionNetwork {
+    let image = image::open(path).unwrap().into_luma8();
     let options = features::input::InputOptions {
         window: None,
         block,
