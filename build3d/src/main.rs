@@ -16,8 +16,16 @@ use std::time::{Duration, Instant};
 struct Args {
     /// Rig file (TOML: focal_px, baseline_m, optional cx, cy, max_disparity, [pose]) [default:
     /// the nominal rig: focal length = image width, baseline 0.1 m].
-    #[arg(long)]
+    #[arg(long, conflicts_with = "left_camera")]
     rig: Option<PathBuf>,
+    /// The left camera's calibration (ROS camera_info YAML or an OpenCV stereo file), as the
+    /// eyes were given it: the rig is the rectified pair's, the model in the original left
+    /// camera's frame (issue 16). Needs --right-camera.
+    #[arg(long, requires = "right_camera", value_name = "YAML")]
+    left_camera: Option<PathBuf>,
+    /// The right camera's calibration.
+    #[arg(long, requires = "left_camera", value_name = "YAML")]
+    right_camera: Option<PathBuf>,
     /// The block averaging the eyes applied (their `--block`): the rig file describes the
     /// full-size camera.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
@@ -111,7 +119,12 @@ fn run(args: &Args) -> Result<()> {
         return Ok(());
     }
     let rig_file = match &args.rig {
-        None => None,
+        None => match (&args.left_camera, &args.right_camera) {
+            (Some(l), Some(r)) => Some(Rig::from_calibration(
+                &protocol::camera::StereoCalibration::read(l, r)?,
+            )),
+            _ => None,
+        },
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("{}: cannot read the rig file", path.display()))?;

@@ -83,6 +83,21 @@ impl Rig {
         }
     }
 
+    /// The rectified rig of a calibrated pair (issue 16): the projection matrices' focal length,
+    /// baseline and principal point; its pose puts the model in the frame of the original,
+    /// unrectified left camera.
+    pub fn from_calibration(c: &protocol::camera::StereoCalibration) -> Rig {
+        Rig {
+            focal_px: c.focal_px,
+            baseline_m: c.baseline_m,
+            cx: Some(c.cx),
+            cy: Some(c.cy),
+            max_disparity: None,
+            pose: c.pose,
+            nominal: false,
+        }
+    }
+
     /// Parses and validates a rig file's text.
     pub fn from_toml(text: &str) -> Result<Rig, RigError> {
         let file: RigFile = toml::from_str(text).map_err(|e| RigError::Parse(e.to_string()))?;

@@ -14,6 +14,7 @@ pub mod input;
 pub mod nearest;
 pub mod network;
 pub mod plot;
+pub mod rectify;
 pub mod trace;
 mod union_find;
 

@@ -25,6 +25,14 @@ pub struct Args {
     /// Window of the original image to use, as x,y,width,height (before block averaging).
     #[arg(long, value_parser = parse_window)]
     pub window: Option<Window>,
+    /// The left camera's calibration (ROS camera_info YAML, or an OpenCV stereo calibration
+    /// file): each image is undistorted and rectified before anything else (issue 16). Needs
+    /// --right-camera: the rectified rig is the pair's.
+    #[arg(long, requires = "right_camera", value_name = "YAML")]
+    pub left_camera: Option<PathBuf>,
+    /// The right camera's calibration (the same OpenCV stereo file may be given for both).
+    #[arg(long, requires = "left_camera", value_name = "YAML")]
+    pub right_camera: Option<PathBuf>,
     /// Block averaging factor k: each pixel of the window is the mean of a k×k block.
     #[arg(long, default_value_t = 1)]
     pub block: u32,
@@ -77,6 +85,9 @@ pub struct Args {
     #[arg(long, exclusive = true)]
     pub protocol_version: bool,
 }
+
+/// An image size and, per pixel of it, where the rectified pixel lies in the original.
+type RectificationMap = ((u32, u32), Vec<[f32; 2]>);
 
 fn parse_window(text: &str) -> Result<Window, String> {
     let parts: Vec<u32> = text
@@ -131,11 +142,22 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
         return Ok(());
     }
     let params = args.params();
-    // The original image is decoded once (windowed); each level averages it.
+    let calibration = match (&args.left_camera, &args.right_camera) {
+        (Some(l), Some(r)) => Some(protocol::camera::StereoCalibration::read(l, r)?),
+        _ => None,
+    };
+    // The original image is decoded once (windowed; rectified first when calibrated); each
+    // level averages it.
     let options = InputOptions {
-        window: args.window,
+        window: if calibration.is_some() {
+            None
+        } else {
+            args.window
+        },
         block: 1,
     };
+    // The rectification map of the images' size (made for the first frame), and that size.
+    let mut map: Option<RectificationMap> = None;
     let mut levels = args.levels.clone();
     levels.sort_unstable_by(|a, b| b.cmp(a));
     levels.dedup();
@@ -182,8 +204,28 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             .map_or(0, |d| d.as_nanos() as u64);
         let file = std::fs::File::open(path)
             .with_context(|| format!("{}: cannot open", path.display()))?;
-        let original = load(std::io::BufReader::new(file), options)
+        let mut original = load(std::io::BufReader::new(file), options)
             .with_context(|| format!("{}: cannot use as input", path.display()))?;
+        if let Some(calibration) = &calibration {
+            let size = original.dimensions();
+            let file = args.left_camera.as_deref().expect("calibrated");
+            calibration
+                .check_size(size.0, size.1, file)
+                .with_context(|| format!("{}: cannot rectify", path.display()))?;
+            if map.as_ref().is_none_or(|(s, _)| *s != size) {
+                map = Some((size, calibration.rectification_map(side, size.0, size.1)));
+            }
+            let (_, positions) = map.as_ref().expect("made above");
+            original = features::rectify::rectify(&original, positions);
+            if let Some(window) = args.window {
+                let windowed = InputOptions {
+                    window: Some(window),
+                    block: 1,
+                };
+                original = features::input::prepare(&original, windowed)
+                    .with_context(|| format!("{}: cannot use as input", path.display()))?;
+            }
+        }
         let averaged = |block: u32| {
             features::input::prepare(
                 &original,

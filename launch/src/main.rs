@@ -143,8 +143,18 @@ struct RunArgs {
     #[arg(long, requires = "left_dir")]
     right_dir: Option<PathBuf>,
     /// Rig file (TOML: focal_px, baseline_m, optional cx, cy, max_disparity, [pose]).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "left_camera")]
     rig: Option<PathBuf>,
+    /// The left camera's calibration: a ROS camera_info YAML file, or an OpenCV stereo
+    /// calibration (cv::FileStorage YAML: K1, D1, K2, D2 with R1, P1, R2, P2 or R, T), which
+    /// may be given for both cameras. The images are undistorted and rectified before the eyes
+    /// see them, the rig comes from the projection matrices, and the model is in the frame of
+    /// the original left camera. Needs --right-camera.
+    #[arg(long, requires = "right_camera", value_name = "YAML")]
+    left_camera: Option<PathBuf>,
+    /// The right camera's calibration (see --left-camera).
+    #[arg(long, requires = "left_camera", value_name = "YAML")]
+    right_camera: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -297,6 +307,21 @@ fn run(args: RunArgs) -> Result<()> {
         }
         _ => bail!("give --left and --right, or --left-dir and --right-dir"),
     };
+    // A calibration is checked, against the images' size too, before anything starts.
+    let cameras = match (&args.left_camera, &args.right_camera) {
+        (Some(l), Some(r)) => {
+            let calibration = protocol::camera::StereoCalibration::read(l, r)?;
+            let (width, height) = inputs::common_size(&pairs)?;
+            calibration.check_size(width, height, l)?;
+            let absolute = |p: &PathBuf| std::path::absolute(p).unwrap_or_else(|_| p.clone());
+            Some(run::Cameras {
+                left: absolute(l),
+                right: absolute(r),
+                calibration,
+            })
+        }
+        _ => None,
+    };
     let mut plan = run::plan(
         pairs,
         sample,
@@ -311,6 +336,7 @@ fn run(args: RunArgs) -> Result<()> {
     plan.record = args.record;
     plan.plots = args.plots == Plots::All;
     plan.threads = args.threads.map(|n| n as usize);
+    plan.cameras = cameras;
     run::run(&plan)?;
     eprintln!(
         "launch: {} frame(s) written to {}",

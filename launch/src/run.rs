@@ -48,6 +48,28 @@ pub struct Plan {
     /// Threads of the stages that use several (`--threads`; today 3-BUILD's per-pixel step);
     /// `None`: the machine's cores. Outputs are the same with any number.
     pub threads: Option<usize>,
+    /// The cameras' calibration files (issue 16), given to the eyes (which rectify) and to
+    /// 3-BUILD (whose rig they are).
+    pub cameras: Option<Cameras>,
+}
+
+/// A calibrated pair's files and what they hold.
+pub struct Cameras {
+    pub left: PathBuf,
+    pub right: PathBuf,
+    pub calibration: protocol::camera::StereoCalibration,
+}
+
+impl Cameras {
+    /// The stage flags that name the files.
+    pub fn flags(&self) -> Vec<String> {
+        vec![
+            "--left-camera".into(),
+            self.left.display().to_string(),
+            "--right-camera".into(),
+            self.right.display().to_string(),
+        ]
+    }
 }
 
 /// The coarsest level of the default coarse-to-fine pyramid keeps its longer side at least
@@ -154,6 +176,7 @@ pub fn plan(
         levels,
         plots: false,
         threads: None,
+        cameras: None,
     })
 }
 
@@ -189,6 +212,12 @@ pub fn run(plan: &Plan) -> Result<()> {
     let rig = plan.rig.as_ref().map(|(path, _)| path.as_path());
     let mut build3d_args = build3d_args(&plan.prefix, frames, &plan.out, &s(&plan.block), rig);
     build3d_args.extend(plan.build3d_flags());
+    let camera_flags = plan
+        .cameras
+        .as_ref()
+        .map(Cameras::flags)
+        .unwrap_or_default();
+    build3d_args.extend(camera_flags.clone());
     if let Some(n) = plan.threads {
         build3d_args.extend(["--threads".to_string(), n.to_string()]);
     }
@@ -222,6 +251,7 @@ pub fn run(plan: &Plan) -> Result<()> {
                 vec!["--block".into(), s(&plan.block), "--hold".into()],
                 pace.clone(),
                 plots.clone().unwrap_or_default(),
+                camera_flags.clone(),
             ]
             .concat(),
         );
@@ -454,11 +484,17 @@ fn stage_entry(stage: &Stage, report: Option<&StageReport>) -> Value {
 pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result<()> {
     let reports: Vec<(&Stage, Vec<StageReport>)> =
         stages.iter().map(|s| (s, s.reports())).collect();
-    let rig = match &plan.rig {
-        Some((path, r)) => {
+    let rig = match (&plan.rig, &plan.cameras) {
+        (_, Some(c)) => {
+            let k = &c.calibration;
+            let t = k.pose.translation.vector;
+            let (roll, pitch, yaw) = k.pose.rotation.euler_angles();
+            json!({ "nominal": false, "left_camera": c.left.display().to_string(), "right_camera": c.right.display().to_string(), "rectified": true, "focal_px": k.focal_px, "baseline_m": k.baseline_m, "cx": k.cx, "cy": k.cy, "frame": "the original left camera (x right, y up, z forward)", "rig_origin_m": [t.x, t.y, t.z], "rig_rotation_rad_xyz": [roll, pitch, yaw] })
+        }
+        (Some((path, r)), None) => {
             json!({ "nominal": false, "file": path.display().to_string(), "focal_px": r.focal_px, "baseline_m": r.baseline_m, "cx": r.cx, "cy": r.cy })
         }
-        None => {
+        (None, None) => {
             json!({ "nominal": true, "focal_px": plan.width, "baseline_m": 0.1, "note": "no rig file: focal length = image width, baseline 0.1 m, maximum disparity a quarter of the width" })
         }
     };

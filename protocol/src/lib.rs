@@ -4,6 +4,7 @@
 //! The thesis's "data structure history" (I D) passes a spatial network of regions from
 //! L_EYE and R_EYE up to EYES; [`RegionNetwork`] is that network on the wire.
 
+pub mod camera;
 mod codec;
 mod envelope;
 mod fusion;

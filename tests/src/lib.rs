@@ -1,6 +1,7 @@
 //! Helpers for the integration tests: finding the workspace's binaries and data, and synthetic
 //! scenes with exact ground truth.
 
+pub mod calibrated;
 pub mod rds;
 pub mod scenes;
 
