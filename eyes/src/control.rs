@@ -268,8 +268,8 @@ pub struct Fuser<'a> {
     line_caches: Vec<Option<LineCache>>,
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
-    /// Per image and region: how many times growth has absorbed it unfused without the
-    /// common condition (see [`FREE_ABSORPTIONS`]).
+    /// Per image and region: how many times growth has absorbed it unfused (the first
+    /// [`FREE_ABSORPTIONS`] without the common condition).
     absorbed: [Vec<u32>; 2],
 }
 
