@@ -81,6 +81,17 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     if let Some(flags) = meta("build3d_flags") {
         build3d_args.extend(flags.split_whitespace().map(String::from));
     }
+    if let (Some(left), Some(right)) = (meta("left_camera"), meta("right_camera")) {
+        for (flag, name, text) in [
+            ("--left-camera", "left_camera.yaml", left),
+            ("--right-camera", "right_camera.yaml", right),
+        ] {
+            let path = logs.join(name);
+            std::fs::write(&path, text)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+            build3d_args.extend([flag.to_string(), path.display().to_string()]);
+        }
+    }
     let env = Vec::new();
     let start = |name: &str, a: &[String]| {
         Stage::start(

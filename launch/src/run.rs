@@ -337,7 +337,7 @@ pub fn eyes_args(prefix: &str, frames: usize, max_disparity: Option<&str>) -> Ve
 }
 
 /// What a replay needs to reproduce the run: the disparity range, the block averaging and the
-/// rig file's text.
+/// rig file's text (or the cameras' calibration files').
 fn run_metadata(plan: &Plan) -> Result<BTreeMap<String, String>> {
     let mut m = BTreeMap::new();
     m.insert("max_disparity".into(), plan.max_disparity.to_string());
@@ -348,6 +348,14 @@ fn run_metadata(plan: &Plan) -> Result<BTreeMap<String, String>> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("{}: cannot read", path.display()))?;
         m.insert("rig".into(), text);
+    }
+    // A calibrated run's rig is its calibration: both files' text.
+    if let Some(c) = &plan.cameras {
+        for (key, path) in [("left_camera", &c.left), ("right_camera", &c.right)] {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read", path.display()))?;
+            m.insert(key.into(), text);
+        }
     }
     Ok(m)
 }

@@ -2,7 +2,8 @@
 //! distortion, intrinsics off the rectified ones, the right camera turned: `tests::calibrated`)
 //! and rectified by `launch run --left-camera --right-camera` gives the disparity of the
 //! original pair (median within 0.5 px); the OpenCV stereo file gives the same bytes as the ROS
-//! camera_info files; a bad file is exit 2 naming the file and the field.
+//! camera_info files; a recording replays with its calibration; a bad file is exit 2 naming the
+//! file and the field.
 
 use protocol::pfm::DisparityMap;
 use protocol::Side;
@@ -41,18 +42,29 @@ fn rectifying_the_made_pair_gives_the_original_back() {
         );
         let map = calibration.rectification_map(side, w, h);
         let back = features::rectify::rectify(&made, &map);
-        // Away from the borders, where the made camera saw the whole scene: resampled twice,
-        // the original to within a grey level or two.
-        let (mut sum, mut n) = (0u64, 0u64);
-        for y in 20..h - 20 {
-            for x in 20..w - 20 {
-                sum += back.get_pixel(x, y).0[0].abs_diff(original.get_pixel(x, y).0[0]) as u64;
-                n += 1;
+        // Away from the borders, where the made camera saw the whole scene: resampled twice
+        // (made, then rectified), bilinear, the original to within about 4 grey levels on
+        // average, as two bilinear resamplings of a texture this fine blur it. Unrectified, the
+        // made image is several times as far from it.
+        let mean_difference = |image: &image::GrayImage| {
+            let (mut sum, mut n) = (0u64, 0u64);
+            for y in 20..h - 20 {
+                for x in 20..w - 20 {
+                    let d = image.get_pixel(x, y).0[0].abs_diff(original.get_pixel(x, y).0[0]);
+                    sum += d as u64;
+                    n += 1;
+                }
             }
-        }
-        let mean = sum as f64 / n as f64;
-        eprintln!("{side:?}: mean difference {mean:.2} grey levels");
-        assert!(mean < 4.0, "{side:?}: {mean}");
+            sum as f64 / n as f64
+        };
+        let (rectified, unrectified) = (mean_difference(&back), mean_difference(&made));
+        eprintln!(
+            "{side:?}: mean difference {rectified:.2} grey levels rectified, {unrectified:.2} not"
+        );
+        assert!(
+            rectified < 5.0 && 3.0 * rectified < unrectified,
+            "{side:?}: {rectified} rectified, {unrectified} not"
+        );
     }
 }
 
@@ -116,7 +128,10 @@ fn a_calibrated_pair_is_rectified_before_the_eyes_see_it() {
             s(cameras[1]),
         ]
     };
-    let ros = run("ros", &made([&ros_l, &ros_r]));
+    let recording = dir.join("ros.mcap");
+    let mut recorded = made([&ros_l, &ros_r]);
+    recorded.extend(["--record".into(), s(&recording)]);
+    let ros = run("ros", &recorded);
     let cv = run("opencv", &made([&opencv, &opencv]));
 
     let (a, b) = (disparity(&plain), disparity(&ros));
@@ -146,6 +161,27 @@ fn a_calibrated_pair_is_rectified_before_the_eyes_see_it() {
         std::fs::read(cv.join("disparity.pfm")).unwrap(),
         "the OpenCV file gives what the ROS files give"
     );
+    // A replay from 3-BUILD rebuilds with the recorded calibration: the same model.
+    let replayed = dir.join("replayed");
+    let o = Command::new(binary("launch"))
+        .args([
+            "replay",
+            &s(&recording),
+            "--from",
+            "build3d",
+            "--fast",
+            "--out",
+        ])
+        .arg(&replayed)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["mesh.ply", "disparity.pfm"] {
+        assert!(
+            std::fs::read(ros.join(f)).unwrap() == std::fs::read(replayed.join(f)).unwrap(),
+            "replay: {f} differs"
+        );
+    }
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(ros.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["rig"]["rectified"], true, "{report}");
