@@ -87,29 +87,22 @@ impl MadeRig {
 
     /// What the real camera (left or right) takes of the rectified `ideal` image: each real
     /// pixel's ray, undistorted and turned into the rectified camera, samples `ideal`
-    /// bilinearly (its border continued).
+    /// (bilinear, its border continued, as [`features::rectify::rectify`] samples).
     pub fn take(&self, ideal: &GrayImage, right: bool) -> GrayImage {
         let camera = if right { &self.right } else { &self.left };
         let turn = camera.rectification();
         let (w, h) = ideal.dimensions();
-        let sample = |x: f64, y: f64| -> u8 {
-            let x = x.clamp(0.0, (w - 1) as f64);
-            let y = y.clamp(0.0, (h - 1) as f64);
-            let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-            let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-            let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-            let p = |x, y| ideal.get_pixel(x, y).0[0] as f64;
-            let top = p(x0, y0) + fx * (p(x1, y0) - p(x0, y0));
-            let bottom = p(x0, y1) + fx * (p(x1, y1) - p(x0, y1));
-            (top + fy * (bottom - top)).round() as u8
-        };
-        GrayImage::from_fn(w, h, |u, v| {
-            let (x, y) = camera.undistort(u as f64, v as f64);
-            let ray = turn * Vector3::new(x, y, 1.0);
-            let column = self.cx + self.focal_px * ray.x / ray.z;
-            let line = self.cy + self.focal_px * ray.y / ray.z;
-            image::Luma([sample(column, line)])
-        })
+        let map: Vec<[f32; 2]> = (0..h)
+            .flat_map(|v| (0..w).map(move |u| (u, v)))
+            .map(|(u, v)| {
+                let (x, y) = camera.undistort(u as f64, v as f64);
+                let ray = turn * Vector3::new(x, y, 1.0);
+                let column = self.cx + self.focal_px * ray.x / ray.z;
+                let line = self.cy + self.focal_px * ray.y / ray.z;
+                [column as f32, line as f32]
+            })
+            .collect();
+        features::rectify::rectify(ideal, &map)
     }
 
     fn projection(&self, right: bool) -> [f64; 12] {
