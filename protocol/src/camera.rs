@@ -281,21 +281,27 @@ fn opencv_camera(doc: &Yaml, path: &Path, side: Side) -> Result<CameraModel, Cal
     };
     let intrinsics = |n: usize| matrix3(doc, intrinsics_field(n), path);
     let (d_field, r_field, p_field) = (["D1", "D2"][n], ["R1", "R2"][n], ["P1", "P2"][n]);
-    let width = match size_field(doc, "image_width", path)? {
-        Some(w) => Some(w),
-        None => match &doc["imageSize"] {
-            Yaml::Array(a) if a.len() == 2 => a[0].as_i64().map(|w| w as u32),
-            _ => None,
+    // The size, when the file says: image_width and image_height, or imageSize: [w, h].
+    let (size, size_name) = match (
+        size_field(doc, "image_width", path)?,
+        size_field(doc, "image_height", path)?,
+    ) {
+        (Some(w), Some(h)) => (Some((w, h)), "image_width"),
+        _ => match &doc["imageSize"] {
+            Yaml::Array(a) if a.len() == 2 => {
+                let side = |y: &Yaml| {
+                    y.as_i64()
+                        .filter(|&n| n > 0 && n <= u32::MAX as i64)
+                        .map(|n| n as u32)
+                        .ok_or_else(|| {
+                            field_error(path, "imageSize", "not two positive whole numbers")
+                        })
+                };
+                (Some((side(&a[0])?, side(&a[1])?)), "imageSize")
+            }
+            _ => (None, "imageSize"),
         },
     };
-    let height = match size_field(doc, "image_height", path)? {
-        Some(h) => Some(h),
-        None => match &doc["imageSize"] {
-            Yaml::Array(a) if a.len() == 2 => a[1].as_i64().map(|h| h as u32),
-            _ => None,
-        },
-    };
-    let size = width.zip(height);
     let k = intrinsics(n)?;
     let d = distortion(doc, d_field, path)?;
     let derived = doc[r_field].is_badvalue();
@@ -328,7 +334,7 @@ fn opencv_camera(doc: &Yaml, path: &Path, side: Side) -> Result<CameraModel, Cal
             intrinsics: intrinsics_field(n),
             rectification: r_field,
             projection: p_field,
-            size: "imageSize",
+            size: size_name,
         },
     })
 }
