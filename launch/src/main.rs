@@ -311,7 +311,8 @@ fn run(args: RunArgs) -> Result<()> {
     let cameras = match (&args.left_camera, &args.right_camera) {
         (Some(l), Some(r)) => {
             let calibration = protocol::camera::StereoCalibration::read(l, r)?;
-            let (width, height) = inputs::common_size(&pairs)?;
+            // One image's header: the plan checks that every frame has its size.
+            let (width, height) = inputs::size_of(&pairs[0].0)?;
             calibration.check_size(width, height, l)?;
             let absolute = |p: &PathBuf| std::path::absolute(p).unwrap_or_else(|_| p.clone());
             Some(run::Cameras {
