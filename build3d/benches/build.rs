@@ -32,7 +32,7 @@ fn bench(c: &mut Criterion) {
                     export::ply(&model).len(),
                     export::obj(&model).len(),
                     export::pfm(&map).len(),
-                    model.to_message(),
+                    model.to_message(camera.to_message(map.width, map.height), Some((map, 0))),
                 )
             })
         });

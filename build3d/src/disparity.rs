@@ -71,39 +71,9 @@ pub fn labelled_disparity_map(model: &Model, camera: &Camera) -> (DisparityMap, 
     )
 }
 
-/// The turbo colour map (Mikhailov 2019, polynomial fit) at `t` in [0, 1].
+/// The turbo colour map at `t` in [0, 1] (see [`protocol::colour::turbo`]).
 pub fn turbo(t: f64) -> Rgb<u8> {
-    let t = t.clamp(0.0, 1.0);
-    let channel = |c: [f64; 6]| {
-        let v = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
-        (v.clamp(0.0, 1.0) * 255.0).round() as u8
-    };
-    Rgb([
-        channel([
-            0.13572138,
-            4.61539260,
-            -42.66032258,
-            132.13108234,
-            -152.94239396,
-            59.28637943,
-        ]),
-        channel([
-            0.09140261,
-            2.19418839,
-            4.84296658,
-            -14.18503333,
-            4.27729857,
-            2.82956604,
-        ]),
-        channel([
-            0.10667330,
-            12.64194608,
-            -60.58204836,
-            110.36276771,
-            -89.90310912,
-            27.34824973,
-        ]),
-    ])
+    Rgb(protocol::colour::turbo(t))
 }
 
 /// The map in colour: near (large disparity) red, far blue, unknown black; `max_disparity`

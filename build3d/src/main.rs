@@ -200,9 +200,6 @@ fn run(args: &Args) -> Result<()> {
             }
             let camera = rig.camera(fusion.width, fusion.height);
             let model = build3d::build(&fusion, &camera, &params);
-            let bytes = publisher
-                .publish(&model.to_message(), header.timestamp_ns)
-                .context("publishing the mesh")?;
             let dir = if args.per_frame {
                 args.out.join(format!("{:06}", fusion.frame))
             } else {
@@ -259,6 +256,18 @@ fn run(args: &Args) -> Result<()> {
                     (mold, max_disparity)
                 }
             };
+            // The camera of the map's pixels: the per-pixel step's (the input images'), else
+            // the fused images'.
+            let map_camera = match &surfaces {
+                Some((_, c)) => c.to_message(map.width, map.height),
+                None => camera.to_message(map.width, map.height),
+            };
+            let bytes = publisher
+                .publish(
+                    &model.to_message(map_camera, Some((map.clone(), map_max))),
+                    header.timestamp_ns,
+                )
+                .context("publishing the mesh")?;
             let (view_model, view_camera, view_max) = match &surfaces {
                 Some((m, c)) => (m, c, map_max),
                 None => (&model, &camera, max_disparity),

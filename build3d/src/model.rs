@@ -7,7 +7,8 @@ use crate::polygons::{cover, Covering, Polygon};
 use crate::rig::Camera;
 use crate::scope::{surface_scope, ScopeParams, ScopeStats};
 use nalgebra::Point3;
-use protocol::{Fusion, Mesh, Span};
+use protocol::pfm::DisparityMap;
+use protocol::{Fusion, Mesh, RigCamera, Span};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BuildParams {
@@ -139,8 +140,9 @@ pub fn build(fusion: &Fusion, camera: &Camera, params: &BuildParams) -> Model {
 }
 
 impl Model {
-    /// The `Mesh` message of the model (polygons only; edges have no face).
-    pub fn to_message(&self) -> Mesh {
+    /// The `Mesh` message of the model (polygons only; edges have no face), with the camera
+    /// of the input images and the frame's disparity map.
+    pub fn to_message(&self, camera: RigCamera, disparity: Option<(DisparityMap, u32)>) -> Mesh {
         let mut mesh = Mesh {
             frame: self.frame,
             vertices: self
@@ -151,6 +153,10 @@ impl Model {
             polygons: Vec::with_capacity(self.polygons.len()),
             indices: Vec::new(),
             polygon_steregion: self.polygons.iter().map(|p| p.steregion).collect(),
+            polygon_triangles: Vec::with_capacity(self.polygons.len()),
+            triangles: Vec::new(),
+            disparity,
+            camera,
         };
         for p in &self.polygons {
             mesh.polygons.push(Span {
@@ -158,6 +164,11 @@ impl Model {
                 len: p.ring.len() as u32,
             });
             mesh.indices.extend(&p.ring);
+            mesh.polygon_triangles.push(Span {
+                start: mesh.triangles.len() as u32,
+                len: p.triangles.len() as u32,
+            });
+            mesh.triangles.extend(&p.triangles);
         }
         mesh
     }

@@ -217,6 +217,22 @@ impl Camera {
         Some([x, y, self.f * self.b / p.z])
     }
 
+    /// The camera as the `Mesh` message carries it, for `width`×`height` images.
+    pub fn to_message(&self, width: u32, height: u32) -> protocol::RigCamera {
+        let q = self.pose.rotation.quaternion();
+        let t = self.pose.translation.vector;
+        protocol::RigCamera {
+            width,
+            height,
+            focal_px: self.f,
+            baseline_m: self.b,
+            cx: self.cx,
+            cy: self.cy,
+            rotation: [q.i, q.j, q.k, q.w],
+            translation: [t.x, t.y, t.z],
+        }
+    }
+
     /// The focal points of the left and right cameras in the robot frame.
     pub fn focal_points(&self) -> [Point3<f64>; 2] {
         [-0.5, 0.5].map(|s| self.pose * Point3::new(s * self.b, 0.0, 0.0))

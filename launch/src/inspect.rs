@@ -1,6 +1,7 @@
 //! `launch inspect FILE [--json]`: what a recording holds — per channel the messages, bytes,
-//! frames and time span, and the run's metadata; with `--json`, every message, one JSON
-//! object per line, with what its body says (sizes and counts).
+//! frames and time span, and the run's metadata, then Foxglove's channels with their schema and
+//! count; with `--json`, every message of our channels, one JSON object per line, with what its
+//! body says (sizes and counts).
 
 use crate::record;
 use anyhow::Result;
@@ -94,6 +95,15 @@ pub fn inspect(file: &Path, as_json: bool) -> Result<()> {
             lo.map_or("-".into(), |f| f.to_string()),
             hi.map_or("-".into(), |f| f.to_string()),
             (last - first) as f64 / 1e9
+        );
+    }
+    if !recording.others.is_empty() {
+        outln!(out, "  Foxglove's channels (not replayed):");
+    }
+    for (topic, (schema, count, bytes)) in &recording.others {
+        outln!(
+            out,
+            "    {topic} ({schema}): {count} messages, {bytes} bytes"
         );
     }
     out.flush().or_else(closed)

@@ -3,6 +3,7 @@
 
 mod child;
 mod evaluation;
+mod foxglove;
 mod inputs;
 mod inspect;
 mod record;
@@ -38,9 +39,13 @@ enum Command {
         /// Run another binary for one stage: NAME=PATH.
         #[arg(long, value_name = "NAME=PATH")]
         stage: Vec<String>,
-        /// Record every message between stages into this MCAP file.
+        /// Record every message between stages into this MCAP file (our channels, for replay,
+        /// and Foxglove's).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Serve Foxglove's channels live on this WebSocket address.
+        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = record::FOXGLOVE_ADDR)]
+        foxglove: Option<std::net::SocketAddr>,
     },
     /// Publish the messages of a recording into the downstream stages and write their outputs.
     Replay {
@@ -193,9 +198,14 @@ struct RunArgs {
     /// Give up after this many seconds.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     timeout: Option<u64>,
-    /// Record every message between stages into this MCAP file.
+    /// Record every message between stages into this MCAP file: our channels (for replay) and
+    /// Foxglove's (images, region boundaries, disparity, mesh, points, camera frames).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Serve Foxglove's channels live over Foxglove's WebSocket protocol on ADDR [default
+    /// 127.0.0.1:8765] while the run (or movie) lasts.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = record::FOXGLOVE_ADDR)]
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 fn main() -> std::process::ExitCode {
@@ -206,7 +216,15 @@ fn main() -> std::process::ExitCode {
             file,
             stage,
             record,
-        }) => up::up(&file, &stage, record.as_deref()),
+            foxglove,
+        }) => up::up(
+            &file,
+            &stage,
+            &record::Taps {
+                record,
+                live: foxglove,
+            },
+        ),
         Some(Command::Replay {
             file,
             out,
@@ -334,7 +352,10 @@ fn run(args: RunArgs) -> Result<()> {
         &args.stage,
         args.timeout,
     )?;
-    plan.record = args.record;
+    plan.taps = record::Taps {
+        record: args.record,
+        live: args.foxglove,
+    };
     plan.plots = args.plots == Plots::All;
     plan.threads = args.threads.map(|n| n as usize);
     plan.cameras = cameras;

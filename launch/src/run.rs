@@ -8,7 +8,7 @@
 
 use crate::child::Stage;
 use crate::inputs::{self, RigSummary};
-use crate::record::Recorder;
+use crate::record::{Recorder, Taps};
 use crate::stages::Binaries;
 use anyhow::{bail, Context, Result};
 use protocol::report::StageReport;
@@ -34,8 +34,8 @@ pub struct Plan {
     pub timeout: Option<Duration>,
     /// Extra environment of every stage.
     pub env: Vec<(String, String)>,
-    /// Record every message between stages into this MCAP file.
-    pub record: Option<PathBuf>,
+    /// Record every message between stages into an MCAP file, serve Foxglove live, or both.
+    pub taps: Taps,
     /// The thesis's own process (issue 13): no photometric evidence, no sub-pixel points, no
     /// coarse-to-fine fusion.
     pub thesis: bool,
@@ -171,7 +171,7 @@ pub fn plan(
         binaries,
         timeout: timeout.map(Duration::from_secs),
         env: Vec::new(),
-        record: None,
+        taps: Taps::default(),
         thesis,
         levels,
         plots: false,
@@ -270,9 +270,13 @@ pub fn run(plan: &Plan) -> Result<()> {
             &plan.env,
         )
     };
-    let recorder = match &plan.record {
-        Some(path) => Some(Recorder::start(path, &plan.prefix, run_metadata(plan)?)?),
-        None => None,
+    let recorder = match plan.taps.any() {
+        true => Some(Recorder::start(
+            &plan.taps,
+            &plan.prefix,
+            run_metadata(plan)?,
+        )?),
+        false => None,
     };
     // Consumers first; publishers' history would serve them anyway.
     let mut stages = vec![
@@ -288,7 +292,9 @@ pub fn run(plan: &Plan) -> Result<()> {
     }
     if let Some(recorder) = recorder {
         let messages = recorder.finish()?;
-        eprintln!("launch: recorded {messages} messages");
+        if plan.taps.record.is_some() {
+            eprintln!("launch: recorded {messages} messages");
+        }
     }
     outcome?;
     write_reports(plan, &stages, began.elapsed())

@@ -138,19 +138,19 @@ fn back_off(n: u32) -> Duration {
     Duration::from_millis((200u64 << n.min(5)).min(5000))
 }
 
-pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()> {
+pub fn up(file: &Path, overrides: &[String], taps: &crate::record::Taps) -> Result<()> {
     let launch = LaunchFile::read(file)?;
     let binaries = Binaries::resolve(overrides)?;
     let logs = launch.logs.clone().unwrap_or_else(|| PathBuf::from("logs"));
     std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
     signals::install();
-    let recorder = match record {
-        Some(path) => Some(crate::record::Recorder::start(
-            path,
+    let recorder = match taps.any() {
+        true => Some(crate::record::Recorder::start(
+            taps,
             &launch.prefix,
             Default::default(),
         )?),
-        None => None,
+        false => None,
     };
     let mut supervised: Vec<Supervised> = launch
         .stages
@@ -291,7 +291,10 @@ pub fn up(file: &Path, overrides: &[String], record: Option<&Path>) -> Result<()
         }
     }
     if let Some(recorder) = recorder {
-        eprintln!("launch: recorded {} messages", recorder.finish()?);
+        let messages = recorder.finish()?;
+        if taps.record.is_some() {
+            eprintln!("launch: recorded {messages} messages");
+        }
     }
     eprintln!("launch: {}", ledger.summary());
     Ok(())

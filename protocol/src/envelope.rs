@@ -21,7 +21,7 @@ use serde::{de::DeserializeOwned, Serialize};
 /// The first four bytes of every message.
 pub const MAGIC: [u8; 4] = *b"STRP";
 /// Bumped whenever a message type changes shape.
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 /// Size of the fixed header that precedes every body.
 pub const HEADER_LEN: usize = 28;
 /// The largest body accepted (256 MiB): far above a network of a 64-megapixel image

@@ -6,6 +6,7 @@
 
 pub mod camera;
 mod codec;
+pub mod colour;
 mod envelope;
 mod fusion;
 pub mod fuzzing;
@@ -25,7 +26,7 @@ pub use envelope::{
     Header, Message, MessageKind, HEADER_LEN, MAGIC, MAX_BODY_LEN, PROTOCOL_VERSION,
 };
 pub use fusion::{FusedPoint, Fusion, SteregionRecord};
-pub use mesh::Mesh;
+pub use mesh::{Mesh, RigCamera};
 pub use network::{
     ArrowDirection, ChainDirection, ExtractionParams, GreyImage, Interval, InvalidNetwork,
     Location, Nearest, Outsider, Region, RegionNetwork, RegionType, ShadeEntry, ShadeVector, Side,

@@ -4,7 +4,7 @@
 //! bottom line up; unknown disparity is +inf.
 
 /// A left-referenced disparity map, row-major from the top line; +inf = unknown.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DisparityMap {
     pub width: u32,
     pub height: u32,

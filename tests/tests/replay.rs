@@ -1,5 +1,5 @@
 //! Issue 5: a recording committed under `tests/data/replay/` (the networks, fusion and mesh of
-//! one run on a random-dot stereogram) replayed into the real eyes and build3d over iceoryx2 —
+//! one run on a random-dot stereogram, and Foxglove's channels of the same run) replayed into the real eyes and build3d over iceoryx2 —
 //! from eyes, and from build3d — gives outputs byte-identical to the committed expected ones.
 //!
 //! The golden files change whenever EYES or 3-BUILD change their results on purpose:
@@ -106,5 +106,25 @@ fn a_recorded_run_replays_to_the_same_outputs() {
         "stereopsis/mesh",
     ] {
         assert!(text.contains(&format!("{topic}: 1 messages")), "{text}");
+    }
+    // Beside them, Foxglove's channels (issue 16), one message each for the one frame; the
+    // replays above read past them.
+    for (topic, schema) in [
+        ("/left/image", "foxglove.RawImage"),
+        ("/right/image", "foxglove.RawImage"),
+        ("/left/regions", "foxglove.ImageAnnotations"),
+        ("/right/regions", "foxglove.ImageAnnotations"),
+        ("/left/calibration", "foxglove.CameraCalibration"),
+        ("/right/calibration", "foxglove.CameraCalibration"),
+        ("/disparity", "foxglove.RawImage"),
+        ("/disparity/colour", "foxglove.RawImage"),
+        ("/scene/mesh", "foxglove.SceneUpdate"),
+        ("/scene/points", "foxglove.PointCloud"),
+        ("/tf", "foxglove.FrameTransforms"),
+    ] {
+        assert!(
+            text.contains(&format!("{topic} ({schema}): 1 messages")),
+            "{topic}: {text}"
+        );
     }
 }
