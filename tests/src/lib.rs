@@ -2,6 +2,7 @@
 //! scenes with exact ground truth.
 
 pub mod calibrated;
+pub mod movie;
 pub mod rds;
 pub mod scenes;
 

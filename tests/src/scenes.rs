@@ -19,10 +19,10 @@ pub struct Scene {
 }
 
 /// A seeded generator (a 64-bit LCG's high bits).
-struct Random(u64);
+pub(crate) struct Random(pub(crate) u64);
 
 impl Random {
-    fn next(&mut self) -> u64 {
+    pub(crate) fn next(&mut self) -> u64 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)
@@ -32,7 +32,7 @@ impl Random {
 }
 
 /// A random-dot texture of `dot`×`dot` cells, `density` per cent dark.
-fn dots(size: u32, dot: u32, density: u64, seed: u64) -> impl Fn(i64, i64) -> u8 {
+pub(crate) fn dots(size: u32, dot: u32, density: u64, seed: u64) -> impl Fn(i64, i64) -> u8 {
     let mut r = Random(seed);
     let cells = (size / dot + 16) as i64;
     let texture: Vec<bool> = (0..cells * cells)
@@ -58,37 +58,49 @@ fn render(
     disparity: impl Fn(u32, u32) -> f32,
     texture: impl Fn(i64, i64, f32) -> u8,
 ) -> Scene {
-    let d: Vec<f32> = (0..size * size)
-        .map(|i| disparity(i % size, i / size))
+    render_sized(name, (size, size), max_disparity, disparity, texture)
+}
+
+/// A `width`×`height` scene of a left-referenced `disparity` field and a `texture` (in the
+/// right image's columns, given the disparity of the surface seen there).
+pub(crate) fn render_sized(
+    name: &'static str,
+    (width, height): (u32, u32),
+    max_disparity: u32,
+    disparity: impl Fn(u32, u32) -> f32,
+    texture: impl Fn(i64, i64, f32) -> u8,
+) -> Scene {
+    let d: Vec<f32> = (0..width * height)
+        .map(|i| disparity(i % width, i / width))
         .collect();
-    let right = GrayImage::from_fn(size, size, |x, y| {
+    let right = GrayImage::from_fn(width, height, |x, y| {
         // The right camera's view: the nearest surface whose left pixel maps here.
         let mut best: Option<f32> = None;
-        for xl in x..(x + max_disparity + 2).min(size) {
-            let dl = d[(y * size + xl) as usize];
+        for xl in x..(x + max_disparity + 2).min(width) {
+            let dl = d[(y * width + xl) as usize];
             if (xl as f32 - dl).round() as i64 == x as i64 && best.is_none_or(|b| dl > b) {
                 best = Some(dl);
             }
         }
         Luma([texture(x as i64, y as i64, best.unwrap_or(0.0))])
     });
-    let left = GrayImage::from_fn(size, size, |x, y| {
-        let dl = d[(y * size + x) as usize];
+    let left = GrayImage::from_fn(width, height, |x, y| {
+        let dl = d[(y * width + x) as usize];
         Luma([texture((x as f32 - dl).round() as i64, y as i64, dl)])
     });
-    let mut truth = Vec::with_capacity((size * size) as usize);
-    for y in 0..size {
-        let row = &d[(y * size) as usize..((y + 1) * size) as usize];
-        let mut nearest = vec![f32::NEG_INFINITY; size as usize];
+    let mut truth = Vec::with_capacity((width * height) as usize);
+    for y in 0..height {
+        let row = &d[(y * width) as usize..((y + 1) * width) as usize];
+        let mut nearest = vec![f32::NEG_INFINITY; width as usize];
         for (x, &dl) in row.iter().enumerate() {
             let xr = (x as f32 - dl).round() as i64;
-            if xr >= 0 && xr < size as i64 {
+            if xr >= 0 && xr < width as i64 {
                 nearest[xr as usize] = nearest[xr as usize].max(dl);
             }
         }
         for (x, &dl) in row.iter().enumerate() {
             let xr = (x as f32 - dl).round() as i64;
-            let visible = xr >= 0 && xr < size as i64 && dl >= nearest[xr as usize] - 0.5;
+            let visible = xr >= 0 && xr < width as i64 && dl >= nearest[xr as usize] - 0.5;
             truth.push(visible.then_some(dl));
         }
     }
