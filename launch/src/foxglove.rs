@@ -9,7 +9,7 @@
 //! | `/left/calibration`, `/right/calibration` | `foxglove.CameraCalibration` | the mesh's camera: the rectified pair |
 //! | `/disparity` | `foxglove.RawImage` (32FC1, pixels, unknown NaN) | the mesh's disparity map |
 //! | `/disparity/colour` | `foxglove.RawImage` (rgb8) | the same in `disparity.png`'s colours |
-//! | `/scene/mesh` | `foxglove.SceneUpdate` | the mesh's triangles, coloured by depth |
+//! | `/scene/mesh` | `foxglove.SceneUpdate` | the mesh's triangles, coloured by depth (2nd to 98th percentile) |
 //! | `/scene/points` | `foxglove.PointCloud` | the fused boundary points 3-BUILD kept (the mesh's vertices) |
 //! | `/tf` | `foxglove.FrameTransforms` | the cameras' frames in the scene's |
 //!
@@ -266,11 +266,17 @@ fn to_scene(p: [f64; 3]) -> [f64; 3] {
     [p[0], -p[1], p[2]]
 }
 
-/// Colours by depth over the vertices' own range: near red, far blue (turbo).
+/// Colours by depth over the vertices' own range, near red, far blue (turbo): the range from
+/// the 2nd to the 98th percentile of their depths, so that a few points at pseudo-infinity do
+/// not turn the rest of the scene one colour.
 fn depth_colours(vertices: &[[f32; 3]]) -> Vec<Color> {
-    let (near, far) = vertices.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| {
-        (lo.min(v[2]), hi.max(v[2]))
-    });
+    let mut depths: Vec<f32> = vertices.iter().map(|v| v[2]).collect();
+    depths.sort_by(f32::total_cmp);
+    let at = |share: f64| {
+        let k = ((depths.len().saturating_sub(1)) as f64 * share).round() as usize;
+        depths.get(k).copied().unwrap_or(0.0)
+    };
+    let (near, far) = (at(0.02), at(0.98));
     let range = (far - near).max(f32::EPSILON) as f64;
     vertices
         .iter()
