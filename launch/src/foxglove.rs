@@ -91,35 +91,53 @@ impl Channels {
         };
         let stamp = timestamp(header.timestamp_ns);
         let meta = PartialMetadata::with_log_time(log_time);
+        // A channel no sink wants (a live server without clients) costs no conversion.
+        fn log<T: foxglove::Encode>(
+            meta: PartialMetadata,
+            channel: &Channel<T>,
+            make: impl FnOnce() -> T,
+        ) {
+            if channel.has_sinks() {
+                channel.log_with_meta(&make(), meta);
+            }
+        }
         match header.kind {
             MessageKind::RegionNetwork => {
+                let wanted = self.images.iter().any(|c| c.has_sinks())
+                    || self.regions.iter().any(|c| c.has_sinks());
+                if !wanted {
+                    return;
+                }
                 let Ok((_, network)) = decode::<RegionNetwork>(bytes) else {
                     return;
                 };
                 let side = (network.side == Side::Right) as usize;
-                if let Some(image) = network_image(&network, stamp) {
-                    self.images[side].log_with_meta(&image, meta);
+                if self.images[side].has_sinks() {
+                    if let Some(image) = network_image(&network, stamp) {
+                        self.images[side].log_with_meta(&image, meta);
+                    }
                 }
-                self.regions[side].log_with_meta(&regions(&network, stamp), meta);
+                log(meta, &self.regions[side], || regions(&network, stamp));
             }
             MessageKind::Fusion => {}
             MessageKind::Mesh => {
                 let Ok((_, mesh)) = decode::<Mesh>(bytes) else {
                     return;
                 };
-                self.transforms
-                    .log_with_meta(&transforms(&mesh.camera, stamp), meta);
+                log(meta, &self.transforms, || transforms(&mesh.camera, stamp));
                 for side in 0..2 {
-                    self.calibrations[side]
-                        .log_with_meta(&calibration(&mesh.camera, side, stamp), meta);
+                    log(meta, &self.calibrations[side], || {
+                        calibration(&mesh.camera, side, stamp)
+                    });
                 }
                 if let Some((map, max)) = &mesh.disparity {
-                    self.disparity.log_with_meta(&disparity(map, stamp), meta);
-                    self.disparity_colour
-                        .log_with_meta(&disparity_colour(map, *max, stamp), meta);
+                    log(meta, &self.disparity, || disparity(map, stamp));
+                    log(meta, &self.disparity_colour, || {
+                        disparity_colour(map, *max, stamp)
+                    });
                 }
-                self.mesh.log_with_meta(&scene(&mesh, stamp), meta);
-                self.points.log_with_meta(&points(&mesh, stamp), meta);
+                log(meta, &self.mesh, || scene(&mesh, stamp));
+                log(meta, &self.points, || points(&mesh, stamp));
             }
         }
     }
@@ -130,16 +148,28 @@ pub fn timestamp(ns: u64) -> Timestamp {
     Timestamp::new(sec, (ns % 1_000_000_000) as u32)
 }
 
-fn mono8(image: &GreyImage, frame_id: &str, stamp: Timestamp) -> RawImage {
+/// A raw image of `width`×`height` pixels of `bytes` bytes each, rows unpadded.
+fn raw_image(
+    frame_id: &str,
+    (width, height): (u32, u32),
+    (encoding, bytes): (&str, u32),
+    data: Vec<u8>,
+    stamp: Timestamp,
+) -> RawImage {
     RawImage {
         timestamp: Some(stamp),
         frame_id: frame_id.into(),
-        width: image.width,
-        height: image.height,
-        encoding: "mono8".into(),
-        step: image.width,
-        data: image.pixels.clone().into(),
+        width,
+        height,
+        encoding: encoding.into(),
+        step: width * bytes,
+        data: data.into(),
     }
+}
+
+fn mono8(image: &GreyImage, frame_id: &str, stamp: Timestamp) -> RawImage {
+    let size = (image.width, image.height);
+    raw_image(frame_id, size, ("mono8", 1), image.pixels.clone(), stamp)
 }
 
 /// The image an eye's network partitions, at its own size: the original of a block-averaged
@@ -227,15 +257,8 @@ pub fn disparity(map: &DisparityMap, stamp: Timestamp) -> RawImage {
         let d = if d.is_finite() { d } else { f32::NAN };
         data.extend(d.to_le_bytes());
     }
-    RawImage {
-        timestamp: Some(stamp),
-        frame_id: CAMERA_FRAMES[0].into(),
-        width: map.width,
-        height: map.height,
-        encoding: "32FC1".into(),
-        step: map.width * 4,
-        data: data.into(),
-    }
+    let size = (map.width, map.height);
+    raw_image(CAMERA_FRAMES[0], size, ("32FC1", 4), data, stamp)
 }
 
 /// The disparity map in `disparity.png`'s colours: near red, far blue, unknown black, scaled
@@ -250,15 +273,8 @@ pub fn disparity_colour(map: &DisparityMap, max_disparity: u32, stamp: Timestamp
             data.extend([0; 3]);
         }
     }
-    RawImage {
-        timestamp: Some(stamp),
-        frame_id: CAMERA_FRAMES[0].into(),
-        width: map.width,
-        height: map.height,
-        encoding: "rgb8".into(),
-        step: map.width * 3,
-        data: data.into(),
-    }
+    let size = (map.width, map.height);
+    raw_image(CAMERA_FRAMES[0], size, ("rgb8", 3), data, stamp)
 }
 
 /// A robot-frame point in [`SCENE_FRAME`].
