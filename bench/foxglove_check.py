@@ -79,8 +79,17 @@ async def check_live(addr, seconds):
     import websockets
 
     uri = f"ws://{addr}"
-    async with websockets.connect(uri, subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"],
-                                  max_size=None) as ws:
+    # The server starts with the run: try for a few seconds.
+    for attempt in range(50):
+        try:
+            ws = await websockets.connect(uri, max_size=None,
+                                          subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"])
+            break
+        except OSError:
+            await asyncio.sleep(0.2)
+    else:
+        sys.exit(f"nothing listens on {uri}")
+    async with ws:
         print(f"connected to {uri} ({ws.subprotocol})")
         channels, counts = {}, Counter()
         loop = asyncio.get_running_loop()
@@ -90,6 +99,9 @@ async def check_live(addr, seconds):
             try:
                 msg = await asyncio.wait_for(ws.recv(), timeout=end - loop.time())
             except asyncio.TimeoutError:
+                break
+            except websockets.ConnectionClosed:
+                print("  the server closed: the run ended")
                 break
             if isinstance(msg, str):
                 op = json.loads(msg)
