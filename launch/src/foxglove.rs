@@ -82,16 +82,33 @@ impl Channels {
         }
     }
 
+    /// Whether any sink wants any of the channels.
+    fn wanted(&self) -> bool {
+        self.images.iter().any(Channel::has_sinks)
+            || self.regions.iter().any(Channel::has_sinks)
+            || self.calibrations.iter().any(Channel::has_sinks)
+            || [&self.disparity, &self.disparity_colour]
+                .iter()
+                .any(|c| c.has_sinks())
+            || self.mesh.has_sinks()
+            || self.points.has_sinks()
+            || self.transforms.has_sinks()
+    }
+
     /// Logs what one message between the stages shows, at `log_time` (ns since the epoch),
     /// stamped with the frame's capture time. A message that does not decode shows nothing (the
     /// stages skip it too); a fusion shows through the mesh 3-BUILD makes of it.
     pub fn log(&self, bytes: &[u8], log_time: u64) {
+        // Nothing is decoded when no sink wants any channel (a live server without clients).
+        if !self.wanted() {
+            return;
+        }
         let Ok(header) = decode_header(bytes) else {
             return;
         };
         let stamp = timestamp(header.timestamp_ns);
         let meta = PartialMetadata::with_log_time(log_time);
-        // A channel no sink wants (a live server without clients) costs no conversion.
+        // Nor is a channel that no sink wants converted.
         fn log<T: foxglove::Encode>(
             meta: PartialMetadata,
             channel: &Channel<T>,
@@ -103,11 +120,6 @@ impl Channels {
         }
         match header.kind {
             MessageKind::RegionNetwork => {
-                let wanted = self.images.iter().any(|c| c.has_sinks())
-                    || self.regions.iter().any(|c| c.has_sinks());
-                if !wanted {
-                    return;
-                }
                 let Ok((_, network)) = decode::<RegionNetwork>(bytes) else {
                     return;
                 };

@@ -270,13 +270,14 @@ pub fn run(plan: &Plan) -> Result<()> {
             &plan.env,
         )
     };
-    let recorder = match plan.taps.any() {
-        true => Some(Recorder::start(
+    let recorder = if plan.taps.any() {
+        Some(Recorder::start(
             &plan.taps,
             &plan.prefix,
             run_metadata(plan)?,
-        )?),
-        false => None,
+        )?)
+    } else {
+        None
     };
     // Consumers first; publishers' history would serve them anyway.
     let mut stages = vec![

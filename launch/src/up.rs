@@ -144,13 +144,14 @@ pub fn up(file: &Path, overrides: &[String], taps: &crate::record::Taps) -> Resu
     let logs = launch.logs.clone().unwrap_or_else(|| PathBuf::from("logs"));
     std::fs::create_dir_all(&logs).with_context(|| format!("{}: cannot create", logs.display()))?;
     signals::install();
-    let recorder = match taps.any() {
-        true => Some(crate::record::Recorder::start(
+    let recorder = if taps.any() {
+        Some(crate::record::Recorder::start(
             taps,
             &launch.prefix,
             Default::default(),
-        )?),
-        false => None,
+        )?)
+    } else {
+        None
     };
     let mut supervised: Vec<Supervised> = launch
         .stages
