@@ -64,30 +64,21 @@ fn score(dir: &Path, out: &Path) {
             (truth.width, truth.height),
             "frame {k}"
         );
-        let (mut total, mut bad1, mut bad2, mut known) = (0u64, 0u64, 0u64, 0u64);
-        for (&e, &g) in truth.values.iter().zip(&got.values) {
-            if !e.is_finite() {
-                continue;
-            }
-            total += 1;
-            let error = if g.is_finite() {
-                known += 1;
-                (g - e).abs()
-            } else {
-                f32::INFINITY
-            };
-            bad1 += (error > 1.0) as u64;
-            bad2 += (error > 2.0) as u64;
-        }
-        let share = |c: u64| 100.0 * c as f64 / total.max(1) as f64;
+        // The truth file's +inf is unknown.
+        let truth: Vec<Option<f32>> = truth
+            .values
+            .iter()
+            .map(|&t| t.is_finite().then_some(t))
+            .collect();
+        let score = launch::eval::score(&got.values, &truth);
         println!(
             "{k:5}  {:7.1}  {:7.1}  {:9.1}",
-            share(bad1),
-            share(bad2),
-            share(known)
+            100.0 * score.bad1,
+            100.0 * score.bad2,
+            100.0 * score.density
         );
-        sum1 += share(bad1);
-        sum2 += share(bad2);
+        sum1 += 100.0 * score.bad1;
+        sum2 += 100.0 * score.bad2;
         n += 1;
     }
     println!(

@@ -161,14 +161,10 @@ pub fn sliding(
         .map(|k| {
             let (x, y) = (k * step, k * step / 4);
             let crop = |i: &GrayImage| image::imageops::crop_imm(i, x, y, width, height).to_image();
-            let t = crop(truth);
             Frame {
                 left: crop(left),
                 right: crop(right),
-                truth: t
-                    .pixels()
-                    .map(|p| (p.0[0] > 0).then(|| p.0[0] as f32 / scale))
-                    .collect(),
+                truth: launch::eval::non_occluded(&crop(truth), None, scale),
             }
         })
         .collect())
