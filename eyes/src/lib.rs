@@ -11,6 +11,7 @@ pub mod coarse_to_fine;
 pub mod control;
 pub mod evaluate;
 pub mod heap;
+pub mod hot_start;
 pub mod memo;
 mod message;
 pub mod pairing;

@@ -10,6 +10,7 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use eyes::hot_start::{HotStart, Start};
 use eyes::pairing::{Pairer, Pairing};
 use eyes::{fuse, FusionParams, IntensityComparison, View};
 use protocol::{ipc, services, RegionNetwork, Side};
@@ -54,6 +55,22 @@ struct Args {
     /// finer level.
     #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
     prior_window: u32,
+    /// Stereo movies (issue 15): fuse each frame from the previous frame's fusion, at the
+    /// finest level alone, with a full coarse-to-fine fusion every `--refresh` frames and
+    /// whenever too few inherited pixels are confirmed: on or off.
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    hot_start: OnOff,
+    /// With the hot start, a full fusion every this many frames.
+    #[arg(long, default_value_t = eyes::hot_start::DEFAULT_REFRESH, value_parser = clap::value_parser!(u32).range(1..))]
+    refresh: u32,
+    /// With the hot start, the least share of the inherited pixels a frame must match again;
+    /// below it the frame is fused again from nothing (a scene cut).
+    #[arg(long, default_value_t = eyes::hot_start::DEFAULT_CONFIRM)]
+    confirm: f64,
+    /// With the hot start, the disparity window added to each side of what a region inherits,
+    /// in pixels of the finest level (the motion between frames).
+    #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
+    hot_window: u32,
     /// Seed of the random choice made when every unfused region is postponed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -84,6 +101,13 @@ struct Args {
     /// before it starts one).
     #[arg(long, exclusive = true)]
     protocol_version: bool,
+}
+
+/// A switch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum OnOff {
+    On,
+    Off,
 }
 
 /// The values of `--intensity`.
@@ -123,6 +147,15 @@ fn run(args: &Args) -> Result<()> {
         }
         None => None,
     };
+    if !(0.0..=1.0).contains(&args.confirm) {
+        anyhow::bail!("--confirm {}: a share, from 0 to 1", args.confirm);
+    }
+    let refresh = if args.hot_start == OnOff::On {
+        args.refresh
+    } else {
+        0
+    };
+    let mut hot = HotStart::new(refresh, args.confirm, args.hot_window);
     let mut pairer = Pairer::new(args.pairing_capacity);
     let mut fused = 0u64;
     let mut captured = std::collections::BTreeMap::<u64, u64>::new();
@@ -166,7 +199,8 @@ fn run(args: &Args) -> Result<()> {
                             let timestamp = captured.get(&frame).copied().unwrap_or(0);
                             captured.retain(|&f, _| f > frame);
                             let out = (&publisher, &mut progress);
-                            publish_fusion(args, out, frame, timestamp, &left, &right)?;
+                            let pair = (&*left, &*right);
+                            publish_fusion(args, out, frame, timestamp, pair, &mut hot)?;
                             fused += 1;
                         }
                     }
@@ -188,8 +222,8 @@ fn publish_fusion(
     (publisher, progress): (&ipc::Publisher, &mut Option<ipc::Progress>),
     frame: u64,
     timestamp_ns: u64,
-    left: &RegionNetwork,
-    right: &RegionNetwork,
+    (left, right): (&RegionNetwork, &RegionNetwork),
+    hot: &mut HotStart,
 ) -> Result<()> {
     let _span = tracing::info_span!("fuse", frame).entered();
     let max_disparity = args.max_disparity.unwrap_or(left.width / 4);
@@ -208,34 +242,24 @@ fn publish_fusion(
         photometric: args.photometric,
         stop_after: None,
     };
-    // Coarse to fine (issue 13) where both eyes sent the same pyramid of coarser levels.
-    let blocks = |n: &RegionNetwork| n.pyramid.iter().map(|l| l.params.block).collect::<Vec<_>>();
-    let fusion = if !left.pyramid.is_empty() && blocks(left) == blocks(right) {
-        let views: Vec<(View, View)> = left
-            .pyramid
-            .iter()
-            .zip(&right.pyramid)
-            .map(|(l, r)| (View::new(l), View::new(r)))
-            .collect();
-        let mut levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
-        levels.push((&lv, &rv));
-        eyes::coarse_to_fine::fuse_levels(&levels, params, args.prior_window, None)
-    } else {
-        if blocks(left) != blocks(right) {
-            tracing::warn!(
-                frame,
-                "the eyes' pyramids differ; fusing the finest level alone"
-            );
-        }
-        fuse(&lv, &rv, params)
-    };
+    let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);
     let (fusion, failed) = match fusion {
-        Ok(fusion) => (fusion, false),
+        Ok(fusion) => {
+            hot.remember(
+                frame,
+                &fusion,
+                &lv,
+                &rv,
+                !matches!(begun, Start::Hot { .. }),
+            );
+            (fusion, false)
+        }
         // The progress guard tripped (a violation of the breakable condition): the frame goes
         // on with nothing fused, so that 3-BUILD still answers it ("unknown" everywhere)
         // instead of the frame vanishing; the report counts it as failed.
         Err(error) => {
             tracing::error!(frame, %error, "fusion failed; the frame goes on with nothing fused");
+            hot.forget();
             let all = |n: &RegionNetwork| (0..n.regions.len() as u32).collect();
             let fusion = eyes::Fusion {
                 steregions: Vec::new(),
@@ -282,7 +306,7 @@ fn publish_fusion(
     let s = fusion.stats;
     let doubts: Vec<f64> = fusion.steregions.iter().map(|m| m.total_doubt).collect();
     let mean_doubt = doubts.iter().sum::<f64>() / doubts.len().max(1) as f64;
-    let report = protocol::report::StageReport::of_frame(
+    let mut report = protocol::report::StageReport::of_frame(
         "eyes",
         frame,
         start,
@@ -299,6 +323,8 @@ fn publish_fusion(
             ("grown", s.grown as f64),
             ("random_choices", s.random_choices as f64),
             ("failed", failed as u8 as f64),
+            ("hot_start", matches!(begun, Start::Hot { .. }) as u8 as f64),
+            ("scene_cut", matches!(begun, Start::Cut { .. }) as u8 as f64),
             ("mean_total_doubt", mean_doubt),
             (
                 "max_total_doubt",
@@ -306,6 +332,10 @@ fn publish_fusion(
             ),
         ],
     );
+    // Only a frame that started hot has a share of confirmed pixels.
+    if let Start::Hot { confirmed } | Start::Cut { confirmed } = begun {
+        report.counts.insert("confirmed".into(), confirmed);
+    }
     println!("{}", report.line());
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
@@ -347,9 +377,55 @@ fn publish_fusion(
         made = s.made,
         broken = s.broken,
         grown = s.grown,
+        start = begun.name(),
         fuse_ms = format!("{ms:.1}"),
         bytes,
         "fused"
     );
     Ok(())
+}
+
+/// Fuses one frame: hot from the previous frame's fusion where [`HotStart`] allows, else (and
+/// after a scene cut) from nothing, coarse to fine (issue 13) where both eyes sent the same
+/// pyramid of coarser levels.
+fn fuse_frame(
+    args: &Args,
+    frame: u64,
+    (lv, rv): (&View, &View),
+    params: FusionParams,
+    hot: &HotStart,
+) -> (Result<eyes::Fusion, eyes::FusionError>, Start) {
+    let (mut start, prior) = hot.start(frame, lv, rv);
+    if let Some(prior) = prior {
+        match eyes::fuse_with_prior(lv, rv, params, Some(prior)) {
+            Ok(fusion) => return (Ok(fusion), start),
+            Err(error) => {
+                tracing::warn!(frame, %error, "hot fusion failed: fused from nothing");
+                start = Start::Cut { confirmed: 0.0 };
+            }
+        }
+    } else if let Start::Cut { confirmed } = start {
+        tracing::info!(frame, confirmed, "too little confirmed: fused from nothing");
+    }
+    let (left, right) = (lv.network, rv.network);
+    let blocks = |n: &RegionNetwork| n.pyramid.iter().map(|l| l.params.block).collect::<Vec<_>>();
+    if left.pyramid.is_empty() || blocks(left) != blocks(right) {
+        if blocks(left) != blocks(right) {
+            tracing::warn!(
+                frame,
+                "the eyes' pyramids differ; fusing the finest level alone"
+            );
+        }
+        return (fuse(lv, rv, params), start);
+    }
+    let views: Vec<(View, View)> = left
+        .pyramid
+        .iter()
+        .zip(&right.pyramid)
+        .map(|(l, r)| (View::new(l), View::new(r)))
+        .collect();
+    let mut levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
+    levels.push((lv, rv));
+    let fusion = eyes::coarse_to_fine::fuse_levels(&levels, params, args.prior_window, None);
+    (fusion, start)
 }

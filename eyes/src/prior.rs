@@ -105,6 +105,42 @@ impl Prior {
         }
     }
 
+    /// This prior with each pixel knowing the union of the ranges known within `reach` pixels of
+    /// it (a square; unknown pixels add nothing): what a pixel may see after the scene has moved
+    /// by up to `reach` pixels in the image, as between two frames of a movie.
+    pub fn spread(&self, reach: u32) -> Prior {
+        let (w, h, r) = (self.width as usize, self.height as usize, reach as usize);
+        let union = |a: Option<(u32, u32)>, b: Option<(u32, u32)>| match (a, b) {
+            (Some((a0, a1)), Some((b0, b1))) => Some((a0.min(b0), a1.max(b1))),
+            (a, None) => a,
+            (None, b) => b,
+        };
+        // Separable: the union over the square is the union over rows of unions over columns.
+        let known = self.known.clone().map(|known| {
+            let mut across = vec![None; w * h];
+            for y in 0..h {
+                let row = &known[y * w..(y + 1) * w];
+                for x in 0..w {
+                    let span = &row[x.saturating_sub(r)..(x + r + 1).min(w)];
+                    across[y * w + x] = span.iter().copied().fold(None, union);
+                }
+            }
+            let mut out = vec![None; w * h];
+            for y in 0..h {
+                for x in 0..w {
+                    out[y * w + x] = (y.saturating_sub(r)..(y + r + 1).min(h))
+                        .map(|v| across[v * w + x])
+                        .fold(None, union);
+                }
+            }
+            out
+        });
+        Prior {
+            known,
+            ..self.clone()
+        }
+    }
+
     /// The disparities region `r` of image `side` may be matched at: its known pixels' range,
     /// widened by the window and within `0..=max_disparity`, if at least half its pixels are
     /// known; `None` (the full range) otherwise.

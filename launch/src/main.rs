@@ -127,6 +127,13 @@ enum Command {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+enum OnOff {
+    #[default]
+    On,
+    Off,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 enum Plots {
     #[default]
     All,
@@ -191,6 +198,11 @@ struct RunArgs {
     /// the machine's cores]; the outputs are the same with any number.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     threads: Option<u64>,
+    /// A stereo movie's frames fused each from the previous frame's fusion (issue 15; the
+    /// thesis fused every frame from nothing, so `--thesis` turns it off), with a full fusion
+    /// every 10 frames and after a scene cut.
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    hot_start: OnOff,
     /// The thesis's pictures in OUT/plots beside the views: `all` (each eye's gradient arrows
     /// and region boundaries, the fusion's match links) or `none` (faster).
     #[arg(long, value_enum, default_value_t = Plots::All)]
@@ -358,6 +370,7 @@ fn run(args: RunArgs) -> Result<()> {
     };
     plan.plots = args.plots == Plots::All;
     plan.threads = args.threads.map(|n| n as usize);
+    plan.hot_start = args.hot_start == OnOff::On && !args.thesis;
     plan.cameras = cameras;
     run::run(&plan)?;
     eprintln!(

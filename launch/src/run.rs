@@ -48,6 +48,8 @@ pub struct Plan {
     /// Threads of the stages that use several (`--threads`; today 3-BUILD's per-pixel step);
     /// `None`: the machine's cores. Outputs are the same with any number.
     pub threads: Option<usize>,
+    /// A movie's frames fused from the previous frame's (issue 15; off with `--thesis`).
+    pub hot_start: bool,
     /// The cameras' calibration files (issue 16), given to the eyes (which rectify) and to
     /// 3-BUILD (whose rig they are).
     pub cameras: Option<Cameras>,
@@ -176,6 +178,7 @@ pub fn plan(
         levels,
         plots: false,
         threads: None,
+        hot_start: !thesis,
         cameras: None,
     })
 }
@@ -192,13 +195,14 @@ impl Plan {
 
     /// The eyes stage's arguments beyond the frames and the disparity range.
     pub fn eyes_flags(&self) -> Vec<String> {
+        let mut flags = Vec::new();
         if self.thesis {
-            ["--photometric", "false", "--subpixel", "false"]
-                .map(String::from)
-                .to_vec()
-        } else {
-            Vec::new()
+            flags.extend(["--photometric", "false", "--subpixel", "false"]);
         }
+        if !self.hot_start {
+            flags.extend(["--hot-start", "off"]);
+        }
+        flags.into_iter().map(String::from).collect()
     }
 }
 
@@ -531,6 +535,7 @@ pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result
             "block": plan.block,
             "levels": plan.levels,
             "thesis": plan.thesis,
+            "hot_start": plan.hot_start,
             "width": plan.width,
             "height": plan.height,
             "max_disparity": plan.max_disparity,

@@ -35,8 +35,7 @@ fn until(seconds: u64, what: &str, mut condition: impl FnMut() -> bool) {
     }
 }
 
-/// A `launch up` of a launch file over `frames` random-dot frames of `size`², its standard
-/// error collected line by line.
+/// A `launch up` of a launch file over a movie, its standard error collected line by line.
 struct Up {
     dir: std::path::PathBuf,
     out: std::path::PathBuf,
@@ -46,15 +45,31 @@ struct Up {
 }
 
 impl Up {
+    /// Over `frames` random-dot frames of `size`², each a new scene.
     fn start(name: &str, frames: u64, size: u32, eyes_extra: &str) -> Up {
+        let images = (0..frames)
+            .map(|k| {
+                let sg = Stereogram::new(size, 50, 20 + k);
+                (sg.left, sg.right)
+            })
+            .collect();
+        Up::start_with(name, images, &["--max-disparity", "10"], eyes_extra)
+    }
+
+    /// Over the pairs `images`, EYES given `eyes_args` and the rest `eyes_extra` of its table.
+    fn start_with(
+        name: &str,
+        images: Vec<(image::GrayImage, image::GrayImage)>,
+        eyes_args: &[&str],
+        eyes_extra: &str,
+    ) -> Up {
         let dir = scratch(name);
         let mut left = Vec::new();
         let mut right = Vec::new();
-        for k in 0..frames {
-            let sg = Stereogram::new(size, 50, 20 + k);
+        for (k, (l_image, r_image)) in images.iter().enumerate() {
             let (l, r) = (dir.join(format!("l{k}.png")), dir.join(format!("r{k}.png")));
-            sg.left.save(&l).unwrap();
-            sg.right.save(&r).unwrap();
+            l_image.save(&l).unwrap();
+            r_image.save(&r).unwrap();
             left.push(format!("{:?}", l.display().to_string()));
             right.push(format!("{:?}", r.display().to_string()));
         }
@@ -66,7 +81,7 @@ impl Up {
             format!(
                 "prefix = {prefix:?}\nlogs = {:?}\n\
                  [[stage]]\nname = \"build3d\"\nargs = [\"--out\", {:?}, \"--per-frame\", \"--no-views\"]\n\
-                 [[stage]]\nname = \"eyes\"\nargs = [\"--max-disparity\", \"10\"]\n{eyes_extra}\n\
+                 [[stage]]\nname = \"eyes\"\nargs = {eyes_args:?}\n{eyes_extra}\n\
                  [[stage]]\nname = \"l_eye\"\nargs = [{}, \"--hold\"]\n\
                  [[stage]]\nname = \"r_eye\"\nargs = [{}, \"--hold\"]\n",
                 dir.join("logs").display().to_string(),
@@ -238,4 +253,62 @@ fn every_stage_killed_in_turn_loses_no_frame() {
     let text = lines.lock().unwrap().join("\n");
     assert!(text.contains("extracted but not built: none"), "{text}");
     assert!(!text.contains("was dropped"), "{text}");
+}
+
+/// Issue 15, a hot start after a crash: EYES killed (kill -9) in the middle of a movie whose
+/// frames follow one another. Every frame is built; the restarted EYES, which inherits nothing,
+/// fuses its first frame from nothing and the frames after it hot again.
+#[test]
+fn a_killed_eyes_rebuilds_its_hot_start_from_a_full_fusion() {
+    let movie = tests::movie::synthetic(96, 80, 12, 0.05, 1);
+    let frames = movie.len();
+    let images = movie.into_iter().map(|f| (f.left, f.right)).collect();
+    let max = tests::movie::SYNTHETIC_MAX_DISPARITY.to_string();
+    // No refresh within the movie: its only full fusions are the first frame's and the
+    // restart's.
+    let args = ["--max-disparity", &max, "--refresh", "1000"];
+    let up = Up::start_with(
+        "launch_kill_hot",
+        images,
+        &args,
+        "env = { RUST_LOG = \"info\" }",
+    );
+    until(60, "frame 3", || up.built(3));
+    let eyes = up.pid_of("eyes").unwrap();
+    signal(eyes, "-KILL");
+    until(30, "eyes restarted", || {
+        up.pid_of("eyes").is_some_and(|p| p != eyes)
+    });
+    until(120, "every frame", || (0..frames).all(|k| up.built(k)));
+    let children: Vec<u32> = STAGES.iter().map(|s| up.pid_of(s).unwrap()).collect();
+    let log = std::fs::read_to_string(up.dir.join("logs/eyes.log")).unwrap();
+    up.stop(&children);
+    // Each fused frame's start, in the order fused, across both processes.
+    let starts: Vec<(u64, String)> = log
+        .lines()
+        .filter(|l| l.contains(" fused "))
+        .filter_map(|l| {
+            let field = |name: &str| {
+                let rest = &l[l.find(&format!(" {name}="))? + name.len() + 2..];
+                Some(rest.split(' ').next()?.trim_matches('"').to_string())
+            };
+            Some((field("frame")?.parse().ok()?, field("start")?))
+        })
+        .collect();
+    let full: Vec<usize> = (0..starts.len())
+        .filter(|&k| starts[k].1 == "full")
+        .collect();
+    assert_eq!(full.len(), 2, "one full fusion per process: {starts:?}");
+    assert_eq!(starts[0], (0, "full".to_string()), "{starts:?}");
+    let restart = full[1];
+    assert!(
+        starts[1..restart].iter().all(|s| s.1 == "hot"),
+        "{starts:?}"
+    );
+    assert!(
+        restart + 1 < starts.len() && starts[restart + 1..].iter().all(|s| s.1 == "hot"),
+        "hot again after the restart's full fusion: {starts:?}"
+    );
+    let last = starts.last().unwrap().0;
+    assert_eq!(last as usize, frames - 1, "{starts:?}");
 }
