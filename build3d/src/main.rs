@@ -281,7 +281,17 @@ fn run(args: &Args) -> Result<()> {
                 cloud.as_deref(),
             )?;
             let s = model.stats;
-            let line = report::StageReport::of_frame(
+            // From the capture of the frame (the later eye's reading of its image) to its
+            // outputs written: the frame's latency through the whole pipeline.
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64);
+            // (A message without a capture time has no latency.)
+            let latency_ms = match header.timestamp_ns {
+                0 => f64::NAN,
+                t => now.saturating_sub(t) as f64 / 1e6,
+            };
+            let mut line = report::StageReport::of_frame(
                 "build3d",
                 fusion.frame,
                 wall,
@@ -298,6 +308,9 @@ fn run(args: &Args) -> Result<()> {
                     ("dissolved", s.scope.dissolved as f64),
                 ],
             );
+            if latency_ms.is_finite() {
+                line.counts.insert("latency_ms".into(), latency_ms);
+            }
             println!("{}", line.line());
             tracing::info!(frame = fusion.frame, polygons = model.polygons.len(), bytes, dir = %dir.display(), "built");
             built += 1;

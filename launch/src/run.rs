@@ -574,8 +574,24 @@ pub fn write_reports(plan: &Plan, stages: &[Stage], elapsed: Duration) -> Result
     if !failed.is_empty() {
         eprintln!("launch: the fusion of frame(s) {failed:?} failed; built with nothing fused (see eyes.log)");
     }
+    // Each frame's latency, from its capture (the later eye's reading of its image) to its
+    // outputs written, as 3-BUILD measured it.
+    let latencies: Vec<f64> = reports
+        .iter()
+        .filter(|(stage, _)| stage.name == "build3d")
+        .flat_map(|(_, list)| list.iter())
+        .filter_map(|r| r.counts.get("latency_ms").copied())
+        .collect();
+    let latency = (!latencies.is_empty()).then(|| {
+        json!({
+            "mean_ms": latencies.iter().sum::<f64>() / latencies.len() as f64,
+            "max_ms": latencies.iter().copied().fold(0.0, f64::max),
+            "min_ms": latencies.iter().copied().fold(f64::INFINITY, f64::min),
+        })
+    });
     let summary = json!({
         "frames": plan.pairs.len(),
+        "latency": latency,
         "fusion_failed_frames": failed,
         "seconds": elapsed.as_secs_f64(),
         "frames_per_second": plan.pairs.len() as f64 / elapsed.as_secs_f64(),

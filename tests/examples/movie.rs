@@ -12,7 +12,7 @@
 //! a fifth of a baseline per frame (seed 1); `sliding` to 30 windows of 400×340 moving 1 px per
 //! frame (Middlebury 2003's scale 4). `score` reads each frame's `OUT/NNNNNN/disparity.pfm` and
 //! prints, per frame, bad-1 and bad-2 over the pixels with truth (missing counted as bad) and
-//! the density, then their means and the run's throughput and latencies from
+//! the density, then their means and the run's throughput and latency from
 //! `OUT/report.json`.
 
 use protocol::pfm::DisparityMap;
@@ -93,6 +93,13 @@ fn score(dir: &Path, out: &Path) {
             report["frames"],
             report["seconds"].as_f64().unwrap_or(f64::NAN),
             report["frames_per_second"].as_f64().unwrap_or(f64::NAN)
+        );
+        let latency = &report["latency"];
+        println!(
+            "latency (capture to outputs): mean {:.0} ms, min {:.0} ms, max {:.0} ms",
+            latency["mean_ms"].as_f64().unwrap_or(f64::NAN),
+            latency["min_ms"].as_f64().unwrap_or(f64::NAN),
+            latency["max_ms"].as_f64().unwrap_or(f64::NAN)
         );
     }
 }
