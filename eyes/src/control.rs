@@ -37,10 +37,11 @@
 //!   doubt) and does not ask again.
 
 use crate::evaluate::{
-    contextual_doubt, Alone, Bounds, Context, Evaluated, EvaluatorParams, Expansion, Hypothesis,
-    LineCache, MatchId,
+    contextual_doubt, evaluate_alone_expanding, Alone, Bounds, Context, Evaluated, EvaluatorParams,
+    Expansion, Hypothesis, LineCache, MatchId,
 };
 use crate::memo::Memo;
+use crate::pool::Pool;
 use crate::state::{other_side, side_index, SuperNetwork};
 use crate::steregion::{Needs, Steregion};
 use crate::unfused::{Positions, RegionRef, UnfusedList};
@@ -265,12 +266,14 @@ pub struct Fuser<'a> {
     growable: Vec<Option<Vec<(Side, u32)>>>,
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
-    line_caches: Vec<Option<LineCache>>,
+    line_caches: Vec<std::sync::OnceLock<LineCache>>,
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
     /// Per image and region: how many times growth has absorbed it unfused (the first
     /// [`FREE_ABSORPTIONS`] without the common condition).
     absorbed: [Vec<u32>; 2],
+    /// The threads the match finder's and the grower's evaluations are made on.
+    pool: Pool,
 }
 
 /// An opposing region of an unfused region R_u, and which of R_u's possible matches with it
@@ -288,6 +291,23 @@ struct Opposing {
     /// The match it was in when R_u's expansion of that match was found impossible or above
     /// the match's local doubt (the ceiling of that change, fixed while the match lives).
     hopeless_expansion_of: Option<MatchId>,
+}
+
+/// The match finder attempts this many regions per thread of the pool at once (measured:
+/// ARCHITECTURE.md, "Threads"): more spreads the work more evenly, and wastes more attempts
+/// made after a change.
+const BATCH_PER_THREAD: usize = 4;
+
+/// What evaluations made while the fusion is only read (on the pool's threads) found, for
+/// [`Fuser::commit`]: counts, and the memo's entries to make (fresh answers, and answers of its
+/// older generation to bring back), in the order found.
+#[derive(Default)]
+struct Local {
+    evaluations: u64,
+    remembered: u64,
+    hits: u64,
+    learned: Vec<(Vec<u32>, Alone)>,
+    key: Vec<u32>,
 }
 
 /// Adds `region` on `side` to the match `of`.
@@ -335,6 +355,7 @@ impl<'a> Fuser<'a> {
                 vec![0; left.network.regions.len()],
                 vec![0; right.network.regions.len()],
             ],
+            pool: Pool::new(crate::pool::threads()),
         };
         for side in [Side::Left, Side::Right] {
             let view = fuser.view(side);
@@ -461,25 +482,47 @@ impl<'a> Fuser<'a> {
     }
 
     /// Evaluates a hypothesis in the current context; `Err` when it is hopeless under
-    /// `bounds.local` in any context (impossible, or its local doubt above the bound).
+    /// `bounds.local` in any context (impossible, or its local doubt above the bound). Reads
+    /// the fusion only: what it finds for the memo and the counts goes into `local`, for
+    /// [`Fuser::commit`].
     fn eval(
-        &mut self,
+        &self,
+        local: &mut Local,
         left: &[u32],
         right: &[u32],
         bounds: Bounds,
         adding: Option<Adding>,
     ) -> Result<Option<Evaluated>, Hopeless> {
-        self.stats.evaluations += 1;
-        let params = self.evaluator();
-        let (views, net, caches) = ((self.left, self.right), &self.net, &mut self.line_caches);
-        let alone = self.memo.alone(
-            self.left,
-            self.right,
-            Hypothesis { left, right },
-            params,
-            bounds.local,
-            || adding.map(|a| expansion(caches, views, net, params, a)),
-        );
+        local.evaluations += 1;
+        let hypothesis = Hypothesis { left, right };
+        Memo::key_of(hypothesis, &mut local.key);
+        let alone = match self.memo.peek(&local.key, bounds.local) {
+            Some((known, older)) => {
+                local.hits += 1;
+                if older {
+                    local.learned.push((local.key.clone(), known.clone()));
+                }
+                known
+            }
+            None => {
+                let params = self.evaluator();
+                let expansion = adding.map(|a| Expansion {
+                    lines: self.lines_of(a.of),
+                    side: a.side,
+                    region: a.region,
+                });
+                let alone = evaluate_alone_expanding(
+                    self.left,
+                    self.right,
+                    hypothesis,
+                    params,
+                    bounds.local,
+                    expansion,
+                );
+                local.learned.push((local.key.clone(), alone.clone()));
+                alone
+            }
+        };
         match alone {
             Alone::Possible(alone) if alone.least_local_bound() <= bounds.local => {
                 Ok(alone.in_context(&self.net, bounds))
@@ -488,10 +531,42 @@ impl<'a> Fuser<'a> {
         }
     }
 
+    /// Takes in what evaluations found: counts, and the memo's new entries in the order found.
+    fn commit(&mut self, local: Local) {
+        self.stats.evaluations += local.evaluations;
+        self.stats.remembered += local.remembered;
+        self.memo.hits += local.hits;
+        for (key, alone) in local.learned {
+            self.memo.learn(key, alone);
+        }
+    }
+
+    /// The lines of alive match `m`, made on first use (by whichever thread asks first: they
+    /// are the same whoever makes them). [`Fuser::lines_ready`] must have run since `m` was
+    /// made.
+    fn lines_of(&self, m: MatchId) -> &LineCache {
+        self.line_caches[m.0 as usize].get_or_init(|| {
+            let s = self.net.get(m);
+            let hypothesis = Hypothesis {
+                left: &s.left_parts,
+                right: &s.right_parts,
+            };
+            LineCache::new(self.left, self.right, hypothesis, self.evaluator())
+        })
+    }
+
+    /// Makes room for the lines of every match made so far.
+    fn lines_ready(&mut self) {
+        let n = self.net.steregions.len();
+        if self.line_caches.len() < n {
+            self.line_caches.resize_with(n, std::sync::OnceLock::new);
+        }
+    }
+
     /// Forgets the lines of a match that is no longer alive.
     fn forget_lines(&mut self, m: MatchId) {
         if let Some(cache) = self.line_caches.get_mut(m.0 as usize) {
-            *cache = None;
+            *cache = std::sync::OnceLock::new();
         }
     }
 
@@ -744,10 +819,11 @@ impl<'a> Fuser<'a> {
     /// Evaluates every possible match of the unfused region `r`; returns the best candidates
     /// (several when ambiguous).
     fn best_for(
-        &mut self,
+        &self,
         r: RegionRef,
         opposing: &mut [Opposing],
         only_changed: bool,
+        local: &mut Local,
     ) -> Vec<Candidate> {
         // III E, time: unless R_u itself (or what it waits for) was touched since its last
         // attempt, only the opposing regions touched since, and its last best, can have changed
@@ -775,7 +851,8 @@ impl<'a> Fuser<'a> {
             };
             // The part lists and the breaks are copied only for an evaluation that stands. False
             // when the hypothesis is hopeless in any context.
-            let mut consider = |fuser: &mut Self,
+            let mut consider = |fuser: &Self,
+                                local: &mut Local,
                                 left: &[u32],
                                 right: &[u32],
                                 breaks: &[MatchId],
@@ -790,7 +867,7 @@ impl<'a> Fuser<'a> {
                     local: local_ceiling,
                     total: bounds.total.min(below_breaks),
                 };
-                let Ok(evaluation) = fuser.eval(left, right, bounds, adding) else {
+                let Ok(evaluation) = fuser.eval(local, left, right, bounds, adding) else {
                     return false;
                 };
                 let Some(evaluation) = evaluation else {
@@ -836,8 +913,8 @@ impl<'a> Fuser<'a> {
             let bound = self.net.bound[side_index(other)][q as usize];
             let known =
                 o.impossible as u64 + (bound.is_some() && o.hopeless_expansion_of == bound) as u64;
-            self.stats.evaluations += known;
-            self.stats.remembered += known;
+            local.evaluations += known;
+            local.remembered += known;
             match bound {
                 None if o.impossible => {}
                 None => {
@@ -845,14 +922,22 @@ impl<'a> Fuser<'a> {
                         side: other,
                         region: q,
                     });
-                    o.impossible =
-                        !consider(self, &left, &right, &[], partner, f64::INFINITY, None);
+                    o.impossible = !consider(
+                        self,
+                        local,
+                        &left,
+                        &right,
+                        &[],
+                        partner,
+                        f64::INFINITY,
+                        None,
+                    );
                 }
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
                     if !o.impossible {
                         o.impossible =
-                            !consider(self, &left, &right, &[m], None, f64::INFINITY, None);
+                            !consider(self, local, &left, &right, &[m], None, f64::INFINITY, None);
                     }
                     if o.hopeless_expansion_of == Some(m) {
                         continue;
@@ -865,7 +950,16 @@ impl<'a> Fuser<'a> {
                         side: r.side,
                         region: r.region,
                     };
-                    if !consider(self, &left, &right, &[m], None, ceiling, Some(adding)) {
+                    if !consider(
+                        self,
+                        local,
+                        &left,
+                        &right,
+                        &[m],
+                        None,
+                        ceiling,
+                        Some(adding),
+                    ) {
                         o.hopeless_expansion_of = Some(m);
                     }
                 }
@@ -876,60 +970,102 @@ impl<'a> Fuser<'a> {
 
     /// One scan of the unfused list from its front, over the regions touched since their last
     /// attempt; true if it changed the super-network.
+    ///
+    /// Until a change is made, every attempt reads the same super-network, so the next few
+    /// regions' attempts (one per thread of the pool) are made at once and then decided in
+    /// order, as one by one; those after the first that makes a change are dropped unseen
+    /// (they stay dirty and are attempted again in the changed fusion). So the fusion is the
+    /// same with any number of threads.
     fn find_pass(&mut self) -> bool {
         let _span = tracing::trace_span!("find").entered();
-        while let Some(k) = self.dirty.pop_first() {
-            let r = self.unfused.entries[k].region;
-            if self.net.bound[side_index(r.side)][r.region as usize].is_some() {
-                continue;
-            }
-            let mut opposing =
-                std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
-            let entry = *self.unfused.entry(r);
-            let touched =
-                |x: RegionRef| self.net.touched_time[side_index(x.side)][x.region as usize];
-            let full = entry.last_time == 0
-                || touched(r) > entry.last_time
-                || entry
-                    .waiting_for
-                    .is_some_and(|w| touched(w) > entry.last_time);
-            let best = self.best_for(r, &mut opposing, !full);
-            self.opposing[side_index(r.side)][r.region as usize] = opposing;
-            let now = self.net.now.max(1);
-            let entry = self.unfused.entry_mut(r);
-            entry.last_time = now;
-            entry.best = best.first().map(|c| {
-                let parts = if r.side == Side::Left {
-                    &c.right
-                } else {
-                    &c.left
+        let batch_size = match self.pool.threads() {
+            1 => 1,
+            n => BATCH_PER_THREAD * n,
+        };
+        loop {
+            // The next dirty regions still unfused, front first.
+            let mut batch: Vec<(usize, RegionRef, bool)> = Vec::new();
+            while batch.len() < batch_size {
+                let Some(k) = self.dirty.pop_first() else {
+                    break;
                 };
-                parts[0]
-            });
-            match best.len() {
-                0 => {
-                    entry.waiting_for = None;
+                let r = self.unfused.entries[k].region;
+                if self.net.bound[side_index(r.side)][r.region as usize].is_some() {
+                    continue;
                 }
-                1 => {
-                    let candidate = best.into_iter().next().expect("one");
-                    if let Some(partner) = candidate.partner {
-                        let waited = self.unfused.entry(partner).waiting_for == Some(r)
-                            && self.unfused.entry(partner).unique;
-                        if !waited {
-                            let entry = self.unfused.entry_mut(r);
-                            entry.waiting_for = Some(partner);
-                            entry.unique = true;
-                            continue;
-                        }
+                let entry = *self.unfused.entry(r);
+                let touched =
+                    |x: RegionRef| self.net.touched_time[side_index(x.side)][x.region as usize];
+                let full = entry.last_time == 0
+                    || touched(r) > entry.last_time
+                    || entry
+                        .waiting_for
+                        .is_some_and(|w| touched(w) > entry.last_time);
+                batch.push((k, r, full));
+            }
+            if batch.is_empty() {
+                return false;
+            }
+            self.lines_ready();
+            let attempts = self.pool.map(batch.len(), |i| {
+                let (k, r, full) = batch[i];
+                let mut opposing = self.opposing[side_index(r.side)][r.region as usize].clone();
+                let mut local = Local::default();
+                let best = self.best_for(r, &mut opposing, !full, &mut local);
+                (k, r, opposing, best, local)
+            });
+            let mut attempts = attempts.into_iter();
+            while let Some((_, r, opposing, best, local)) = attempts.next() {
+                self.commit(local);
+                self.opposing[side_index(r.side)][r.region as usize] = opposing;
+                if self.decide(r, best) {
+                    // Dropped unseen: dirty again, for the changed fusion.
+                    for (k, ..) in attempts {
+                        self.dirty.insert(k);
                     }
-                    self.apply(candidate);
                     return true;
                 }
-                _ => {
-                    // Ambiguous: postponed, waiting for one of the equally good partners.
-                    entry.waiting_for = best.iter().find_map(|c| c.partner);
-                    entry.unique = false;
+            }
+        }
+    }
+
+    /// What the match finder does with `best`, the best candidates of the unfused region `r`
+    /// it has just attempted; true if it made a change.
+    fn decide(&mut self, r: RegionRef, best: Vec<Candidate>) -> bool {
+        let now = self.net.now.max(1);
+        let entry = self.unfused.entry_mut(r);
+        entry.last_time = now;
+        entry.best = best.first().map(|c| {
+            let parts = if r.side == Side::Left {
+                &c.right
+            } else {
+                &c.left
+            };
+            parts[0]
+        });
+        match best.len() {
+            0 => {
+                entry.waiting_for = None;
+            }
+            1 => {
+                let candidate = best.into_iter().next().expect("one");
+                if let Some(partner) = candidate.partner {
+                    let waited = self.unfused.entry(partner).waiting_for == Some(r)
+                        && self.unfused.entry(partner).unique;
+                    if !waited {
+                        let entry = self.unfused.entry_mut(r);
+                        entry.waiting_for = Some(partner);
+                        entry.unique = true;
+                        return false;
+                    }
                 }
+                self.apply(candidate);
+                return true;
+            }
+            _ => {
+                // Ambiguous: postponed, waiting for one of the equally good partners.
+                entry.waiting_for = best.iter().find_map(|c| c.partner);
+                entry.unique = false;
             }
         }
         false
@@ -954,7 +1090,10 @@ impl<'a> Fuser<'a> {
         let r = waiting[(self.rng.next_u64() % waiting.len() as u64) as usize];
         let mut opposing =
             std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
-        let best = self.best_for(r, &mut opposing, false);
+        self.lines_ready();
+        let mut local = Local::default();
+        let best = self.best_for(r, &mut opposing, false, &mut local);
+        self.commit(local);
         self.opposing[side_index(r.side)][r.region as usize] = opposing;
         let Some(candidate) = best.into_iter().next() else {
             self.unfused.entry_mut(r).waiting_for = None;
@@ -1167,6 +1306,42 @@ impl<'a> Fuser<'a> {
         found
     }
 
+    /// The evaluations of the expansions `tried` of match `m` in the current context, as
+    /// [`Fuser::eval`] gives them under `local` and `total` bounds, in order, made on the pool's
+    /// threads (each expansion read from `m`'s kept lines): every expansion of a match is
+    /// evaluated in the same context, and the memo's new entries are made in order, so the
+    /// fusion is the same with any number of threads.
+    #[allow(clippy::type_complexity)]
+    fn expansions_of(
+        &mut self,
+        m: MatchId,
+        tried: &[((Side, u32), Vec<u32>, Vec<u32>)],
+        local: f64,
+        total: f64,
+    ) -> Vec<Result<Option<Evaluated>, Hopeless>> {
+        self.lines_ready();
+        let bounds = Bounds { local, total };
+        let evaluate = |k: usize| {
+            let ((side, region), left, right) = &tried[k];
+            let mut found = Local::default();
+            let adding = Adding {
+                of: m,
+                side: *side,
+                region: *region,
+            };
+            let evaluation = self.eval(&mut found, left, right, bounds, Some(adding));
+            (evaluation, found)
+        };
+        self.pool
+            .map(tried.len(), evaluate)
+            .into_iter()
+            .map(|(evaluation, found)| {
+                self.commit(found);
+                evaluation
+            })
+            .collect()
+    }
+
     /// Tries to expand `m` with one exterior, non-enclosing neighbour; returns the new match.
     fn try_grow(&mut self, m: MatchId) -> Option<MatchId> {
         // What growth reads of the match (not its evaluation's lists: no copy of them).
@@ -1208,6 +1383,8 @@ impl<'a> Fuser<'a> {
             let d = |p: &crate::evaluate::FusedPoint| p.column_left - p.column_right;
             points.iter().map(d).min().zip(points.iter().map(d).max())
         };
+        // The expansions to try, in order; those outside the prior's window are kept untried.
+        let mut tried = Vec::with_capacity(candidates.len());
         for (side, q) in candidates {
             let window = self.windows[side_index(side)]
                 .get(q as usize)
@@ -1220,23 +1397,21 @@ impl<'a> Fuser<'a> {
                 }
             }
             let (left, right) = expanded(&s.left_parts, &s.right_parts, side, q);
-            let bounds = Bounds {
-                local: local_bound,
-                total: total_bound,
-            };
+            tried.push(((side, q), left, right));
+        }
+        // Every expansion is evaluated in the same context, so all at once (on the pool's
+        // threads) under the loosest total bound, then weighed in order as one by one: the
+        // bound only narrows, and an evaluation past it is what the narrower bound cuts off.
+        let evaluated = self.expansions_of(m, &tried, local_bound, total_bound);
+        for (((side, q), left, right), evaluation) in tried.into_iter().zip(evaluated) {
             self.stats.growth_evaluations += 1;
-            let adding = Adding {
-                of: m,
-                side,
-                region: q,
-            };
             // Local doubt is context-free: an expansion that does not lower it now never
             // will, and is not tried again for this match.
-            let Ok(evaluation) = self.eval(&left, &right, bounds, Some(adding)) else {
+            let Ok(evaluation) = evaluation else {
                 continue;
             };
             kept.push((side, q));
-            let Some(evaluation) = evaluation else {
+            let Some(evaluation) = evaluation.filter(|e| e.total_doubt <= total_bound) else {
                 continue;
             };
             local_improves = true;
@@ -1309,33 +1484,6 @@ impl<'a> Fuser<'a> {
     }
 }
 
-/// The expansion `a` with its match's lines, computed and kept on first use.
-fn expansion<'c>(
-    caches: &'c mut Vec<Option<LineCache>>,
-    (left, right): (&View, &View),
-    net: &SuperNetwork,
-    params: EvaluatorParams,
-    a: Adding,
-) -> Expansion<'c> {
-    let k = a.of.0 as usize;
-    if caches.len() <= k {
-        caches.resize_with(k + 1, || None);
-    }
-    let lines = caches[k].get_or_insert_with(|| {
-        let s = net.get(a.of);
-        let hypothesis = Hypothesis {
-            left: &s.left_parts,
-            right: &s.right_parts,
-        };
-        LineCache::new(left, right, hypothesis, params)
-    });
-    Expansion {
-        lines,
-        side: a.side,
-        region: a.region,
-    }
-}
-
 /// The parts of a match (each ascending) with `q` added on `side`, still ascending.
 fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u32>) {
     let with = |parts: &[u32]| {
@@ -1364,7 +1512,7 @@ fn neighbours(net: &protocol::RegionNetwork, r: u32) -> impl Iterator<Item = u32
 
 /// Fuses a stereo pair of networks.
 pub fn fuse(left: &View, right: &View, params: FusionParams) -> Result<Fusion, FusionError> {
-    Fuser::new(left, right, params).run()
+    fuse_with_prior(left, right, params, None)
 }
 
 /// Fuses a stereo pair of networks knowing `prior` (a coarser fusion, or the previous frame's).

@@ -34,7 +34,7 @@
 
 use crate::view::View;
 use protocol::Side;
-use std::rc::Rc;
+use std::sync::Arc;
 
 /// The upper bound of local and of contextual doubt; total doubt lies in [0, 2 × MAX_DOUBT].
 pub const MAX_DOUBT: f64 = 10.0;
@@ -798,7 +798,7 @@ pub enum Alone {
     Impossible,
     /// The local doubt exceeds every bound below this value (evaluation stopped there).
     Exceeds(f64),
-    Possible(Rc<AloneEvaluation>),
+    Possible(Arc<AloneEvaluation>),
 }
 
 /// A possible match's evaluation before its context is consulted.
@@ -824,7 +824,7 @@ impl AloneEvaluation {
 
     /// The full evaluation in `context`, exactly as [`evaluate`] gives it under `bounds`.
     pub fn in_context(
-        self: &Rc<Self>,
+        self: &Arc<Self>,
         context: &impl Context,
         bounds: Bounds,
     ) -> Option<Evaluated> {
@@ -845,7 +845,7 @@ impl AloneEvaluation {
             return None;
         }
         Some(Evaluated {
-            alone: Rc::clone(self),
+            alone: Arc::clone(self),
             contextual_doubt: contextual,
             total_doubt,
         })
@@ -856,7 +856,7 @@ impl AloneEvaluation {
 /// control structure weighs, copied into an [`Evaluation`] only when a match is made of it.
 #[derive(Debug, Clone)]
 pub struct Evaluated {
-    alone: Rc<AloneEvaluation>,
+    alone: Arc<AloneEvaluation>,
     pub contextual_doubt: f64,
     pub total_doubt: f64,
 }
@@ -882,7 +882,7 @@ impl Evaluated {
     }
     pub fn into_evaluation(self) -> Evaluation {
         let (contextual_doubt, total_doubt) = (self.contextual_doubt, self.total_doubt);
-        let evaluation = Rc::try_unwrap(self.alone)
+        let evaluation = Arc::try_unwrap(self.alone)
             .map(|a| a.evaluation)
             .unwrap_or_else(|shared| shared.evaluation.clone());
         Evaluation {
@@ -1300,7 +1300,7 @@ fn evaluate_lines(
             doubt_factor,
         })
         .collect();
-    Alone::Possible(Rc::new(AloneEvaluation {
+    Alone::Possible(Arc::new(AloneEvaluation {
         geometric,
         evaluation: Evaluation {
             local_doubt,

@@ -16,6 +16,7 @@ pub mod memo;
 mod message;
 pub mod pairing;
 pub mod plot;
+pub mod pool;
 pub mod prior;
 pub mod state;
 pub mod steregion;

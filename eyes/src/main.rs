@@ -71,6 +71,10 @@ struct Args {
     /// in pixels of the finest level (the motion between frames).
     #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
     hot_window: u32,
+    /// Threads the fusion's evaluations are made on [default: the machine's cores]; the fusion
+    /// is the same with any number.
+    #[arg(long)]
+    threads: Option<usize>,
     /// Seed of the random choice made when every unfused region is postponed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -129,6 +133,8 @@ fn run(args: &Args) -> Result<()> {
         println!("{}", protocol::PROTOCOL_VERSION);
         return Ok(());
     }
+    let threads = protocol::process::threads(args.threads).map_err(anyhow::Error::msg)?;
+    eyes::pool::set_threads(threads);
     let node = ipc::node("eyes").context("starting iceoryx2")?;
     let subscribe = |side| {
         let name = services::network(&args.prefix, side);

@@ -96,43 +96,60 @@ impl Memo {
         local_bound: f64,
         expansion: impl FnOnce() -> Option<Expansion<'c>>,
     ) -> Alone {
-        // Asked for only when the hypothesis must be evaluated afresh.
-        let evaluate_alone = |left, right, hypothesis, params, local_bound| {
-            evaluate_alone_expanding(left, right, hypothesis, params, local_bound, expansion())
-        };
-        self.key.clear();
-        self.key.extend_from_slice(hypothesis.left);
-        self.key.push(u32::MAX);
-        self.key.extend_from_slice(hypothesis.right);
-        match self.entries.get(self.key.as_slice()) {
-            // Stopped early under a tighter bound than this one: evaluate again, further.
-            Some(Alone::Exceeds(x)) if local_bound >= *x => {}
-            Some(known) => {
+        let mut key = std::mem::take(&mut self.key);
+        Memo::key_of(hypothesis, &mut key);
+        let found = self.peek(&key, local_bound);
+        let alone = match found {
+            Some((known, older)) => {
                 self.hits += 1;
-                return known.clone();
-            }
-            None => {}
-        }
-        let alone = match self.older.remove(self.key.as_slice()) {
-            Some(Alone::Exceeds(x)) if local_bound >= x => {
-                evaluate_alone(left, right, hypothesis, params, local_bound)
-            }
-            Some(known) => {
-                self.hits += 1;
+                if older {
+                    self.learn(key.clone(), known.clone());
+                }
                 known
             }
-            None => evaluate_alone(left, right, hypothesis, params, local_bound),
+            // Asked for only when the hypothesis must be evaluated afresh.
+            None => {
+                let alone = evaluate_alone_expanding(
+                    left,
+                    right,
+                    hypothesis,
+                    params,
+                    local_bound,
+                    expansion(),
+                );
+                self.learn(key.clone(), alone.clone());
+                alone
+            }
         };
-        self.remember(alone.clone());
+        self.key = key;
         alone
     }
 
-    /// Puts `alone` under the current key in the newer generation, turning generations when
-    /// it is full.
-    fn remember(&mut self, alone: Alone) {
-        let size = entry_bytes(&self.key, &alone);
-        if let Some(old) = self.entries.insert(self.key.clone(), alone) {
-            self.bytes = self.bytes.saturating_sub(entry_bytes(&self.key, &old));
+    /// What [`Memo::alone`] would answer from memory for the hypothesis of `key` (see
+    /// [`Memo::key_of`]) under `local_bound`, without changing the memo (so that threads may
+    /// ask at once); `None` when it must be evaluated afresh. An answer found in the older
+    /// generation comes with `true`: [`Memo::learn`] it again to bring it back, as `alone` does.
+    pub fn peek(&self, key: &[u32], local_bound: f64) -> Option<(Alone, bool)> {
+        match self.entries.get(key) {
+            Some(Alone::Exceeds(x)) if local_bound >= *x => return None,
+            Some(known) => return Some((known.clone(), false)),
+            None => {}
+        }
+        match self.older.get(key) {
+            Some(Alone::Exceeds(x)) if local_bound >= *x => None,
+            Some(known) => Some((known.clone(), true)),
+            None => None,
+        }
+    }
+
+    /// Puts `alone` under `key` in the newer generation (a fresh answer, or one of the older
+    /// generation brought back), as `alone` does after a miss.
+    pub fn learn(&mut self, key: Vec<u32>, alone: Alone) {
+        self.older.remove(&key);
+        let length = key.len();
+        let size = entry_bytes(length, &alone);
+        if let Some(old) = self.entries.insert(key, alone) {
+            self.bytes = self.bytes.saturating_sub(entry_bytes(length, &old));
         }
         self.bytes += size;
         if self.bytes > self.budget / 2 {
@@ -141,11 +158,19 @@ impl Memo {
             self.resets += 1;
         }
     }
+
+    /// The memo's key of `hypothesis`, into `key`: its left parts, a separator, its right parts.
+    pub fn key_of(hypothesis: Hypothesis, key: &mut Vec<u32>) {
+        key.clear();
+        key.extend_from_slice(hypothesis.left);
+        key.push(u32::MAX);
+        key.extend_from_slice(hypothesis.right);
+    }
 }
 
 /// An estimate of the heap an entry holds: its key, the table slot and the evaluation's lists.
-fn entry_bytes(key: &[u32], alone: &Alone) -> usize {
-    let fixed = 64 + 4 * key.len();
+fn entry_bytes(key_length: usize, alone: &Alone) -> usize {
+    let fixed = 64 + 4 * key_length;
     match alone {
         Alone::Impossible | Alone::Exceeds(_) => fixed,
         Alone::Possible(a) => {

@@ -32,7 +32,7 @@ pub struct View<'a> {
     /// When the network carries its intensity image: each pixel's ternary census signature
     /// (see [`census`]), row by row, for the photometric evidence of III D's line-by-line
     /// comparison; made on first use (a fusion without that evidence never needs it).
-    census: std::cell::OnceCell<Option<Vec<u128>>>,
+    census: std::sync::OnceLock<Option<Vec<u128>>>,
 }
 
 /// Half the side of the census window: 7×7, 48 neighbours, two bits each.
@@ -125,7 +125,7 @@ impl<'a> View<'a> {
             conjuring: Vec::new(),
             conjuring_at: Vec::with_capacity(network.regions.len() + 1),
             prefix,
-            census: std::cell::OnceCell::new(),
+            census: std::sync::OnceLock::new(),
         };
         let contrast = network.params.contrast as f64;
         for p in 0..network.regions.len() as u32 {

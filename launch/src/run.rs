@@ -45,8 +45,8 @@ pub struct Plan {
     /// The thesis's pictures (issue 16): each eye's gradient arrows and region boundaries and
     /// the fusion's match links, into `out/plots` beside the views.
     pub plots: bool,
-    /// Threads of the stages that use several (`--threads`; today 3-BUILD's per-pixel step);
-    /// `None`: the machine's cores. Outputs are the same with any number.
+    /// Threads of the stages that use several (`--threads`: EYES's evaluations, 3-BUILD's
+    /// per-pixel step); `None`: the machine's cores. Outputs are the same with any number.
     pub threads: Option<usize>,
     /// A movie's frames fused from the previous frame's (issue 15; off with `--thesis`).
     pub hot_start: bool,
@@ -227,6 +227,9 @@ pub fn run(plan: &Plan) -> Result<()> {
     }
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
+    if let Some(n) = plan.threads {
+        eyes_args.extend(["--threads".to_string(), n.to_string()]);
+    }
     // The thesis's pictures at a size a person reads: the fused images scaled to about 900
     // pixels along the longer side.
     let plots = plan.plots.then(|| {

@@ -19,6 +19,9 @@ use std::time::Instant;
 
 fn main() {
     eyes::heap::without_huge_pages();
+    if let Ok(t) = std::env::var("THREADS") {
+        eyes::pool::set_threads(t.parse().expect("THREADS: a number"));
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let block: u32 = args.get(5).map_or(1, |s| s.parse().unwrap());
     let open = |p: &str| {

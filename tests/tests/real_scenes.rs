@@ -54,7 +54,8 @@ fn the_molds_of_cones_and_teddy_meet_their_floors() {
 /// Issues 3 and 6: EYES on the real pairs, fused afresh at block 4 (maximum disparity a quarter
 /// of the width, as `build_pair` fuses them): the fusion is the committed one, byte for byte (so
 /// the floors above judge today's EYES; `REGENERATE=1` rewrites the files after a deliberate
-/// change), and its accuracy meets floors the current code meets.
+/// change), and its accuracy meets floors the current code meets. Issue 15: fused on one
+/// thread and on three, the same bytes and the same counts of evaluations and changes.
 #[test]
 fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
     // (scene, least share of ground-truth pixels in matched regions, least share of fused
@@ -63,7 +64,18 @@ fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
         let open = |name: &str| block4(scene, name);
         let (left, right) = (open("im2.png"), open("im6.png"));
         let max_disparity = left.width() / 4;
-        let (network, fusion) = tests::fuse_images(&left, &right, max_disparity);
+        let (network, fusion) =
+            eyes::pool::with_threads(1, || tests::fuse_images(&left, &right, max_disparity));
+        let (_, threaded) =
+            eyes::pool::with_threads(3, || tests::fuse_images(&left, &right, max_disparity));
+        // All but how many answers came from memory: regions attempted together learn into
+        // the memo together, so its generations turn at other moments.
+        let counts = |s: eyes::FusionStats| eyes::FusionStats { remembered: 0, ..s };
+        assert_eq!(
+            counts(fusion.stats),
+            counts(threaded.stats),
+            "{scene}: one thread against three"
+        );
         let s = tests::fusion_score(&network, &fusion, &open("disp2.png"), 16.0);
         eprintln!(
             "{scene}: {:.1} % of ground-truth pixels matched, {:.1} % of {} points within 1 px",
@@ -78,6 +90,11 @@ fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
 
         let message = fusion.to_message(0, left.width(), left.height(), max_disparity);
         let bytes = protocol::encode_to_vec(&message, 0).unwrap();
+        let message = threaded.to_message(0, left.width(), left.height(), max_disparity);
+        assert!(
+            protocol::encode_to_vec(&message, 0).unwrap() == bytes,
+            "{scene}: the fusion on three threads differs from the one on one"
+        );
         let path = data(&format!("fusions/{scene}_block4.fusion"));
         if std::env::var_os("REGENERATE").is_some() {
             std::fs::write(&path, &bytes).unwrap();

@@ -1,0 +1,252 @@
+//! Issue 15, item 1 (thesis V: "a stereopsis algorithm with much concurrency is needed"): the
+//! threads a fusion hands its batches of independent evaluations to.
+//!
+//! Why not a general pool: a fusion's batches are small and frequent (on Teddy at block 2,
+//! some 65 000 batches of about 60 µs of work each, with a few tens of µs of decisions between
+//! them), and a pool whose idle threads sleep (rayon's, measured) pays a wake-up of tens of µs
+//! per batch on this machine: the batches then took longer on two threads than on one. These
+//! threads spin between batches for a while ([`SPIN`]) before they sleep, and the thread that
+//! hands out a batch works on it too. The results come back in the order of the batch's items,
+//! whatever thread made each, so nothing downstream can depend on the number of threads.
+
+use std::cell::UnsafeCell;
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering::SeqCst};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How long an idle thread waits for the next batch, spinning, before it sleeps.
+pub const SPIN: Duration = Duration::from_micros(200);
+
+/// The number of threads a fusion uses (the caller's and helpers), for the whole process:
+/// `set_threads` (the stages' `--threads`), else the machine's cores.
+static THREADS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// This thread's own number, within [`with_threads`] (0: none).
+    static HERE: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Sets the number of threads every later fusion uses (at least 1).
+pub fn set_threads(n: usize) {
+    THREADS.store(n.max(1), SeqCst);
+}
+
+/// Runs `work` with the fusions it makes on this thread using `n` threads (at least 1),
+/// whatever [`set_threads`] says.
+pub fn with_threads<T>(n: usize, work: impl FnOnce() -> T) -> T {
+    let before = HERE.with(|h| h.replace(n.max(1)));
+    let out = work();
+    HERE.with(|h| h.set(before));
+    out
+}
+
+/// The number of threads a fusion uses: [`with_threads`]'s, else [`set_threads`]'s, else the
+/// machine's cores.
+pub fn threads() -> usize {
+    match (HERE.with(|h| h.get()), THREADS.load(SeqCst)) {
+        (0, 0) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        (0, n) | (n, _) => n,
+    }
+}
+
+/// One batch: `run(k)` for every `k < n`, claimed one at a time.
+struct Job<'f> {
+    run: &'f (dyn Fn(usize) + Sync),
+    n: usize,
+    next: AtomicUsize,
+    done: AtomicUsize,
+}
+
+struct Shared {
+    /// The batch being worked on (null: none), a `Job` on the stack of the thread in `map`.
+    job: AtomicPtr<Job<'static>>,
+    /// Bumped for every batch.
+    epoch: AtomicU64,
+    /// Helpers that may be using `job`.
+    active: AtomicUsize,
+    sleeping: AtomicUsize,
+    panicked: AtomicBool,
+    stop: AtomicBool,
+}
+
+/// The calling thread and `threads − 1` helpers, for the duration of one fusion.
+pub struct Pool {
+    shared: Arc<Shared>,
+    helpers: Vec<JoinHandle<()>>,
+}
+
+impl Pool {
+    /// A pool of `threads` threads in all (the caller's among them): no helper for 1.
+    pub fn new(threads: usize) -> Pool {
+        let shared = Arc::new(Shared {
+            job: AtomicPtr::new(std::ptr::null_mut()),
+            epoch: AtomicU64::new(0),
+            active: AtomicUsize::new(0),
+            sleeping: AtomicUsize::new(0),
+            panicked: AtomicBool::new(false),
+            stop: AtomicBool::new(false),
+        });
+        let helpers = (1..threads.max(1))
+            .filter_map(|k| {
+                let shared = Arc::clone(&shared);
+                std::thread::Builder::new()
+                    .name(format!("eyes-{k}"))
+                    .spawn(move || help(&shared))
+                    .ok()
+            })
+            .collect();
+        Pool { shared, helpers }
+    }
+
+    /// The threads in all.
+    pub fn threads(&self) -> usize {
+        self.helpers.len() + 1
+    }
+
+    /// `f(k)` for `k` in `0..n`, in that order, made on every thread of the pool.
+    pub fn map<T: Send>(&self, n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+        if self.helpers.is_empty() || n < 2 {
+            return (0..n).map(f).collect();
+        }
+        let slots: Vec<Slot<T>> = (0..n).map(|_| Slot(UnsafeCell::new(None))).collect();
+        let run = |k: usize| {
+            let value = f(k);
+            // SAFETY: index k is claimed by exactly one thread (`next` hands each out once),
+            // and no one reads the slots until every item is done.
+            unsafe { *slots[k].0.get() = Some(value) };
+        };
+        let job = Job {
+            run: &run,
+            n,
+            next: AtomicUsize::new(0),
+            done: AtomicUsize::new(0),
+        };
+        let shared = &*self.shared;
+        // SAFETY: the lifetime is erased for the helpers' sake only: `job` is withdrawn, and
+        // every helper that may have seen it has let go of it (`active` back to 0), before
+        // this function returns and `job` and `run` die.
+        let erased = &job as *const Job as *mut Job<'static>;
+        shared.job.store(erased, SeqCst);
+        shared.epoch.fetch_add(1, SeqCst);
+        if shared.sleeping.load(SeqCst) > 0 {
+            for helper in &self.helpers {
+                helper.thread().unpark();
+            }
+        }
+        work(&job, shared);
+        while job.done.load(SeqCst) < n {
+            std::hint::spin_loop();
+        }
+        shared.job.store(std::ptr::null_mut(), SeqCst);
+        while shared.active.load(SeqCst) > 0 {
+            std::hint::spin_loop();
+        }
+        if shared.panicked.swap(false, SeqCst) {
+            panic!("an evaluation panicked on a helper thread");
+        }
+        slots
+            .into_iter()
+            .map(|s| s.0.into_inner().expect("every item was made"))
+            .collect()
+    }
+}
+
+impl Drop for Pool {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, SeqCst);
+        for helper in self.helpers.drain(..) {
+            helper.thread().unpark();
+            let _ = helper.join();
+        }
+    }
+}
+
+/// A result's place, written by the one thread that made it.
+struct Slot<T>(UnsafeCell<Option<T>>);
+
+// SAFETY: see `Pool::map`: each slot is written by one thread, then read by the owner only
+// after all writes are done (`done` is read with SeqCst after every item's increment).
+unsafe impl<T: Send> Sync for Slot<T> {}
+
+/// Claims and runs items of `job` until none is left.
+fn work(job: &Job, shared: &Shared) {
+    loop {
+        let k = job.next.fetch_add(1, SeqCst);
+        if k >= job.n {
+            return;
+        }
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| (job.run)(k))).is_err() {
+            shared.panicked.store(true, SeqCst);
+        }
+        job.done.fetch_add(1, SeqCst);
+    }
+}
+
+/// A helper's life: wait for a batch (spinning, then asleep), work on it, again.
+fn help(shared: &Shared) {
+    let mut seen = 0;
+    loop {
+        let since = Instant::now();
+        let mut spins = 0u32;
+        loop {
+            if shared.stop.load(SeqCst) {
+                return;
+            }
+            let epoch = shared.epoch.load(SeqCst);
+            if epoch != seen {
+                seen = epoch;
+                break;
+            }
+            spins = spins.wrapping_add(1);
+            if !spins.is_multiple_of(64) || since.elapsed() < SPIN {
+                std::hint::spin_loop();
+                continue;
+            }
+            shared.sleeping.fetch_add(1, SeqCst);
+            // Checked again once counted as sleeping: a batch handed out since then unparks.
+            if shared.epoch.load(SeqCst) == seen && !shared.stop.load(SeqCst) {
+                std::thread::park_timeout(Duration::from_millis(10));
+            }
+            shared.sleeping.fetch_sub(1, SeqCst);
+        }
+        shared.active.fetch_add(1, SeqCst);
+        let job = shared.job.load(SeqCst);
+        if !job.is_null() {
+            // SAFETY: registered as active before reading the pointer, so the batch outlives
+            // this use of it (see `Pool::map`).
+            work(unsafe { &*job }, shared);
+        }
+        shared.active.fetch_sub(1, SeqCst);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Pool;
+
+    #[test]
+    fn results_come_back_in_order_whatever_the_threads() {
+        for threads in 1..=4 {
+            let pool = Pool::new(threads);
+            for n in [0, 1, 2, 7, 100] {
+                let got = pool.map(n, |k| k * k);
+                assert_eq!(got, (0..n).map(|k| k * k).collect::<Vec<_>>());
+            }
+        }
+    }
+
+    #[test]
+    fn many_small_batches_borrowing_the_callers_data() {
+        let pool = Pool::new(2);
+        let data: Vec<u64> = (0..64).collect();
+        let mut total = 0;
+        for round in 0..2000u64 {
+            let sums = pool.map(4, |k| {
+                data[k * 16..(k + 1) * 16].iter().sum::<u64>() + round
+            });
+            total += sums.iter().sum::<u64>();
+        }
+        assert_eq!(total, 2000 * (63 * 64 / 2) + 4 * (1999 * 2000 / 2));
+    }
+}
