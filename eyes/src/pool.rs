@@ -135,8 +135,15 @@ impl Pool {
             }
         }
         work(&job, shared);
+        // The last items may be on a helper the system has set aside for another process:
+        // after a while, give it this thread's core.
+        let since = Instant::now();
         while job.done.load(SeqCst) < n {
-            std::hint::spin_loop();
+            if since.elapsed() < SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
         }
         shared.job.store(std::ptr::null_mut(), SeqCst);
         while shared.active.load(SeqCst) > 0 {

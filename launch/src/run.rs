@@ -227,7 +227,11 @@ pub fn run(plan: &Plan) -> Result<()> {
     }
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
-    if let Some(n) = plan.threads {
+    // A movie's stages already keep the cores busy on different frames; EYES's helper threads
+    // would only contend with them (measured: ARCHITECTURE.md, "Threads"), so a movie's EYES
+    // works on one thread unless told otherwise.
+    let eyes_threads = plan.threads.or((frames > 1).then_some(1));
+    if let Some(n) = eyes_threads {
         eyes_args.extend(["--threads".to_string(), n.to_string()]);
     }
     // The thesis's pictures at a size a person reads: the fused images scaled to about 900
