@@ -55,6 +55,10 @@ pub struct Args {
     /// 3-BUILD refine each pixel), nor the full-size image of a block-averaged one.
     #[arg(long)]
     pub no_intensity_image: bool,
+    /// Threads [default: the machine's cores]: with two or more, the coarser levels are
+    /// extracted beside the finest; the networks are the same with any number.
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Also write each network (the wire envelope) to this file; `{frame}` in the name is
     /// replaced by the frame number.
     #[arg(long, value_name = "FILE")]
@@ -158,6 +162,7 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
     };
     // The rectification map of the images' size (made for the first frame), and that size.
     let mut map: Option<RectificationMap> = None;
+    let threads = protocol::process::threads(args.threads).map_err(anyhow::Error::msg)?;
     let mut levels = args.levels.clone();
     levels.sort_unstable_by(|a, b| b.cmp(a));
     levels.dedup();
@@ -242,8 +247,36 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
             averaged(args.block)?
         };
         let (start, cpu) = (Instant::now(), protocol::report::cpu_ms());
-        let mut extraction = features::extract(&image, side, frame, &params);
-        if !args.no_intensity_image {
+        let intensity = !args.no_intensity_image;
+        // The coarser levels, coarsest first (each from the original, so they need not wait
+        // for the finest).
+        let pyramid = || -> Result<Vec<protocol::RegionNetwork>> {
+            levels
+                .iter()
+                .map(|&block| {
+                    let coarse = averaged(block)?;
+                    let level_params = ExtractionParams { block, ..params };
+                    let mut level = features::extract(&coarse, side, frame, &level_params).network;
+                    if intensity {
+                        level.intensity_image = Some(coarse.as_raw().clone());
+                    }
+                    Ok(level)
+                })
+                .collect()
+        };
+        let (mut extraction, pyramid) = if threads > 1 && !levels.is_empty() {
+            std::thread::scope(|scope| {
+                let coarse = scope.spawn(pyramid);
+                let finest = features::extract(&image, side, frame, &params);
+                let coarse = coarse
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                (finest, coarse)
+            })
+        } else {
+            (features::extract(&image, side, frame, &params), pyramid())
+        };
+        if intensity {
             extraction.network.intensity_image = Some(image.as_raw().clone());
             if args.block > 1 {
                 extraction.network.original = Some(protocol::GreyImage {
@@ -253,16 +286,7 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
                 });
             }
         }
-        for &block in &levels {
-            let coarse = averaged(block)?;
-            let mut level =
-                features::extract(&coarse, side, frame, &ExtractionParams { block, ..params })
-                    .network;
-            if !args.no_intensity_image {
-                level.intensity_image = Some(coarse.as_raw().clone());
-            }
-            extraction.network.pyramid.push(level);
-        }
+        extraction.network.pyramid = pyramid?;
         let extract_ms = start.elapsed().as_secs_f64() * 1e3;
         let net = &extraction.network;
         // The network must fit one message (protocol::MAX_BODY_LEN): say so before anything

@@ -194,9 +194,10 @@ struct RunArgs {
     /// Prefix of the service names [default: one of this run's own].
     #[arg(long)]
     prefix: Option<String>,
-    /// Threads of each stage that uses several (EYES's evaluations, 3-BUILD's per-pixel
-    /// step) [default: the machine's cores; for a movie's EYES one, as the stages already work
-    /// on different frames at once]; the outputs are the same with any number.
+    /// Threads of every stage (the eyes' pyramid levels side by side, EYES's evaluations,
+    /// 3-BUILD's per-pixel step) [default: the machine's cores; for a movie's EYES one, as the
+    /// stages already work on different frames at once]; the outputs are the same with any
+    /// number.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     threads: Option<u64>,
     /// A stereo movie's frames fused each from the previous frame's fusion (issue 15; the

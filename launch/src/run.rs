@@ -45,8 +45,9 @@ pub struct Plan {
     /// The thesis's pictures (issue 16): each eye's gradient arrows and region boundaries and
     /// the fusion's match links, into `out/plots` beside the views.
     pub plots: bool,
-    /// Threads of the stages that use several (`--threads`: EYES's evaluations, 3-BUILD's
-    /// per-pixel step); `None`: the machine's cores. Outputs are the same with any number.
+    /// Threads of every stage (`--threads`: the eyes' pyramid levels, EYES's evaluations,
+    /// 3-BUILD's per-pixel step); `None`: the machine's cores (EYES one in a movie). Outputs
+    /// are the same with any number.
     pub threads: Option<usize>,
     /// A movie's frames fused from the previous frame's (issue 15; off with `--thesis`).
     pub hot_start: bool,
@@ -269,6 +270,9 @@ pub fn run(plan: &Plan) -> Result<()> {
         if !plan.levels.is_empty() {
             let levels: Vec<String> = plan.levels.iter().map(|k| k.to_string()).collect();
             a.extend(["--levels".into(), levels.join(",")]);
+        }
+        if let Some(n) = plan.threads {
+            a.extend(["--threads".into(), n.to_string()]);
         }
         a
     };

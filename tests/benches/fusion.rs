@@ -5,7 +5,10 @@
 //! covers the scene's 0–59 full-size pixels). Networks are extracted once, outside the timing.
 //!
 //! And (issue 13) the real pairs at block 4 fused on one level, coarse to fine, and as the
-//! thesis did.
+//! thesis did. These on one thread (`eyes::pool::with_threads(1, …)`): figures of one core.
+//!
+//! And (issue 15) the real pairs fused coarse to fine on one thread and on two: Cones and Teddy
+//! at block 4 (levels 8, 4) and Teddy at block 2 (levels 8, 4, 2).
 //!
 //! `cargo bench -p tests --bench fusion`
 
@@ -21,6 +24,7 @@ use tests::rds::Stereogram;
 
 fn fusion(c: &mut Criterion) {
     eyes::heap::without_huge_pages();
+    eyes::pool::set_threads(1);
     let mut group = c.benchmark_group("fuse");
     group.sample_size(10);
     for size in [32u32, 48, 64, 96] {
@@ -54,6 +58,7 @@ fn fusion(c: &mut Criterion) {
 }
 
 fn fusion_real(c: &mut Criterion) {
+    eyes::pool::set_threads(1);
     let mut group = c.benchmark_group("fuse_real");
     group.sample_size(10);
     let open = |name: &str| {
@@ -114,6 +119,7 @@ fn fusion_real(c: &mut Criterion) {
 /// eyes send, so that the photometric evidence is on), one level against coarse to fine from
 /// block 8, and the thesis's process (no photometric evidence, one level).
 fn fusion_levels(c: &mut Criterion) {
+    eyes::pool::set_threads(1);
     let mut group = c.benchmark_group("fuse_levels");
     group.sample_size(10);
     for scene in ["cones", "teddy"] {
@@ -165,5 +171,58 @@ fn fusion_levels(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, fusion, fusion_real, fusion_levels);
+/// Issue 15: the same fusion on one thread and on two (the same fusion whatever the number).
+fn fusion_threads(c: &mut Criterion) {
+    let mut group = c.benchmark_group("fuse_threads");
+    group.sample_size(10);
+    for (scene, blocks) in [
+        ("cones", &[8, 4][..]),
+        ("teddy", &[8, 4]),
+        ("teddy", &[8, 4, 2]),
+    ] {
+        let finest = *blocks.last().expect("a level");
+        let networks: Vec<_> = blocks
+            .iter()
+            .map(|&k| {
+                (
+                    tests::network_at(scene, "im2.png", Side::Left, k),
+                    tests::network_at(scene, "im6.png", Side::Right, k),
+                )
+            })
+            .collect();
+        let views: Vec<(View, View)> = networks
+            .iter()
+            .map(|(l, r)| (View::new(l), View::new(r)))
+            .collect();
+        let levels: Vec<(&View, &View)> = views.iter().map(|(l, r)| (l, r)).collect();
+        let params = FusionParams {
+            max_disparity: networks.last().expect("a level").0.width / 4,
+            seed: 1,
+            intensity: eyes::DEFAULT_INTENSITY,
+            smoothness: eyes::DEFAULT_SMOOTHNESS,
+            photometric: true,
+            stop_after: None,
+        };
+        let window = eyes::coarse_to_fine::DEFAULT_WINDOW;
+        for threads in [1, 2] {
+            group.bench_function(
+                BenchmarkId::new(
+                    format!("{scene} block {finest}"),
+                    format!("{threads} threads"),
+                ),
+                |b| {
+                    b.iter(|| {
+                        eyes::pool::with_threads(threads, || {
+                            eyes::coarse_to_fine::fuse_levels(&levels, params, window, None)
+                                .unwrap()
+                        })
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, fusion, fusion_real, fusion_levels, fusion_threads);
 criterion_main!(benches);

@@ -96,3 +96,32 @@ fn bad_input_is_a_clear_error_with_exit_code_2() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+/// Issue 15: the pyramid's levels extracted beside the finest (`--threads 2`) give the network
+/// of one thread, byte for byte (the capture time in the envelope's header aside).
+#[test]
+fn the_network_is_the_same_on_one_thread_and_two() {
+    let dir = scratch("eye-threads");
+    let body = |threads: &str| {
+        let out = dir.join(format!("left{threads}.net"));
+        let status = Command::new(binary("l_eye"))
+            .arg(data("middlebury2003/teddy/im2.png"))
+            .args(["--block", "2", "--levels", "8,4", "--threads", threads])
+            .args([
+                "--prefix",
+                &format!("eyethreads{}{threads}/", std::process::id()),
+            ])
+            .arg("--out")
+            .arg(&out)
+            .stderr(Stdio::null())
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success(), "{status:?}");
+        let file = std::fs::read(&out).unwrap();
+        let (_, network): (_, RegionNetwork) = protocol::decode(&file).unwrap();
+        assert_eq!(network.pyramid.len(), 2);
+        file[protocol::HEADER_LEN..].to_vec()
+    };
+    assert!(body("1") == body("2"));
+}
