@@ -67,9 +67,10 @@ struct Args {
     /// below it the frame is fused again from nothing (a scene cut).
     #[arg(long, default_value_t = eyes::hot_start::DEFAULT_CONFIRM)]
     confirm: f64,
-    /// With the hot start, the disparity window added to each side of what a region inherits,
-    /// in pixels of the finest level (the motion between frames).
-    #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
+    /// With the hot start, the motion between frames the inheritance allows, in pixels of the
+    /// finest level: added to each side of what a region inherits, and spread over the pixels
+    /// within it; at most 32.
+    #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW, value_parser = clap::value_parser!(u32).range(0..=32))]
     hot_window: u32,
     /// Threads the fusion's evaluations are made on [default: the machine's cores]; the fusion
     /// is the same with any number.

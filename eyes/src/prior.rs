@@ -175,3 +175,46 @@ impl Prior {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Prior;
+
+    #[test]
+    fn spreading_is_the_union_over_the_square() {
+        // A 7×5 grid with some pixels known, by a fixed pattern.
+        let (w, h) = (7usize, 5usize);
+        let known: Vec<Option<(u32, u32)>> = (0..w * h)
+            .map(|i| (i % 3 == 0).then_some(((i % 11) as u32, (i % 11 + i % 4) as u32)))
+            .collect();
+        let prior = Prior {
+            width: w as u32,
+            height: h as u32,
+            known: [known.clone(), known.clone()],
+            window: 1,
+        };
+        for reach in [0usize, 1, 2] {
+            let spread = prior.spread(reach as u32);
+            for y in 0..h {
+                for x in 0..w {
+                    // Each pixel: the least and greatest of what is known within reach.
+                    let mut union: Option<(u32, u32)> = None;
+                    for v in y.saturating_sub(reach)..(y + reach + 1).min(h) {
+                        for u in x.saturating_sub(reach)..(x + reach + 1).min(w) {
+                            if let Some((lo, hi)) = known[v * w + u] {
+                                union =
+                                    Some(union.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+                            }
+                        }
+                    }
+                    assert_eq!(
+                        spread.known[0][y * w + x],
+                        union,
+                        "({x}, {y}) within {reach}"
+                    );
+                }
+            }
+        }
+        assert_eq!(prior.spread(0), prior);
+    }
+}
