@@ -294,8 +294,8 @@ struct Opposing {
 }
 
 /// The match finder attempts this many regions per thread of the pool at once (measured:
-/// ARCHITECTURE.md, "Threads"): more spreads the work more evenly, and wastes more attempts
-/// made after a change.
+/// ARCHITECTURE.md, session 11, "Threads"): more spreads the work more evenly, and wastes more
+/// attempts made after a change.
 const BATCH_PER_THREAD: usize = 4;
 
 /// What evaluations made while the fusion is only read (on the pool's threads) found, for

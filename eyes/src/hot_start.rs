@@ -4,10 +4,10 @@
 //! A reading: what a frame inherits is what its predecessor's fusion knows, as a [`Prior`] at
 //! the finest level: each pixel's disparities, for the motion between frames widened by a
 //! window and spread over the pixels within the window (what moves by up to that many pixels
-//! still finds its disparity). The frame is fused at its finest level alone, every region's opposing regions
-//! narrowed to what its pixels inherit; a region that inherits nothing (new in view, or left
-//! unfused) searches the full range, as III E does, and III E's breaking and growth decide the
-//! rest as ever.
+//! still finds its disparity). The frame is fused at its finest level alone, every region's
+//! opposing regions narrowed to what its pixels inherit; a region that inherits nothing (new
+//! in view, or left unfused) searches the full range, as III E does, and III E's breaking and
+//! growth decide the rest as ever.
 //!
 //! Before that, the inheritance is *confirmed* on the new pair: a textured pixel that inherited
 //! a range fits when some disparity of it brings its census signature onto the right image's
@@ -20,11 +20,11 @@ use crate::control::Fusion;
 use crate::prior::Prior;
 use crate::view::View;
 
-/// Full fusion every this many frames (measured: ARCHITECTURE.md, "Movies").
+/// Full fusion every this many frames (ARCHITECTURE.md, session 11, "Movies").
 pub const DEFAULT_REFRESH: u32 = 10;
 
 /// A frame starts hot when at least this share of what it inherits is confirmed (measured:
-/// ARCHITECTURE.md, "Movies").
+/// ARCHITECTURE.md, session 11, "Movies").
 pub const DEFAULT_CONFIRM: f64 = 0.8;
 
 /// What the next frame inherits, and the rule for when it inherits nothing.

@@ -63,8 +63,10 @@ struct Args {
     /// With the hot start, a full fusion every this many frames.
     #[arg(long, default_value_t = eyes::hot_start::DEFAULT_REFRESH, value_parser = clap::value_parser!(u32).range(1..))]
     refresh: u32,
-    /// With the hot start, the least share of the inherited pixels a frame must match again;
-    /// below it the frame is fused again from nothing (a scene cut).
+    /// With the hot start, the least share of what a frame inherits that must fit the new
+    /// pair (textured pixels whose census finds a match at an inherited disparity, over the
+    /// same share on the pair the inheritance came from); below it the frame is fused from
+    /// nothing (a scene cut).
     #[arg(long, default_value_t = eyes::hot_start::DEFAULT_CONFIRM)]
     confirm: f64,
     /// With the hot start, the motion between frames the inheritance allows, in pixels of the
