@@ -23,6 +23,11 @@ use crate::view::View;
 /// Full fusion every this many frames (ARCHITECTURE.md, session 11, "Movies").
 pub const DEFAULT_REFRESH: u32 = 10;
 
+/// Frame k inherits frame k − 2's fusion, so that two frames (of two chains) can be fused at
+/// once: on two cores a movie's throughput rose by 37–59 %, its bad-1 by at most 0.3 points
+/// (ARCHITECTURE.md, session 11, "Movies").
+pub const DEFAULT_LAG: u64 = 2;
+
 /// A frame starts hot when at least this share of what it inherits is confirmed (measured:
 /// ARCHITECTURE.md, session 11, "Movies").
 pub const DEFAULT_CONFIRM: f64 = 0.8;
@@ -36,7 +41,11 @@ pub struct HotStart {
     /// The motion between frames the prior allows, in pixels of the finest level: its window
     /// of disparity, and its spread in the image ([`Prior::spread`]).
     pub window: u32,
-    last: Option<Last>,
+    /// Frame k inherits frame k − `lag`'s fusion: with a lag of L, L frames in a row inherit
+    /// from L chains of their own, and may be fused at once.
+    pub lag: u64,
+    /// Per chain (frame modulo `lag`), the newest fusion.
+    last: Vec<Option<Last>>,
 }
 
 #[derive(Debug, Clone)]
@@ -72,12 +81,14 @@ impl Start {
 }
 
 impl HotStart {
-    pub fn new(refresh: u32, confirm: f64, window: u32) -> Self {
+    pub fn new(refresh: u32, confirm: f64, window: u32, lag: u64) -> Self {
+        let lag = lag.max(1);
         HotStart {
             refresh,
             confirm,
             window,
-            last: None,
+            lag,
+            last: (0..lag).map(|_| None).collect(),
         }
     }
 
@@ -85,10 +96,11 @@ impl HotStart {
     /// previous frame's fusion (its prior returned) when the frame comes right after it, has its
     /// size, is before the refresh and confirms it; else from nothing.
     pub fn start(&self, frame: u64, left: &View, right: &View) -> (Start, Option<&Prior>) {
-        let Some(last) = self.last.as_ref().filter(|last| {
+        let chain = &self.last[(frame % self.lag) as usize];
+        let Some(last) = chain.as_ref().filter(|last| {
             self.refresh > 0
-                && last.since_full + 1 < self.refresh
-                && frame == last.frame + 1
+                && (last.since_full as u64 + 1) * self.lag < self.refresh as u64
+                && frame == last.frame + self.lag
                 && (last.prior.width, last.prior.height) == (left.width(), left.height())
         }) else {
             return (Start::Full, None);
@@ -105,28 +117,37 @@ impl HotStart {
         }
     }
 
-    /// Remembers `fusion` of `frame` (at the finest level, of `left` and `right`) for the next
-    /// frame; `full` when it was fused from nothing.
-    pub fn remember(&mut self, frame: u64, fusion: &Fusion, left: &View, right: &View, full: bool) {
+    /// What `fusion` (at the finest level, of `left` and `right`) leaves its chain's next frame:
+    /// its prior, and how well that fits the pair it was made of. Reads only, so that frames
+    /// of different chains may work it out at once.
+    pub fn inheritance(&self, fusion: &Fusion, left: &View, right: &View) -> (Prior, Option<f64>) {
+        let prior = Prior::of_fusion(fusion, left, right, self.window).spread(self.window);
+        let fit = fit(&prior, left, right);
+        (prior, fit)
+    }
+
+    /// Remembers what frame `frame` leaves its chain ([`HotStart::inheritance`]); `full` when
+    /// it was fused from nothing.
+    pub fn remember(&mut self, frame: u64, (prior, fit): (Prior, Option<f64>), full: bool) {
         if self.refresh == 0 {
             return;
         }
-        let since_full = match (&self.last, full) {
+        let chain = &mut self.last[(frame % self.lag) as usize];
+        let since_full = match (&*chain, full) {
             (Some(last), false) => last.since_full + 1,
             _ => 0,
         };
-        let prior = Prior::of_fusion(fusion, left, right, self.window).spread(self.window);
-        self.last = Some(Last {
+        *chain = Some(Last {
             frame,
-            fit: fit(&prior, left, right),
+            fit,
             prior,
             since_full,
         });
     }
 
-    /// Inherits nothing (a failed fusion).
-    pub fn forget(&mut self) {
-        self.last = None;
+    /// Frame `frame`'s chain inherits nothing (its fusion failed).
+    pub fn forget(&mut self, frame: u64) {
+        self.last[(frame % self.lag) as usize] = None;
     }
 }
 

@@ -74,6 +74,11 @@ struct Args {
     /// within it; at most 32.
     #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW, value_parser = clap::value_parser!(u32).range(0..=32))]
     hot_window: u32,
+    /// With the hot start, frame k inherits frame k − LAG's fusion: LAG chains of frames, one
+    /// frame of each fused at once, each on its share of `--threads` (the result is the same
+    /// however many at once).
+    #[arg(long, default_value_t = eyes::hot_start::DEFAULT_LAG, value_parser = clap::value_parser!(u64).range(1..=8))]
+    hot_lag: u64,
     /// Threads the fusion's evaluations are made on [default: the machine's cores]; the fusion
     /// is the same with any number.
     #[arg(long)]
@@ -164,9 +169,11 @@ fn run(args: &Args) -> Result<()> {
     } else {
         0
     };
-    let mut hot = HotStart::new(refresh, args.confirm, args.hot_window);
+    let mut hot = HotStart::new(refresh, args.confirm, args.hot_window, args.hot_lag);
     let mut pairer = Pairer::new(args.pairing_capacity);
     let mut fused = 0u64;
+    // Pairs ready to fuse, in frame order; at most `--hot-lag` of them, of as many chains.
+    let mut ready: Vec<Ready> = Vec::new();
     let mut captured = std::collections::BTreeMap::<u64, u64>::new();
     while ipc::wait_for_any(&[&left, &right], Duration::from_millis(200))? {
         // A stage that paces itself by this one and has just (re)started learns how far it
@@ -207,13 +214,36 @@ fn run(args: &Args) -> Result<()> {
                         Pairing::Paired { frame, left, right } => {
                             let timestamp = captured.get(&frame).copied().unwrap_or(0);
                             captured.retain(|&f, _| f > frame);
-                            let out = (&publisher, &mut progress);
-                            let pair = (&*left, &*right);
-                            publish_fusion(args, out, frame, timestamp, pair, &mut hot)?;
-                            fused += 1;
+                            // (Frames of one chain are fused one after the other.)
+                            let chain = |f: u64| f % hot.lag;
+                            if ready.iter().any(|r| chain(r.0) == chain(frame)) {
+                                let group = std::mem::take(&mut ready);
+                                fused += group.len() as u64;
+                                let out = (&publisher, &mut progress);
+                                if !fuse_and_publish(args, out, group, &mut hot)? {
+                                    return Ok(());
+                                }
+                            }
+                            ready.push((frame, timestamp, left, right));
                         }
                     }
                 }
+                // A group as soon as it is full (`--hot-lag` frames, of as many chains).
+                if ready.len() as u64 >= hot.lag {
+                    let group = std::mem::take(&mut ready);
+                    fused += group.len() as u64;
+                    if !fuse_and_publish(args, (&publisher, &mut progress), group, &mut hot)? {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        // Nothing more to receive for now: what is ready goes as it is.
+        if !ready.is_empty() {
+            let group = std::mem::take(&mut ready);
+            fused += group.len() as u64;
+            if !fuse_and_publish(args, (&publisher, &mut progress), group, &mut hot)? {
+                return Ok(());
             }
         }
         if args.frames.is_some_and(|n| fused >= n) {
@@ -226,14 +256,78 @@ fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn publish_fusion(
-    args: &Args,
-    (publisher, progress): (&ipc::Publisher, &mut Option<ipc::Progress>),
+/// A frame fused, to publish.
+struct Fused {
     frame: u64,
     timestamp_ns: u64,
-    (left, right): (&RegionNetwork, &RegionNetwork),
+    message: protocol::Fusion,
+    fusion: eyes::Fusion,
+    begun: Start,
+    failed: bool,
+    /// What the frame leaves its chain's next frame (none when its fusion failed or the hot
+    /// start is off).
+    inheritance: Option<(eyes::prior::Prior, Option<f64>)>,
+    start: Instant,
+    cpu: f64,
+    ms: f64,
+}
+
+/// Fuses the frames of `group` (each of its own chain of the hot start), at once when there
+/// are several, each fusion then on its share of the threads; then publishes them in order.
+/// False when stopped before publishing all.
+fn fuse_and_publish(
+    args: &Args,
+    (publisher, progress): (&ipc::Publisher, &mut Option<ipc::Progress>),
+    group: Vec<Ready>,
     hot: &mut HotStart,
-) -> Result<()> {
+) -> Result<bool> {
+    let hot_now = &*hot;
+    let threads = eyes::pool::threads();
+    let fused: Vec<Result<Fused>> = if group.len() > 1 && threads > 1 {
+        let threads = (threads / group.len()).max(1);
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = group
+                .iter()
+                .map(|ready| {
+                    scope.spawn(move || {
+                        eyes::pool::with_threads(threads, || fuse_one(args, ready, hot_now))
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .map(|w| {
+                    w.join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                })
+                .collect()
+        })
+    } else {
+        group
+            .iter()
+            .map(|ready| fuse_one(args, ready, hot_now))
+            .collect()
+    };
+    for fused in fused {
+        if !publish_one((publisher, progress), fused?, hot)? {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+/// A pair of networks ready to fuse, with its frame's capture time.
+type Ready = (u64, u64, Box<RegionNetwork>, Box<RegionNetwork>);
+
+/// Fuses one frame (reading the hot start only, so that frames of different chains may be fused
+/// at once) and builds its message.
+fn fuse_one(
+    args: &Args,
+    (frame, timestamp_ns, left, right): &Ready,
+    hot: &HotStart,
+) -> Result<Fused> {
+    let (frame, timestamp_ns) = (*frame, *timestamp_ns);
+    let (left, right) = (&**left, &**right);
     let _span = tracing::info_span!("fuse", frame).entered();
     let max_disparity = args.max_disparity.unwrap_or(left.width / 4);
     let intensity = match args.intensity {
@@ -253,22 +347,12 @@ fn publish_fusion(
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);
     let (fusion, failed) = match fusion {
-        Ok(fusion) => {
-            hot.remember(
-                frame,
-                &fusion,
-                &lv,
-                &rv,
-                !matches!(begun, Start::Hot { .. }),
-            );
-            (fusion, false)
-        }
+        Ok(fusion) => (fusion, false),
         // The progress guard tripped (a violation of the breakable condition): the frame goes
         // on with nothing fused, so that 3-BUILD still answers it ("unknown" everywhere)
         // instead of the frame vanishing; the report counts it as failed.
         Err(error) => {
             tracing::error!(frame, %error, "fusion failed; the frame goes on with nothing fused");
-            hot.forget();
             let all = |n: &RegionNetwork| (0..n.regions.len() as u32).collect();
             let fusion = eyes::Fusion {
                 steregions: Vec::new(),
@@ -279,6 +363,7 @@ fn publish_fusion(
             (fusion, true)
         }
     };
+    let inheritance = (!failed && hot.refresh > 0).then(|| hot.inheritance(&fusion, &lv, &rv));
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let mut message = fusion.to_message(frame, left.width, left.height, max_disparity);
     if args.subpixel {
@@ -300,13 +385,95 @@ fn publish_fusion(
             message.images = Some((l, r));
         }
     }
+    if let Some(dir) = &args.plots {
+        plot(args, dir, frame, (&lv, &rv), &fusion, params)?;
+    }
+    Ok(Fused {
+        frame,
+        timestamp_ns,
+        message,
+        fusion,
+        begun,
+        failed,
+        inheritance,
+        start,
+        cpu,
+        ms,
+    })
+}
+
+/// The thesis's fusion plot of a frame, and part-way plots as `--plot-steps` asks.
+fn plot(
+    args: &Args,
+    dir: &std::path::Path,
+    frame: u64,
+    (lv, rv): (&View, &View),
+    fusion: &eyes::Fusion,
+    params: FusionParams,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let mut steps: Vec<Option<u64>> = args.plot_steps.iter().map(|&n| Some(n)).collect();
+    steps.push(None);
+    for step in steps {
+        let name = match step {
+            Some(n) => format!("fusion_{frame}_step{n}.png"),
+            None => format!("fusion_{frame}.png"),
+        };
+        let picture = match step {
+            None => eyes::plot::fusion_picture(lv, rv, fusion, args.plot_scale),
+            Some(n) => {
+                // Part-way, at the finest level alone.
+                let params = FusionParams {
+                    stop_after: Some(n),
+                    ..params
+                };
+                let partial = fuse(lv, rv, params).context("fusing")?;
+                eyes::plot::fusion_picture(lv, rv, &partial, args.plot_scale)
+            }
+        };
+        let mut encoded = Vec::new();
+        picture
+            .write_to(
+                &mut std::io::Cursor::new(&mut encoded),
+                image::ImageFormat::Png,
+            )
+            .context("encoding a plot")?;
+        protocol::process::write_atomically(&dir.join(&name), &encoded)
+            .map_err(anyhow::Error::msg)?;
+    }
+    Ok(())
+}
+
+/// Hands a fused frame's inheritance to the hot start and publishes its message (once 3-BUILD
+/// is far enough, when paced); false when stopped before publishing.
+fn publish_one(
+    (publisher, progress): (&ipc::Publisher, &mut Option<ipc::Progress>),
+    fused: Fused,
+    hot: &mut HotStart,
+) -> Result<bool> {
+    let Fused {
+        frame,
+        timestamp_ns,
+        message,
+        fusion,
+        begun,
+        failed,
+        inheritance,
+        start,
+        cpu,
+        ms,
+    } = fused;
+    match inheritance {
+        Some(inheritance) => hot.remember(frame, inheritance, !matches!(begun, Start::Hot { .. })),
+        None => hot.forget(frame),
+    }
     if let Some(progress) = progress {
         if !progress
             .wait_for_turn(frame, publisher)
             .context("waiting for 3-BUILD to build")?
         {
             tracing::info!(frame, "stopped before publishing");
-            return Ok(());
+            return Ok(false);
         }
     }
     let bytes = publisher
@@ -346,39 +513,6 @@ fn publish_fusion(
         report.counts.insert("confirmed".into(), confirmed);
     }
     println!("{}", report.line());
-    if let Some(dir) = &args.plots {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create", dir.display()))?;
-        let mut steps: Vec<Option<u64>> = args.plot_steps.iter().map(|&n| Some(n)).collect();
-        steps.push(None);
-        for step in steps {
-            let name = match step {
-                Some(n) => format!("fusion_{frame}_step{n}.png"),
-                None => format!("fusion_{frame}.png"),
-            };
-            let picture = match step {
-                None => eyes::plot::fusion_picture(&lv, &rv, &fusion, args.plot_scale),
-                Some(n) => {
-                    // Part-way, at the finest level alone.
-                    let params = FusionParams {
-                        stop_after: Some(n),
-                        ..params
-                    };
-                    let partial = fuse(&lv, &rv, params).context("fusing")?;
-                    eyes::plot::fusion_picture(&lv, &rv, &partial, args.plot_scale)
-                }
-            };
-            let mut encoded = Vec::new();
-            picture
-                .write_to(
-                    &mut std::io::Cursor::new(&mut encoded),
-                    image::ImageFormat::Png,
-                )
-                .context("encoding a plot")?;
-            protocol::process::write_atomically(&dir.join(&name), &encoded)
-                .map_err(anyhow::Error::msg)?;
-        }
-    }
     tracing::info!(
         frame,
         steregions = fusion.steregions.len(),
@@ -391,7 +525,7 @@ fn publish_fusion(
         bytes,
         "fused"
     );
-    Ok(())
+    Ok(true)
 }
 
 /// Fuses one frame: hot from the previous frame's fusion where [`HotStart`] allows, else (and

@@ -194,15 +194,14 @@ struct RunArgs {
     /// Prefix of the service names [default: one of this run's own].
     #[arg(long)]
     prefix: Option<String>,
-    /// Threads of every stage (the eyes' pyramid levels side by side, EYES's evaluations,
-    /// 3-BUILD's per-pixel step) [default: the machine's cores; for a movie's EYES one, as the
-    /// stages already work on different frames at once]; the outputs are the same with any
-    /// number.
+    /// Threads of every stage (the eyes' pyramid levels side by side; EYES's frames of a movie
+    /// two at a time, or a pair's evaluations; 3-BUILD's per-pixel step) [default: the
+    /// machine's cores]; the outputs are the same with any number.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     threads: Option<u64>,
-    /// A stereo movie's frames fused each from the previous frame's fusion (issue 15; the
-    /// thesis fused every frame from nothing, so `--thesis` turns it off), with a full fusion
-    /// every 10 frames and after a scene cut.
+    /// A stereo movie's frames fused each from the fusion of the frame two before (issue 15;
+    /// two at a time; the thesis fused every frame from nothing, so `--thesis` turns it off),
+    /// with a full fusion every 10 frames and after a scene cut.
     #[arg(long, value_enum, default_value_t = OnOff::On)]
     hot_start: OnOff,
     /// The thesis's pictures in OUT/plots beside the views: `all` (each eye's gradient arrows

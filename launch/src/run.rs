@@ -45,9 +45,9 @@ pub struct Plan {
     /// The thesis's pictures (issue 16): each eye's gradient arrows and region boundaries and
     /// the fusion's match links, into `out/plots` beside the views.
     pub plots: bool,
-    /// Threads of every stage (`--threads`: the eyes' pyramid levels, EYES's evaluations,
-    /// 3-BUILD's per-pixel step); `None`: the machine's cores (EYES one in a movie). Outputs
-    /// are the same with any number.
+    /// Threads of every stage (`--threads`: the eyes' pyramid levels, EYES's frames and
+    /// evaluations, 3-BUILD's per-pixel step); `None`: the machine's cores. Outputs are the
+    /// same with any number.
     pub threads: Option<usize>,
     /// A movie's frames fused from the previous frame's (issue 15; off with `--thesis`).
     pub hot_start: bool,
@@ -228,11 +228,7 @@ pub fn run(plan: &Plan) -> Result<()> {
     }
     let mut eyes_args = eyes_args(&plan.prefix, frames, Some(&s(&plan.max_disparity)));
     eyes_args.extend(plan.eyes_flags());
-    // A movie's stages already keep the cores busy on different frames; EYES's helper threads
-    // would only contend with them (measured: ARCHITECTURE.md, "Threads"), so a movie's EYES
-    // works on one thread unless told otherwise.
-    let eyes_threads = plan.threads.or((frames > 1).then_some(1));
-    if let Some(n) = eyes_threads {
+    if let Some(n) = plan.threads {
         eyes_args.extend(["--threads".to_string(), n.to_string()]);
     }
     // The thesis's pictures at a size a person reads: the fused images scaled to about 900

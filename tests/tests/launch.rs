@@ -196,6 +196,51 @@ fn a_stereo_movie_writes_one_directory_per_frame() {
     }
 }
 
+/// Issue 15: a movie whose frames follow one another starts hot, two frames fused at a time
+/// (each from the frame two before), and gives the same frames on one thread as on two.
+#[test]
+fn a_hot_started_movie_is_the_same_on_one_thread_and_two() {
+    let dir = scratch("launch_hot_movie");
+    let (ld, rd) = (dir.join("left"), dir.join("right"));
+    std::fs::create_dir_all(&ld).unwrap();
+    std::fs::create_dir_all(&rd).unwrap();
+    let frames = tests::movie::synthetic(96, 80, 8, 0.05, 3);
+    for (k, f) in frames.iter().enumerate() {
+        f.left.save(ld.join(format!("f{k}.png"))).unwrap();
+        f.right.save(rd.join(format!("f{k}.png"))).unwrap();
+    }
+    let max = tests::movie::SYNTHETIC_MAX_DISPARITY.to_string();
+    let run = |threads: &str| {
+        let out = dir.join(format!("out{threads}"));
+        let mut args = run_args([("--left-dir", &ld), ("--right-dir", &rd)], &out);
+        let at = args.iter().position(|a| *a == "--max-disparity").unwrap();
+        args[at + 1] = &max;
+        args.extend(["--threads", threads, "--plots", "none"]);
+        let o = launch(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary = report(&out);
+        let hot: Vec<f64> = (0..frames.len())
+            .map(|k| {
+                summary["per_frame"][k]["stages"]["eyes"]["counts"]["hot_start"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect();
+        let maps: Vec<Vec<u8>> = (0..frames.len())
+            .map(|k| std::fs::read(out.join(format!("{k:06}/disparity.pfm"))).unwrap())
+            .collect();
+        (hot, maps)
+    };
+    let (hot, one) = run("1");
+    // Frames 0 and 1 start their chains from nothing; the others inherit.
+    assert_eq!(hot[..2], [0.0, 0.0], "{hot:?}");
+    assert!(hot[2..].iter().all(|&h| h == 1.0), "{hot:?}");
+    let (_, two) = run("2");
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert!(a == b, "frame {k} differs between one thread and two");
+    }
+}
+
 #[test]
 fn bad_input_is_an_error_naming_the_file() {
     let dir = scratch("launch_bad");

@@ -257,15 +257,16 @@ fn every_stage_killed_in_turn_loses_no_frame() {
 
 /// Issue 15, a hot start after a crash: EYES killed (kill -9) in the middle of a movie whose
 /// frames follow one another. Every frame is built; the restarted EYES, which inherits nothing,
-/// fuses its first frame from nothing and the frames after it hot again.
+/// fuses the first frame of each of its two chains (frame k inherits frame k − 2) from nothing
+/// and the frames after them hot again.
 #[test]
 fn a_killed_eyes_rebuilds_its_hot_start_from_a_full_fusion() {
     let movie = tests::movie::synthetic(96, 80, 12, 0.05, 1);
     let frames = movie.len();
     let images = movie.into_iter().map(|f| (f.left, f.right)).collect();
     let max = tests::movie::SYNTHETIC_MAX_DISPARITY.to_string();
-    // No refresh within the movie: its only full fusions are the first frame's and the
-    // restart's.
+    // No refresh within the movie: its only full fusions are the first two frames' (one per
+    // chain) and the restart's two.
     let args = ["--max-disparity", &max, "--refresh", "1000"];
     let up = Up::start_with(
         "launch_kill_hot",
@@ -298,16 +299,19 @@ fn a_killed_eyes_rebuilds_its_hot_start_from_a_full_fusion() {
     let full: Vec<usize> = (0..starts.len())
         .filter(|&k| starts[k].1 == "full")
         .collect();
-    assert_eq!(full.len(), 2, "one full fusion per process: {starts:?}");
-    assert_eq!(starts[0], (0, "full".to_string()), "{starts:?}");
-    let restart = full[1];
+    // Two chains: two full fusions per process.
+    assert_eq!(full.len(), 4, "two full fusions per process: {starts:?}");
+    assert_eq!(full[..2], [0, 1], "{starts:?}");
+    assert_eq!((starts[0].0, starts[1].0), (0, 1), "{starts:?}");
+    let restart = full[2];
     assert!(
-        starts[1..restart].iter().all(|s| s.1 == "hot"),
+        starts[2..restart].iter().all(|s| s.1 == "hot"),
         "{starts:?}"
     );
+    assert_eq!(full[3], restart + 1, "{starts:?}");
     assert!(
-        restart + 1 < starts.len() && starts[restart + 1..].iter().all(|s| s.1 == "hot"),
-        "hot again after the restart's full fusion: {starts:?}"
+        restart + 2 < starts.len() && starts[restart + 2..].iter().all(|s| s.1 == "hot"),
+        "hot again after the restart's full fusions: {starts:?}"
     );
     let last = starts.last().unwrap().0;
     assert_eq!(last as usize, frames - 1, "{starts:?}");
