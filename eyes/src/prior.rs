@@ -83,7 +83,7 @@ impl Prior {
     /// each disparity × factor, widened by `factor − 1` (a coarse pixel's disparity is known to
     /// its width), with the window of the finer level.
     pub fn refined(&self, factor: u32, width: u32, height: u32, window: u32) -> Prior {
-        let known = self.known.clone().map(|coarse| {
+        let known = self.known.each_ref().map(|coarse| {
             let mut fine = Vec::with_capacity((width * height) as usize);
             for y in 0..height {
                 let cy = (y / factor).min(self.height - 1);
@@ -116,7 +116,7 @@ impl Prior {
             (None, b) => b,
         };
         // Separable: the union over the square is the union over rows of unions over columns.
-        let known = self.known.clone().map(|known| {
+        let known = self.known.each_ref().map(|known| {
             let mut across = vec![None; w * h];
             for y in 0..h {
                 let row = &known[y * w..(y + 1) * w];
@@ -136,8 +136,10 @@ impl Prior {
             out
         });
         Prior {
+            width: self.width,
+            height: self.height,
             known,
-            ..self.clone()
+            window: self.window,
         }
     }
 
