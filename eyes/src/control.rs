@@ -972,10 +972,10 @@ impl<'a> Fuser<'a> {
     /// attempt; true if it changed the super-network.
     ///
     /// Until a change is made, every attempt reads the same super-network, so the next few
-    /// regions' attempts (one per thread of the pool) are made at once and then decided in
-    /// order, as one by one; those after the first that makes a change are dropped unseen
-    /// (they stay dirty and are attempted again in the changed fusion). So the fusion is the
-    /// same with any number of threads.
+    /// regions' attempts ([`BATCH_PER_THREAD`] per thread of the pool) are made at once and
+    /// then decided in order, as one by one; those after the first that makes a change are
+    /// dropped unseen (they stay dirty and are attempted again in the changed fusion). So the
+    /// fusion is the same with any number of threads.
     fn find_pass(&mut self) -> bool {
         let _span = tracing::trace_span!("find").entered();
         let batch_size = match self.pool.threads() {

@@ -1,7 +1,8 @@
 //! Issue 15, item 3 (thesis V, stereo movies; III E, "from known to unknown"): each frame of a
-//! movie fused from the previous frame's fusion.
+//! movie fused from an earlier frame's fusion.
 //!
-//! A reading: what a frame inherits is what its predecessor's fusion knows, as a [`Prior`] at
+//! A reading: frame k inherits what frame k − lag's fusion knows (a lag of 2 by default, so
+//! that the frames fall in chains, one frame of each fused at once), as a [`Prior`] at
 //! the finest level: each pixel's disparities, for the motion between frames widened by a
 //! window and spread over the pixels within the window (what moves by up to that many pixels
 //! still finds its disparity). The frame is fused at its finest level alone, every region's
@@ -92,9 +93,9 @@ impl HotStart {
         }
     }
 
-    /// How frame `frame`, of `left` and `right` at the finest level, starts: hot from the
-    /// previous frame's fusion (its prior returned) when the frame comes right after it, has its
-    /// size, is before the refresh and confirms it; else from nothing.
+    /// How frame `frame`, of `left` and `right` at the finest level, starts: hot from the fusion
+    /// of frame `frame − lag` (its prior returned) when that was the last of its chain, has its
+    /// size, is before the refresh and is confirmed; else from nothing.
     pub fn start(&self, frame: u64, left: &View, right: &View) -> (Start, Option<&Prior>) {
         let chain = &self.last[(frame % self.lag) as usize];
         let Some(last) = chain.as_ref().filter(|last| {

@@ -55,9 +55,9 @@ struct Args {
     /// finer level.
     #[arg(long, default_value_t = eyes::coarse_to_fine::DEFAULT_WINDOW)]
     prior_window: u32,
-    /// Stereo movies (issue 15): fuse each frame from the previous frame's fusion, at the
-    /// finest level alone, with a full coarse-to-fine fusion every `--refresh` frames and
-    /// whenever too few inherited pixels are confirmed: on or off.
+    /// Stereo movies (issue 15): fuse each frame from an earlier frame's fusion (`--hot-lag`),
+    /// at the finest level alone, with a full coarse-to-fine fusion every `--refresh` frames
+    /// and whenever too little of the inheritance is confirmed: on or off.
     #[arg(long, value_enum, default_value_t = OnOff::On)]
     hot_start: OnOff,
     /// With the hot start, a full fusion every this many frames.
