@@ -1,7 +1,7 @@
 //! The fusion process (III E) on hand-built networks.
 
 mod common;
-use common::network;
+use common::{network, FUSION};
 use eyes::{fuse, FusionParams, View};
 use protocol::Side;
 
@@ -16,15 +16,6 @@ fn grey(c: char) -> f32 {
         _ => 100.0 + (c as u32 % 50) as f32,
     }
 }
-
-const PARAMS: FusionParams = FusionParams {
-    max_disparity: 6,
-    seed: 1,
-    intensity: eyes::IntensityComparison::LineByLine,
-    smoothness: eyes::DEFAULT_SMOOTHNESS,
-    photometric: eyes::DEFAULT_PHOTOMETRIC,
-    stop_after: None,
-};
 
 /// The left part of every steregion matched with this right part, by character.
 fn partners(
@@ -70,7 +61,7 @@ fn distinct_features_fuse_with_their_counterparts() {
     let (left, right) = (TWO_FEATURES_LEFT, TWO_FEATURES_RIGHT);
     let (l, li) = network(Side::Left, &left, grey);
     let (r, ri) = network(Side::Right, &right, grey);
-    let fusion = fuse(&View::new(&l), &View::new(&r), PARAMS).unwrap();
+    let fusion = fuse(&View::new(&l), &View::new(&r), FUSION).unwrap();
     let pairs = partners(&li, &ri, &fusion);
     assert!(pairs.contains(&('a', 'a')), "{pairs:?}");
     assert!(pairs.contains(&('b', 'b')), "{pairs:?}");
@@ -93,8 +84,8 @@ fn fusion_is_deterministic() {
     let (l, _) = network(Side::Left, &left, grey);
     let (r, _) = network(Side::Right, &right, grey);
     let (lv, rv) = (View::new(&l), View::new(&r));
-    let one = fuse(&lv, &rv, PARAMS).unwrap();
-    let two = fuse(&lv, &rv, PARAMS).unwrap();
+    let one = fuse(&lv, &rv, FUSION).unwrap();
+    let two = fuse(&lv, &rv, FUSION).unwrap();
     assert_eq!(one.steregions, two.steregions);
     assert_eq!(one.stats, two.stats);
 }
@@ -191,7 +182,7 @@ fn the_fusion_plot_links_matched_features() {
     let (l, _) = network(Side::Left, &left, grey);
     let (r, _) = network(Side::Right, &right, grey);
     let (lv, rv) = (View::new(&l), View::new(&r));
-    let fusion = fuse(&lv, &rv, PARAMS).unwrap();
+    let fusion = fuse(&lv, &rv, FUSION).unwrap();
     let picture = eyes::plot::fusion_picture(&lv, &rv, &fusion, 4);
     assert_eq!(picture.dimensions(), (14 * 4 * 2 + 8, 5 * 4));
     let coloured = picture
@@ -208,7 +199,7 @@ fn the_fusion_plot_links_matched_features() {
         &rv,
         FusionParams {
             stop_after: Some(1),
-            ..PARAMS
+            ..FUSION
         },
     )
     .unwrap();

@@ -3,19 +3,10 @@
 //! inheritance stands).
 
 mod common;
-use common::network;
+use common::{network, FUSION};
 use eyes::hot_start::{HotStart, Start};
-use eyes::{fuse, FusionParams, View};
+use eyes::{fuse, View};
 use protocol::Side;
-
-const PARAMS: FusionParams = FusionParams {
-    max_disparity: 6,
-    seed: 1,
-    intensity: eyes::IntensityComparison::LineByLine,
-    smoothness: eyes::DEFAULT_SMOOTHNESS,
-    photometric: eyes::DEFAULT_PHOTOMETRIC,
-    stop_after: None,
-};
 
 const LEFT: [&str; 5] = [
     "..............",
@@ -50,7 +41,7 @@ fn starts(hot: &mut HotStart, frames: &[u64]) -> Vec<&'static str> {
         .map(|&frame| {
             let (start, prior) = hot.start(frame, &lv, &rv);
             assert_eq!(prior.is_some(), matches!(start, Start::Hot { .. }));
-            let fusion = eyes::fuse_with_prior(&lv, &rv, PARAMS, prior).unwrap();
+            let fusion = eyes::fuse_with_prior(&lv, &rv, FUSION, prior).unwrap();
             let inheritance = hot.inheritance(&fusion, &lv, &rv);
             hot.remember(frame, inheritance, !matches!(start, Start::Hot { .. }));
             start.name()
@@ -103,12 +94,12 @@ fn a_hot_frame_fuses_as_the_full_one_did() {
     let (l, li) = network(Side::Left, &LEFT, grey);
     let (r, ri) = network(Side::Right, &RIGHT, grey);
     let (lv, rv) = (View::new(&l), View::new(&r));
-    let full = fuse(&lv, &rv, PARAMS).unwrap();
+    let full = fuse(&lv, &rv, FUSION).unwrap();
     let mut hot = HotStart::new(10, 0.8, 2, 1);
     hot.remember(0, hot.inheritance(&full, &lv, &rv), true);
     let (start, prior) = hot.start(1, &lv, &rv);
     assert!(matches!(start, Start::Hot { .. }), "{start:?}");
-    let again = eyes::fuse_with_prior(&lv, &rv, PARAMS, prior).unwrap();
+    let again = eyes::fuse_with_prior(&lv, &rv, FUSION, prior).unwrap();
     let parts = |f: &eyes::Fusion| {
         let mut p: Vec<_> = f
             .steregions

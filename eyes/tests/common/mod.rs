@@ -125,3 +125,14 @@ pub fn network(
     net.check().expect("a consistent hand-built network");
     (net, ids)
 }
+
+/// The fusion parameters of the pictures' tests: disparities up to 6, the defaults otherwise.
+#[allow(dead_code)] // (not every test that builds networks fuses them)
+pub const FUSION: eyes::FusionParams = eyes::FusionParams {
+    max_disparity: 6,
+    seed: 1,
+    intensity: eyes::IntensityComparison::LineByLine,
+    smoothness: eyes::DEFAULT_SMOOTHNESS,
+    photometric: eyes::DEFAULT_PHOTOMETRIC,
+    stop_after: None,
+};
