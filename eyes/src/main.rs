@@ -451,19 +451,8 @@ fn publish_one(
     fused: Fused,
     hot: &mut HotStart,
 ) -> Result<bool> {
-    let Fused {
-        frame,
-        timestamp_ns,
-        message,
-        fusion,
-        begun,
-        failed,
-        inheritance,
-        start,
-        cpu,
-        ms,
-    } = fused;
-    match inheritance {
+    let (frame, fusion, begun) = (fused.frame, &fused.fusion, fused.begun);
+    match fused.inheritance {
         Some(inheritance) => hot.remember(frame, inheritance, !matches!(begun, Start::Hot { .. })),
         None => hot.forget(frame),
     }
@@ -477,7 +466,7 @@ fn publish_one(
         }
     }
     let bytes = publisher
-        .publish(&message, timestamp_ns)
+        .publish(&fused.message, fused.timestamp_ns)
         .context("publishing the fusion")?;
     let s = fusion.stats;
     let doubts: Vec<f64> = fusion.steregions.iter().map(|m| m.total_doubt).collect();
@@ -485,8 +474,8 @@ fn publish_one(
     let mut report = protocol::report::StageReport::of_frame(
         "eyes",
         frame,
-        start,
-        cpu,
+        fused.start,
+        fused.cpu,
         bytes,
         &[
             ("matches", fusion.steregions.len() as f64),
@@ -498,7 +487,7 @@ fn publish_one(
             ("broken", s.broken as f64),
             ("grown", s.grown as f64),
             ("random_choices", s.random_choices as f64),
-            ("failed", failed as u8 as f64),
+            ("failed", fused.failed as u8 as f64),
             ("hot_start", matches!(begun, Start::Hot { .. }) as u8 as f64),
             ("scene_cut", matches!(begun, Start::Cut { .. }) as u8 as f64),
             ("mean_total_doubt", mean_doubt),
@@ -521,7 +510,7 @@ fn publish_one(
         broken = s.broken,
         grown = s.grown,
         start = begun.name(),
-        fuse_ms = format!("{ms:.1}"),
+        fuse_ms = format!("{:.1}", fused.ms),
         bytes,
         "fused"
     );
