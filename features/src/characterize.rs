@@ -43,25 +43,6 @@ impl Characterization {
     }
 }
 
-/// One run of equal labels on a line: (line, first column, last column, label).
-type Run = (u32, u32, u32, u32);
-
-/// The runs of equal labels, line by line, in raster order.
-fn runs(labels: &[u32], w: usize, h: usize) -> Vec<Run> {
-    let mut found = Vec::with_capacity(labels.len() / 2);
-    for y in 0..h {
-        let row = &labels[y * w..(y + 1) * w];
-        let mut start = 0;
-        for x in 1..=w {
-            if x == w || row[x] != row[start] {
-                found.push((y as u32, start as u32, (x - 1) as u32, row[start]));
-                start = x;
-            }
-        }
-    }
-    found
-}
-
 pub fn characterize(
     image: &GrayImage,
     arrows: &GradientArrows,
@@ -84,9 +65,14 @@ pub fn characterize(
     let mut bottom = vec![0u32; n];
     // Per region and direction: (count, sum of gradients).
     let mut shade = vec![[(0u32, 0u64); 4]; n];
-    let runs = runs(labels, w, h);
-    for &(y, start, end, label) in &runs {
-        let (y, start, end, r) = (y as usize, start as usize, end as usize, label as usize);
+    let runs = &grouping.runs;
+    for run in runs {
+        let (y, start, end, r) = (
+            run.line as usize,
+            run.start as usize,
+            run.end as usize,
+            run.label as usize,
+        );
         sums[r] += px[y * w + start..=y * w + end]
             .iter()
             .map(|&v| v as u64)
@@ -144,9 +130,13 @@ pub fn characterize(
         total as usize
     ];
     let mut cursor: Vec<u32> = interval_spans.iter().map(|s| s.start).collect();
-    for &(line, start, end, label) in &runs {
-        let slot = &mut cursor[label as usize];
-        intervals[*slot as usize] = Interval { line, start, end };
+    for run in runs {
+        let slot = &mut cursor[run.label as usize];
+        intervals[*slot as usize] = Interval {
+            line: run.line,
+            start: run.start,
+            end: run.end,
+        };
         *slot += 1;
     }
     let mut out = Characterization {

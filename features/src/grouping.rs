@@ -41,6 +41,16 @@ pub struct GroupingParams {
     pub consume_gradient: u8,
 }
 
+/// A run of equal labels on one line: the unit the rest of chapter II works on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Run {
+    pub line: u32,
+    /// First and last column, inclusive.
+    pub start: u32,
+    pub end: u32,
+    pub label: u32,
+}
+
 /// Regions as labels: `labels[y * width + x]` is the region of pixel (x, y).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Grouping {
@@ -49,156 +59,360 @@ pub struct Grouping {
     pub labels: Vec<u32>,
     /// Per region: true for a region of uniform intensity.
     pub uniform: Vec<bool>,
+    /// The maximal runs of equal labels, in raster order.
+    pub runs: Vec<Run>,
+    /// Per line, the index of its first run in `runs` (and one more entry, `runs.len()`).
+    pub line_runs: Vec<u32>,
 }
 
 impl Grouping {
     pub fn region_count(&self) -> usize {
         self.uniform.len()
     }
+
+    /// The runs of line `y`, left to right.
+    pub fn runs_on(&self, y: usize) -> &[Run] {
+        &self.runs[self.line_runs[y] as usize..self.line_runs[y + 1] as usize]
+    }
+}
+
+/// The cells being grouped: the image, its arrows, and step 2's claims.
+struct Cells<'a> {
+    w: usize,
+    h: usize,
+    px: &'a [u8],
+    code: &'a [ArrowCell],
+    claim: Vec<u8>,
+    /// Per cell: claimed for a region of uniform intensity (steps 1 and 2).
+    claimed: Vec<bool>,
+}
+
+/// The runs of steps 1-3: maximal line intervals of cells each linked to its west neighbour.
+struct Runs {
+    /// Per cell, its run.
+    run_of: Vec<u32>,
+    /// Per run, its first cell; one more entry, the number of cells.
+    start: Vec<u32>,
 }
 
 /// Groups the cells of `image` (with its `arrows`) into regions.
+///
+/// The union-find works on runs, not cells (issue 15, "extraction by runs"): a run lies in one
+/// region whatever steps 4 and 5 do. Runs are numbered in raster order and a set's root is its
+/// smallest run, so numbering regions by root is numbering them by LOCATION, and every union,
+/// constraint and size (in cells) is the one the cells would give.
 pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams) -> Grouping {
     let (w, h) = (arrows.width, arrows.height);
-    let px = image.as_raw();
-    let code = &arrows.cells;
+    let (px, code) = (image.as_raw().as_slice(), arrows.cells.as_slice());
     let claim = claims(px, code, w, h);
-    let claimed: Vec<bool> = claim.iter().map(|&c| c != UNCLAIMED).collect();
-    let contrast = params.contrast as i32;
-    // Step 3's smoothness of the 4-pixel line P1 a b P4 across the arrow between a and b.
-    let smooth = |a: usize, b: usize, far_a: Option<usize>, far_b: Option<usize>| -> bool {
-        let (Some(p1), Some(p4)) = (far_a, far_b) else {
-            return true;
-        };
-        if claimed[p1] || claimed[p4] {
-            return true;
-        }
-        let d1 = px[p1] as i32 - px[a] as i32;
-        let d2 = px[a] as i32 - px[b] as i32;
-        let d3 = px[b] as i32 - px[p4] as i32;
-        let monotone = (d1 > 0 && d2 > 0 && d3 > 0) || (d1 < 0 && d2 < 0 && d3 < 0);
-        monotone && (d1 + d3 - 2 * d2).abs() < 2 * contrast
+    let claimed = claim.iter().map(|&c| c != UNCLAIMED).collect();
+    let cells = Cells {
+        w,
+        h,
+        px,
+        code,
+        claim,
+        claimed,
     };
-    // Steps 1-3 link 4-neighbours a (west or north) and b: arrowless with arrowless (1), an
-    // arrowless cell with the arrow cell that extends into it (2), two cells of change (3).
-    // Links of the same kind never join cells of different kinds, so a set is uniform exactly
-    // when its cells are claimed, and the sets are the connected components of the links.
-    let linked = |a: usize, b: usize, across: ArrowDirection, far_a, far_b| -> bool {
-        let (ca, cb) = (claim[a], claim[b]);
-        if ca == ARROWLESS {
-            cb == ARROWLESS || cb == EXTENDS + across.opposite() as u8
-        } else if cb == ARROWLESS {
-            ca == EXTENDS + across as u8
-        } else {
-            ca == UNCLAIMED
-                && cb == UNCLAIMED
-                && code[a].hamming(code[b]) <= 1
-                && (!code[a].has_arrow(across) || smooth(a, b, far_a, far_b))
-        }
-    };
-    // One raster scan: a cell joins the region of its west neighbour (whose root the scan
-    // holds) and is united with its north neighbour's. No constraint exists yet.
-    let mut sets = UnionFind::new(w * h);
+    let runs = runs(&cells, params.contrast as i16);
+    let mut sets = north_links(&cells, &runs, params.contrast as i16);
+    // Per root: region of uniform intensity?
+    let mut uniform_root: Vec<bool> = runs.start[..sets.len()]
+        .iter()
+        .map(|&i| cells.claimed[i as usize])
+        .collect();
+    diagonals(&cells, &runs, &mut sets);
+    if params.consume_gradient > 0 {
+        consume(
+            &cells,
+            &runs,
+            params.consume_gradient,
+            &mut sets,
+            &mut uniform_root,
+        );
+    }
+    number(w, h, &runs, &mut sets, &uniform_root)
+}
+
+/// Steps 1-3 along each line: the west links cut it into runs.
+#[inline(never)]
+fn runs(cells: &Cells, contrast: i16) -> Runs {
+    let (w, h) = (cells.w, cells.h);
+    let mut run_of = vec![0u32; w * h];
+    let mut start: Vec<u32> = Vec::with_capacity(w * h / 2 + 1);
+    let mut link = vec![false; w];
     for y in 0..h {
-        let mut west_root = 0u32;
-        for x in 0..w {
-            let i = y * w + x;
-            let west = x > 0
-                && linked(
-                    i - 1,
-                    i,
-                    ArrowDirection::East,
-                    (x >= 2).then(|| i - 2),
-                    (x + 1 < w).then(|| i + 1),
-                );
-            let north = y > 0
-                && linked(
-                    i - w,
-                    i,
-                    ArrowDirection::South,
-                    (y >= 2).then(|| i - 2 * w),
-                    (y + 1 < h).then(|| i + w),
-                );
-            west_root = match (west, north) {
-                (false, false) => i as u32,
-                (true, false) => {
-                    sets.attach(i as u32, west_root);
-                    west_root
-                }
-                (false, true) => {
-                    let root = sets.find((i - w) as u32);
-                    sets.attach(i as u32, root);
-                    root
-                }
-                (true, true) => {
-                    sets.attach(i as u32, west_root);
-                    sets.union(i as u32, (i - w) as u32).unwrap_or(west_root)
-                }
-            };
+        let row = y * w..(y + 1) * w;
+        west_links(
+            &mut link,
+            &cells.claim[row.clone()],
+            &cells.code[row.clone()],
+            &cells.px[row.clone()],
+            &cells.claimed[row.clone()],
+            contrast,
+        );
+        for (x, i) in row.enumerate() {
+            if !link[x] {
+                start.push(i as u32);
+            }
+            run_of[i] = (start.len() - 1) as u32;
         }
     }
-    // Per root: region of uniform intensity?
-    let mut uniform_root = claimed.clone();
+    start.push((w * h) as u32);
+    Runs { run_of, start }
+}
 
-    // 4. Diagonal cells, without intersecting regions.
+/// Steps 1-3 across lines: each run is united with the runs above it that a north link
+/// reaches. No constraint exists yet, so the order of these unions does not matter.
+#[inline(never)]
+fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
+    let (w, h) = (cells.w, cells.h);
+    let (px, code, claim, claimed) = (cells.px, cells.code, &cells.claim, &cells.claimed);
+    let mut sets = UnionFind::from_sizes(runs.start.windows(2).map(|r| r[1] - r[0]));
+    let mut link = vec![false; w];
+    let no_far = vec![true; w];
+    for y in 1..h {
+        let (above, row) = ((y - 1) * w, y * w);
+        // The far pixels of the 4-pixel line: a line above the pair and a line below it, or
+        // none (a missing far pixel makes the line smooth, as a claimed one does).
+        let (p1, p1_claimed) = if y >= 2 {
+            (&px[above - w..above], &claimed[above - w..above])
+        } else {
+            (&px[row..row + w], &no_far[..])
+        };
+        let (p4, p4_claimed) = if y + 1 < h {
+            (&px[row + w..row + 2 * w], &claimed[row + w..row + 2 * w])
+        } else {
+            (&px[row..row + w], &no_far[..])
+        };
+        // Equal-length slices, so that the bounds checks go and the loop vectorises.
+        let (ca, cb) = (&claim[above..above + w], &claim[row..row + w]);
+        let (ka, kb) = (&code[above..above + w], &code[row..row + w]);
+        let (pa, pb) = (&px[above..above + w], &px[row..row + w]);
+        let (p1, p4, c1, c4) = (&p1[..w], &p4[..w], &p1_claimed[..w], &p4_claimed[..w]);
+        for x in 0..w {
+            link[x] = linked(
+                [ca[x], cb[x]],
+                [ka[x].0, kb[x].0],
+                [p1[x], pa[x], pb[x], p4[x]],
+                c1[x] | c4[x],
+                ArrowDirection::South,
+                contrast,
+            );
+        }
+        // A run and the run above it need one link: once united, the next cells of the same
+        // pair are skipped.
+        let mut united = (u32::MAX, u32::MAX);
+        for x in 0..w {
+            let pair = (runs.run_of[row + x], runs.run_of[above + x]);
+            if link[x] && pair != united {
+                sets.union(pair.0, pair.1);
+                united = pair;
+            }
+        }
+    }
+    sets
+}
+
+/// Step 4: diagonal cells, without intersecting regions.
+#[inline(never)]
+fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
+    let (w, h, code, claimed, run_of) = (cells.w, cells.h, cells.code, &cells.claimed, &runs.run_of);
+    // Per 2×2 block of a line, whether its main (a–d) and anti (b–c) diagonal pass the cell
+    // tests (both cells of change, Hamming difference at most 1): computed for the whole line
+    // at once, branch-free, so that only the blocks that pass need the union-find.
+    let alike = |p: ArrowCell, q: ArrowCell| {
+        let differ = p.0 ^ q.0;
+        differ & differ.wrapping_sub(1) == 0
+    };
+    let mut main = vec![false; w];
+    let mut anti = vec![false; w];
     for y in 0..h.saturating_sub(1) {
-        for x in 0..w - 1 {
+        let (upper, lower) = (y * w..(y + 1) * w, (y + 1) * w..(y + 2) * w);
+        let (ku, kl) = (&code[upper.clone()], &code[lower.clone()]);
+        let (cu, cl) = (&claimed[upper], &claimed[lower]);
+        let n = w - 1;
+        let (main, anti) = (&mut main[..n], &mut anti[..n]);
+        let (ka, kb, kc, kd) = (&ku[..n], &ku[1..], &kl[..n], &kl[1..]);
+        let (ca, cb, cc, cd) = (&cu[..n], &cu[1..], &cl[..n], &cl[1..]);
+        for x in 0..n {
+            main[x] = !ca[x] & !cd[x] & alike(ka[x], kd[x]);
+            anti[x] = !cb[x] & !cc[x] & alike(kb[x], kc[x]);
+        }
+        for x in 0..n {
+            if !(main[x] | anti[x]) {
+                continue;
+            }
             let (a, b) = (y * w + x, y * w + x + 1);
             let (c, d) = (a + w, b + w);
-            let linkable = |p: usize, q: usize, sets: &mut UnionFind| {
-                !claimed[p]
-                    && !claimed[q]
-                    && code[p].hamming(code[q]) <= 1
-                    && sets.find(p as u32) != sets.find(q as u32)
-            };
-            let main = linkable(a, d, &mut sets);
-            let anti = linkable(b, c, &mut sets);
+            let mut apart = |p: usize, q: usize| sets.find(run_of[p]) != sets.find(run_of[q]);
+            let main = main[x] && apart(a, d);
+            let anti = anti[x] && apart(b, c);
             let (p, q, r, s) = match (main, anti) {
                 (true, false) => (a, d, b, c),
                 (false, true) => (b, c, a, d),
                 _ => continue,
             };
-            if sets.find(r as u32) == sets.find(s as u32) {
+            let (p, q, r, s) = (run_of[p], run_of[q], run_of[r], run_of[s]);
+            if sets.find(r) == sets.find(s) {
                 continue;
             }
-            if sets.union(p as u32, q as u32).is_some() {
-                sets.forbid(r as u32, s as u32);
+            if sets.union(p, q).is_some() {
+                sets.forbid(r, s);
             }
         }
     }
+}
 
-    // 5. Consumption of weak point regions.
-    if params.consume_gradient > 0 {
-        consume(
-            px,
-            code,
-            w,
-            h,
-            params.consume_gradient,
-            &claimed,
-            &mut sets,
-            &mut uniform_root,
-        );
-    }
-
-    // Number regions by LOCATION: a region's root is its first cell in raster order.
+/// Numbers regions by LOCATION (a region's root is its first run in raster order) and labels
+/// the cells. Runs of one line that fell into one region merge into one run of equal labels.
+#[inline(never)]
+fn number(
+    w: usize,
+    h: usize,
+    runs: &Runs,
+    sets: &mut UnionFind,
+    uniform_root: &[bool],
+) -> Grouping {
+    let count = sets.len();
     let roots = sets.roots();
-    let mut labels = vec![0u32; w * h];
+    let mut label_of = vec![0u32; count];
     let mut uniform = Vec::new();
-    for i in 0..w * h {
-        let root = roots[i] as usize;
-        labels[i] = if root == i {
-            uniform.push(uniform_root[i]);
+    let mut labels = vec![0u32; w * h];
+    let mut merged: Vec<Run> = Vec::with_capacity(count);
+    let mut line_runs = Vec::with_capacity(h + 1);
+    let mut line = 0;
+    for r in 0..count {
+        let root = roots[r] as usize;
+        let label = if root == r {
+            uniform.push(uniform_root[r]);
             (uniform.len() - 1) as u32
         } else {
-            labels[root]
+            label_of[root]
         };
+        label_of[r] = label;
+        let (from, to) = (runs.start[r] as usize, runs.start[r + 1] as usize);
+        labels[from..to].fill(label);
+        // Runs never cross a line's end: a run that starts at a line's first cell opens it.
+        let row = line * w;
+        if from == row + w {
+            line += 1;
+        }
+        let (start, end) = ((from - line * w) as u32, (to - 1 - line * w) as u32);
+        match merged.last_mut() {
+            Some(last) if start > 0 && last.label == label => last.end = end,
+            _ => {
+                if start == 0 {
+                    line_runs.push(merged.len() as u32);
+                }
+                merged.push(Run {
+                    line: line as u32,
+                    start,
+                    end,
+                    label,
+                });
+            }
+        }
     }
+    line_runs.push(merged.len() as u32);
     Grouping {
         width: w,
         height: h,
         labels,
         uniform,
+        runs: merged,
+        line_runs,
+    }
+}
+
+/// Steps 1-3's link between 4-neighbours a (west or north) and b, across the edge `across`
+/// from a: arrowless with arrowless (1), an arrowless cell with the arrow cell that extends
+/// into it (2), two cells of change (3) whose 4-pixel line P1 a b P4 across an arrow between
+/// them is smooth (D1, D2, D3 of one sign and |(D1 + D3)/2 − D2| < CONTRAST) unless P1 or P4
+/// is uniform or off the image (`far_claimed`). Links of the same kind never join cells of
+/// different kinds, so a set is uniform exactly when its cells are claimed.
+///
+/// `claim` and `code` are a's and b's, `line` is P1, a, b, P4. Branch-free (`&`, `|`), so
+/// that a line of pairs vectorises.
+#[inline(always)]
+fn linked(
+    claim: [u8; 2],
+    code: [u8; 2],
+    line: [u8; 4],
+    far_claimed: bool,
+    across: ArrowDirection,
+    contrast: i16,
+) -> bool {
+    let [ca, cb] = claim;
+    let (ua, ub) = (ca == ARROWLESS, cb == ARROWLESS);
+    let arrowless = ua & (ub | (cb == EXTENDS + across.opposite() as u8));
+    let extended = !ua & ub & (ca == EXTENDS + across as u8);
+    let differ = code[0] ^ code[1];
+    let alike = differ & differ.wrapping_sub(1) == 0;
+    let arrow = code[0] & (3 << (2 * across as u8)) != 0;
+    let [p1, pa, pb, p4] = line.map(|v| v as i16);
+    let (d1, d2, d3) = (p1 - pa, pa - pb, pb - p4);
+    let monotone = ((d1 > 0) & (d2 > 0) & (d3 > 0)) | ((d1 < 0) & (d2 < 0) & (d3 < 0));
+    let smooth = far_claimed | (monotone & ((d1 + d3 - 2 * d2).abs() < 2 * contrast));
+    let change = (ca == UNCLAIMED) & (cb == UNCLAIMED) & alike & (!arrow | smooth);
+    arrowless | extended | change
+}
+
+/// The west links of one line: `link[x]` for the pair (x − 1, x); `link[0]` is false.
+#[inline(never)]
+fn west_links(
+    link: &mut [bool],
+    claim: &[u8],
+    code: &[ArrowCell],
+    px: &[u8],
+    claimed: &[bool],
+    contrast: i16,
+) {
+    let w = link.len();
+    link.fill(false);
+    let far = |x: usize| -> (u8, bool) {
+        if x < w {
+            (px[x], claimed[x])
+        } else {
+            (0, true)
+        }
+    };
+    // The ends of the line, whose 4-pixel line leaves the image.
+    for x in [1, w.saturating_sub(1)] {
+        if x == 0 || x >= w {
+            continue;
+        }
+        let (p1, c1) = if x >= 2 { far(x - 2) } else { (0, true) };
+        let (p4, c4) = far(x + 1);
+        link[x] = linked(
+            [claim[x - 1], claim[x]],
+            [code[x - 1].0, code[x].0],
+            [p1, px[x - 1], px[x], p4],
+            c1 | c4,
+            ArrowDirection::East,
+            contrast,
+        );
+    }
+    // The inside of the line, x in 2..w − 1, over equal-length slices so that the bounds
+    // checks go and the loop vectorises.
+    if w < 4 {
+        return;
+    }
+    let n = w - 3;
+    let out = &mut link[2..2 + n];
+    let (ca, cb) = (&claim[1..1 + n], &claim[2..2 + n]);
+    let (ka, kb) = (&code[1..1 + n], &code[2..2 + n]);
+    let (p1, pa, pb, p4) = (&px[..n], &px[1..1 + n], &px[2..2 + n], &px[3..3 + n]);
+    let (c1, c4) = (&claimed[..n], &claimed[3..3 + n]);
+    for k in 0..n {
+        out[k] = linked(
+            [ca[k], cb[k]],
+            [ka[k].0, kb[k].0],
+            [p1[k], pa[k], pb[k], p4[k]],
+            c1[k] | c4[k],
+            ArrowDirection::East,
+            contrast,
+        );
     }
 }
 
@@ -212,6 +426,7 @@ const EXTENDS: u8 = 2;
 /// Step 2's claims: an arrow cell with an arrow on the edge opposing the step from an
 /// arrowless neighbour is claimed by the neighbour closest in intensity (ties: north, west,
 /// east, south).
+#[inline(never)]
 fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
     // The edge of the arrow cell that must carry an arrow for each step (the opposing edge).
     let far_edge = |step: ArrowDirection| 3u8 << (2 * step.opposite() as u8);
@@ -262,32 +477,33 @@ const CONSUMPTION_ROUNDS: usize = 4;
 /// Step 5, in rounds. Within a round a point only joins a region that was more than one cell
 /// when the round began (the joins are applied after the scan), so points never chain into
 /// regions of points.
-#[allow(clippy::too_many_arguments)]
+#[inline(never)]
 fn consume(
-    px: &[u8],
-    code: &[ArrowCell],
-    w: usize,
-    h: usize,
+    cells: &Cells,
+    runs: &Runs,
     consume_gradient: u8,
-    claimed: &[bool],
     sets: &mut UnionFind,
     uniform_root: &mut [bool],
 ) {
+    let (w, h, px, code, claimed) = (cells.w, cells.h, cells.px, cells.code, &cells.claimed);
+    let (run_of, run_start) = (&runs.run_of, &runs.start);
     // A dot (arrows on all four edges, all out or all in) is a feature at the resolution, not
     // a trendless gradient: it keeps its identity.
-    let mut points: Vec<u32> = (0..(w * h) as u32)
-        .filter(|&i| {
-            sets.is_singleton(i) && code[i as usize].0 != 0x55 && code[i as usize].0 != 0xAA
+    // Points, as runs (a point is a run of one cell that is a set of its own).
+    let mut points: Vec<u32> = (0..sets.len() as u32)
+        .filter(|&r| {
+            let i = run_start[r as usize] as usize;
+            sets.is_singleton(r) && code[i].0 != 0x55 && code[i].0 != 0xAA
         })
         .collect();
     let limit = consume_gradient as i16;
-    // (point, neighbour cell, the neighbour's root when the round began)
+    // (point, the neighbour cell's run, the neighbour's root when the round began)
     let mut joins: Vec<(u32, u32, u32)> = Vec::new();
     for _ in 0..CONSUMPTION_ROUNDS {
         joins.clear();
         // The joins wait until the scan is over: finds within the scan see the round's start.
         for &p in &points {
-            let i = p as usize;
+            let i = run_start[p as usize] as usize;
             let (x, y) = (i % w, i / w);
             // The weakest edge to a neighbouring region of more than one cell.
             let mut best: Option<(i16, usize, u32)> = None;
@@ -306,13 +522,13 @@ fn consume(
                 if gradient > limit || best.is_some_and(|(g, _, _)| gradient >= g) {
                     continue;
                 }
-                let root = sets.find(q as u32);
+                let root = sets.find(run_of[q]);
                 if sets.size_of_root(root) >= 2 {
                     best = Some((gradient, q, root));
                 }
             }
             if let Some((_, q, root)) = best {
-                joins.push((p, q as u32, root));
+                joins.push((p, run_of[q], root));
             }
         }
         if joins.is_empty() {

@@ -1,11 +1,12 @@
-//! Disjoint sets of cells, with cannot-link constraints: the bookkeeping under the grouping
-//! of II C. A constraint (u, v) forbids any union that would put u and v in one region; the
-//! diagonal rule uses it so that regions never intersect (see `grouping`).
+//! Disjoint sets of runs of cells, with cannot-link constraints: the bookkeeping under the
+//! grouping of II C. A constraint (u, v) forbids any union that would put u and v in one
+//! region; the diagonal rule uses it so that regions never intersect (see `grouping`). Each
+//! element is a run of cells (`grouping`), and a set's size counts cells.
 //!
-//! A region's root is always its smallest cell (its LOCATION in raster order), so every cell's
-//! parent precedes it and one forward pass resolves all roots. Each root keeps its constraints
+//! A region's root is always its smallest element (its LOCATION in raster order), so every
+//! element's parent precedes it and one forward pass resolves all roots. Each root keeps its constraints
 //! as an intrusive list (O(1) concatenation on a union); a constraint sits in the lists of both
-//! its cells' regions, each entry naming the cell at the other end.
+//! its elements' regions, each entry naming the element at the other end.
 
 /// "No entry": list entries are numbered from 1, so that zeroed memory is empty lists.
 const NIL: u32 = 0;
@@ -17,22 +18,35 @@ pub(crate) struct UnionFind {
     head: Vec<u32>,
     tail: Vec<u32>,
     count: Vec<u32>,
-    /// Per entry (index − 1): the cell at the other end of the constraint, and the next entry.
+    /// Per entry (index − 1): the element at the other end of the constraint, and the next entry.
     other: Vec<u32>,
     next: Vec<u32>,
 }
 
 impl UnionFind {
-    pub(crate) fn new(n: usize) -> Self {
+    /// One element per size (in cells), each a set of its own.
+    pub(crate) fn from_sizes(sizes: impl Iterator<Item = u32>) -> Self {
+        let size: Vec<u32> = sizes.collect();
+        let n = size.len();
         UnionFind {
             parent: (0..n as u32).collect(),
-            size: vec![1; n],
+            size,
             head: vec![NIL; n],
             tail: vec![NIL; n],
             count: vec![0; n],
             other: Vec::new(),
             next: Vec::new(),
         }
+    }
+
+    /// `n` elements of one cell each.
+    #[cfg(test)]
+    pub(crate) fn new(n: usize) -> Self {
+        Self::from_sizes(std::iter::repeat_n(1, n))
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.parent.len()
     }
 
     pub(crate) fn find(&mut self, mut x: u32) -> u32 {
@@ -44,7 +58,7 @@ impl UnionFind {
         x
     }
 
-    /// Every cell's root, by one forward pass that points each cell straight at its root
+    /// Every element's root, by one forward pass that points each element straight at its root
     /// (valid because parents precede their children).
     pub(crate) fn roots(&mut self) -> &[u32] {
         for i in 0..self.parent.len() {
@@ -54,22 +68,13 @@ impl UnionFind {
         &self.parent
     }
 
-    /// True if `x` is a region of one cell.
+    /// True if `x` is a region of one cell (one element of one cell).
     pub(crate) fn is_singleton(&self, x: u32) -> bool {
         self.parent[x as usize] == x && self.size[x as usize] == 1
     }
 
     pub(crate) fn size_of_root(&self, root: u32) -> u32 {
         self.size[root as usize]
-    }
-
-    /// Puts the one-cell region `cell` into the region of `root`, which precedes it (the
-    /// raster scan of grouping: a union that needs neither a find nor a constraint check).
-    pub(crate) fn attach(&mut self, cell: u32, root: u32) {
-        debug_assert!(root < cell && self.parent[root as usize] == root);
-        debug_assert!(self.is_singleton(cell) && self.count[cell as usize] == 0);
-        self.parent[cell as usize] = root;
-        self.size[root as usize] += 1;
     }
 
     /// Forbids `u` and `v` from ever sharing a region. If they already share one (the union
@@ -121,7 +126,7 @@ impl UnionFind {
         if ra == rb || self.forbidden(ra, rb) {
             return None;
         }
-        // The root is always the smaller cell index (see the module header); path halving in
+        // The root is always the smaller element (see the module header); path halving in
         // `find` keeps the trees shallow.
         let (big, small) = if ra < rb { (ra, rb) } else { (rb, ra) };
         let (big_u, small_u) = (big as usize, small as usize);
