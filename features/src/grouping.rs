@@ -203,9 +203,10 @@ fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
         // A run and the run above it need one link: once united, the next cells of the same
         // pair are skipped.
         let mut united = (u32::MAX, u32::MAX);
-        for x in 0..w {
-            let pair = (runs.run_of[row + x], runs.run_of[above + x]);
-            if link[x] && pair != united {
+        let (below, over) = (&runs.run_of[row..row + w], &runs.run_of[above..above + w]);
+        for ((&linked, &here), &there) in link.iter().zip(below).zip(over) {
+            let pair = (here, there);
+            if linked && pair != united {
                 sets.union(pair.0, pair.1);
                 united = pair;
             }
@@ -217,7 +218,8 @@ fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
 /// Step 4: diagonal cells, without intersecting regions.
 #[inline(never)]
 fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
-    let (w, h, code, claimed, run_of) = (cells.w, cells.h, cells.code, &cells.claimed, &runs.run_of);
+    let (w, h, code, claimed, run_of) =
+        (cells.w, cells.h, cells.code, &cells.claimed, &runs.run_of);
     // Per 2×2 block of a line, whether its main (a–d) and anti (b–c) diagonal pass the cell
     // tests (both cells of change, Hamming difference at most 1): computed for the whole line
     // at once, branch-free, so that only the blocks that pass need the union-find.

@@ -76,6 +76,11 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         nearest,
         ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
+    // The pools' sizes are bounded by the adjacency and the traces: no growth on the way.
+    network.regions.reserve_exact(n);
+    network.insiders.reserve(adjacency.contacts());
+    network.outsiders.reserve(adjacency.contacts());
+    network.interfaces.reserve(ch.positions.len());
     let mut outsiders = Vec::new();
     let mut scratch = network::OutsiderScratch::new(n);
     for (r, stats) in ch.stats.iter().enumerate() {

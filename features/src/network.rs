@@ -35,7 +35,7 @@ impl Adjacency {
         let regions = spans.len();
         let mut stamp = vec![u32::MAX; regions];
         let mut offsets = Vec::with_capacity(regions + 1);
-        let mut targets = Vec::new();
+        let mut targets = Vec::with_capacity(8 * regions);
         let mut border = vec![false; regions];
         for (r, span) in spans.iter().enumerate() {
             let start = targets.len();
@@ -84,6 +84,11 @@ impl Adjacency {
     /// The regions 4-adjacent to `r`, ascending.
     pub fn of(&self, r: u32) -> &[u32] {
         &self.targets[self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize]
+    }
+
+    /// The number of (region, neighbour) pairs, each way round.
+    pub fn contacts(&self) -> usize {
+        self.targets.len()
     }
 
     pub fn len(&self) -> usize {
