@@ -22,11 +22,13 @@
 //!    a stronger arrow (a random-dot stereogram's dots) keep their identity.
 //!
 //! Steps 1–3 only link 4-neighbours and no constraint exists before step 4, so their result
-//! cannot depend on the order of the links: they are made in one raster scan. Steps 4 and 5,
-//! whose constraints and sizes do depend on order, follow in the thesis's order.
+//! cannot depend on the order of the links: the west links cut each line into runs, then the
+//! north links unite runs, each a line of cells at a time. Steps 4 and 5, whose constraints
+//! and sizes do depend on order, follow in the thesis's order, over the runs' sets.
 //!
-//! The result is a label per pixel: every pixel in exactly one region, regions numbered by
-//! LOCATION (top-down, then left-to-right).
+//! The result is a label per pixel (every pixel in exactly one region, regions numbered by
+//! LOCATION: top-down, then left-to-right) and the runs of equal labels, which
+//! characterization reads instead of the pixels.
 
 use crate::arrows::{ArrowCell, GradientArrows};
 use crate::union_find::UnionFind;
@@ -61,18 +63,11 @@ pub struct Grouping {
     pub uniform: Vec<bool>,
     /// The maximal runs of equal labels, in raster order.
     pub runs: Vec<Run>,
-    /// Per line, the index of its first run in `runs` (and one more entry, `runs.len()`).
-    pub line_runs: Vec<u32>,
 }
 
 impl Grouping {
     pub fn region_count(&self) -> usize {
         self.uniform.len()
-    }
-
-    /// The runs of line `y`, left to right.
-    pub fn runs_on(&self, y: usize) -> &[Run] {
-        &self.runs[self.line_runs[y] as usize..self.line_runs[y + 1] as usize]
     }
 }
 
@@ -135,7 +130,6 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
 }
 
 /// Steps 1-3 along each line: the west links cut it into runs.
-#[inline(never)]
 fn runs(cells: &Cells, contrast: i16) -> Runs {
     let (w, h) = (cells.w, cells.h);
     let mut run_of = vec![0u32; w * h];
@@ -164,7 +158,6 @@ fn runs(cells: &Cells, contrast: i16) -> Runs {
 
 /// Steps 1-3 across lines: each run is united with the runs above it that a north link
 /// reaches. No constraint exists yet, so the order of these unions does not matter.
-#[inline(never)]
 fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
     let (w, h) = (cells.w, cells.h);
     let (px, code, claim, claimed) = (cells.px, cells.code, &cells.claim, &cells.claimed);
@@ -216,7 +209,6 @@ fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
 }
 
 /// Step 4: diagonal cells, without intersecting regions.
-#[inline(never)]
 fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
     let (w, h, code, claimed, run_of) =
         (cells.w, cells.h, cells.code, &cells.claimed, &runs.run_of);
@@ -268,7 +260,6 @@ fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
 
 /// Numbers regions by LOCATION (a region's root is its first run in raster order) and labels
 /// the cells. Runs of one line that fell into one region merge into one run of equal labels.
-#[inline(never)]
 fn number(
     w: usize,
     h: usize,
@@ -282,7 +273,6 @@ fn number(
     let mut uniform = Vec::new();
     let mut labels = vec![0u32; w * h];
     let mut merged: Vec<Run> = Vec::with_capacity(count);
-    let mut line_runs = Vec::with_capacity(h + 1);
     let mut line = 0;
     for r in 0..count {
         let root = roots[r] as usize;
@@ -304,9 +294,6 @@ fn number(
         match merged.last_mut() {
             Some(last) if start > 0 && last.label == label => last.end = end,
             _ => {
-                if start == 0 {
-                    line_runs.push(merged.len() as u32);
-                }
                 merged.push(Run {
                     line: line as u32,
                     start,
@@ -316,14 +303,12 @@ fn number(
             }
         }
     }
-    line_runs.push(merged.len() as u32);
     Grouping {
         width: w,
         height: h,
         labels,
         uniform,
         runs: merged,
-        line_runs,
     }
 }
 
@@ -361,7 +346,6 @@ fn linked(
 }
 
 /// The west links of one line: `link[x]` for the pair (x − 1, x); `link[0]` is false.
-#[inline(never)]
 fn west_links(
     link: &mut [bool],
     claim: &[u8],
@@ -428,7 +412,6 @@ const EXTENDS: u8 = 2;
 /// Step 2's claims: an arrow cell with an arrow on the edge opposing the step from an
 /// arrowless neighbour is claimed by the neighbour closest in intensity (ties: north, west,
 /// east, south).
-#[inline(never)]
 fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
     // The edge of the arrow cell that must carry an arrow for each step (the opposing edge).
     let far_edge = |step: ArrowDirection| 3u8 << (2 * step.opposite() as u8);
@@ -479,7 +462,6 @@ const CONSUMPTION_ROUNDS: usize = 4;
 /// Step 5, in rounds. Within a round a point only joins a region that was more than one cell
 /// when the round began (the joins are applied after the scan), so points never chain into
 /// regions of points.
-#[inline(never)]
 fn consume(
     cells: &Cells,
     runs: &Runs,

@@ -26,6 +26,28 @@ pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u3
     result
 }
 
+/// Per direction of arrival, the order of the Moore scan: clockwise (decreasing Freeman
+/// index), starting at the background pixel examined just before the current one was found
+/// (2 past an even move, 3 past an odd one).
+const SCAN: [[u8; 8]; 8] = {
+    let mut table = [[0u8; 8]; 8];
+    let mut arrived = 0;
+    while arrived < 8 {
+        let first = (if arrived % 2 == 0 {
+            arrived + 2
+        } else {
+            arrived + 3
+        }) % 8;
+        let mut k = 0;
+        while k < 8 {
+            table[arrived][k] = ((first + 8 - k) % 8) as u8;
+            k += 1;
+        }
+        arrived += 1;
+    }
+    table
+};
+
 /// The labels with a one-cell frame of "no region" around them, so that the 8-neighbour scan
 /// of tracing needs no bounds checks.
 pub struct Padded {
@@ -65,17 +87,10 @@ impl Padded {
         let stride = self.stride;
         let index = |(x, y): (u32, u32)| (y as usize + 1) * stride + x as usize + 1;
         let next = |at: usize, arrived: u8| -> Option<u8> {
-            // Scan clockwise (decreasing Freeman index), starting at the background pixel
-            // examined just before the current one was found: 2 past an even move, 3 past an
-            // odd one.
-            let first = (if arrived.is_multiple_of(2) {
-                arrived + 2
-            } else {
-                arrived + 3
-            }) % 8;
-            (0..8u8)
-                .map(|k| (first + 8 - k) % 8)
-                .find(|&d| self.cells[(at as isize + self.step[d as usize]) as usize] == label)
+            SCAN[arrived as usize]
+                .iter()
+                .copied()
+                .find(|&d| self.cells[at.wrapping_add_signed(self.step[d as usize])] == label)
         };
         let codes_start = codes.len();
         positions.push(start);
