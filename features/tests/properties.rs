@@ -124,6 +124,10 @@ fn check_all(image: &GrayImage, params: &ExtractionParams) -> Result<(), TestCas
                 seen[i] = true;
                 prop_assert_eq!(labels[i], r as u32);
             }
+            // Maximal: the cells beside an interval on its line are of other regions.
+            let row = iv.line as usize * w;
+            prop_assert!(iv.start == 0 || labels[row + iv.start as usize - 1] != r as u32);
+            prop_assert!(iv.end as usize + 1 == w || labels[row + iv.end as usize + 1] != r as u32);
         }
         let first = labels.iter().position(|&l| l == r as u32).unwrap();
         prop_assert_eq!(
