@@ -35,6 +35,8 @@ pub struct Characterization {
     /// (x, y) of each trace position; a point region has one (its LOCATION).
     pub positions: Vec<(u32, u32)>,
     pub position_spans: Vec<Span>,
+    /// The labels the traces were made on, framed (the network's interfaces walk them too).
+    pub padded: Padded,
 }
 
 impl Characterization {
@@ -145,7 +147,8 @@ pub fn characterize(
         interval_spans,
         ..Characterization::default()
     };
-    let padded = Padded::new(labels, w, h);
+    out.padded = Padded::new(labels, w, h);
+    let padded = &out.padded;
     for r in 0..n {
         let codes_start = out.trace_codes.len();
         let positions_start = out.positions.len();

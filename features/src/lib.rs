@@ -95,9 +95,7 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         }
         let outsiders_start = network.outsiders.len();
         network::outsiders_into(
-            &grouping.labels,
-            w,
-            h,
+            &ch.padded,
             ch.positions_of(r),
             &outsiders,
             &mut scratch,

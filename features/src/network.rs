@@ -12,6 +12,7 @@
 //! holds every region that encloses it. This equals "inside the closed BOUNDARY_TRACE", which
 //! the property tests check.
 
+use crate::trace::Padded;
 use protocol::{Interval, Outsider, Span, TraceSpan};
 
 /// Adjacency of regions in compressed rows; `border[r]`: region r touches the image border.
@@ -189,12 +190,9 @@ impl OutsiderScratch {
 
 /// Appends to `pool` one [`Outsider`] per region of `outsiders` (ascending), each with the
 /// maximal runs of trace positions whose pixel is 4-adjacent to it (the interface substrings of
-/// II E) appended to `interfaces`, in one walk along the trace.
-#[allow(clippy::too_many_arguments)]
+/// II E) appended to `interfaces`, in one walk along the trace over the framed labels.
 pub fn outsiders_into(
-    labels: &[u32],
-    w: usize,
-    h: usize,
+    padded: &Padded,
     positions: &[(u32, u32)],
     outsiders: &[u32],
     scratch: &mut OutsiderScratch,
@@ -208,14 +206,18 @@ pub fn outsiders_into(
         scratch.slot[q as usize] = k as u32 + 1;
         scratch.spans[k].clear();
     }
+    let four = padded.four();
     for (i, &(x, y)) in positions.iter().enumerate() {
-        let (x, y) = (x as usize, y as usize);
-        let at = y * w + x;
+        let at = padded.index(x, y);
         let i = i as u32;
-        let mut visit = |label: u32| {
-            let k = scratch.slot[label as usize];
+        // West, east, north, south; the frame (`u32::MAX`) has no slot.
+        for step in four {
+            let label = padded.at(at.wrapping_add_signed(step));
+            let Some(&k) = scratch.slot.get(label as usize) else {
+                continue;
+            };
             if k == 0 {
-                return;
+                continue;
             }
             let spans = &mut scratch.spans[k as usize - 1];
             match spans.last_mut() {
@@ -224,18 +226,6 @@ pub fn outsiders_into(
                 Some(span) if span.start + span.len == i + 1 => {}
                 _ => spans.push(TraceSpan { start: i, len: 1 }),
             }
-        };
-        if x > 0 {
-            visit(labels[at - 1]);
-        }
-        if x + 1 < w {
-            visit(labels[at + 1]);
-        }
-        if y > 0 {
-            visit(labels[at - w]);
-        }
-        if y + 1 < h {
-            visit(labels[at + w]);
         }
     }
     for (k, &region) in outsiders.iter().enumerate() {

@@ -48,8 +48,10 @@ const SCAN: [[u8; 8]; 8] = {
     table
 };
 
-/// The labels with a one-cell frame of "no region" around them, so that the 8-neighbour scan
-/// of tracing needs no bounds checks.
+/// The labels with a one-cell frame of "no region" (`u32::MAX`) around them, so that the
+/// 8-neighbour scan of tracing, and the 4-neighbour walk of the interfaces, need no bounds
+/// checks.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Padded {
     cells: Vec<u32>,
     stride: usize,
@@ -74,6 +76,22 @@ impl Padded {
             stride,
             step,
         }
+    }
+
+    /// The index of pixel (x, y).
+    pub fn index(&self, x: u32, y: u32) -> usize {
+        (y as usize + 1) * self.stride + x as usize + 1
+    }
+
+    /// The label at an index, `u32::MAX` on the frame.
+    pub fn at(&self, index: usize) -> u32 {
+        self.cells[index]
+    }
+
+    /// The offsets of the west, east, north and south neighbours.
+    pub fn four(&self) -> [isize; 4] {
+        let stride = self.stride as isize;
+        [-1, 1, -stride, stride]
     }
 
     /// [`trace`], appending the codes and positions to shared pools.
