@@ -423,33 +423,45 @@ fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
     ];
     let masks = steps.map(far_edge);
     let mut claim = vec![UNCLAIMED; w * h];
+    // A line at a time, each step over equal-length slices and branch-free, so that the loops
+    // vectorise. A missing neighbour is the cell itself, which has arrows and so never
+    // qualifies.
+    let mut best_diff = vec![0u8; w];
     for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let cell = code[i].0;
-            if cell == 0 {
-                claim[i] = ARROWLESS;
-                continue;
+        let row = y * w..(y + 1) * w;
+        let (cells, here) = (&code[row.clone()], &px[row.clone()]);
+        let out = &mut claim[row.clone()];
+        out.fill(UNCLAIMED);
+        best_diff.fill(u8::MAX);
+        for (k, &step) in steps.iter().enumerate() {
+            // The cells lo..hi of the line that have a neighbour in this step's direction, and
+            // the index of the neighbour of cell lo.
+            let (lo, hi, from) = match step {
+                ArrowDirection::North if y > 0 => (0, w, row.start - w),
+                ArrowDirection::South if y + 1 < h => (0, w, row.start + w),
+                ArrowDirection::West => (1, w, row.start),
+                ArrowDirection::East => (0, w - 1, row.start + 1),
+                _ => continue,
+            };
+            let n = hi.saturating_sub(lo);
+            let (them, their_px) = (&code[from..from + n], &px[from..from + n]);
+            let (mine, my_px) = (&cells[lo..lo + n], &here[lo..lo + n]);
+            let (out, best) = (&mut out[lo..lo + n], &mut best_diff[lo..lo + n]);
+            let claim_k = EXTENDS + step as u8;
+            for j in 0..n {
+                let diff = my_px[j].abs_diff(their_px[j]);
+                // Closest in intensity; ties go to the earlier step (the first qualifier is
+                // taken whatever its difference).
+                let qualifies = (them[j].0 == 0) & (mine[j].0 & masks[k] != 0);
+                let take = qualifies & ((diff < best[j]) | (out[j] == UNCLAIMED));
+                out[j] = if take { claim_k } else { out[j] };
+                best[j] = if take { diff } else { best[j] };
             }
-            let neighbours = [
-                if y > 0 { i - w } else { i },
-                if x > 0 { i - 1 } else { i },
-                if x + 1 < w { i + 1 } else { i },
-                if y + 1 < h { i + w } else { i },
-            ];
-            // Closest in intensity; ties go to the earlier step. (A missing neighbour is the
-            // cell itself, which has arrows and so never qualifies.)
-            let (mut best, mut best_diff) = (UNCLAIMED, i16::MAX);
-            for k in 0..4 {
-                let u = neighbours[k];
-                if code[u].0 == 0 && cell & masks[k] != 0 {
-                    let diff = (px[i] as i16 - px[u] as i16).abs();
-                    if diff < best_diff {
-                        (best, best_diff) = (EXTENDS + steps[k] as u8, diff);
-                    }
-                }
+        }
+        for (c, cell) in out.iter_mut().zip(cells) {
+            if cell.0 == 0 {
+                *c = ARROWLESS;
             }
-            claim[i] = best;
         }
     }
     claim
