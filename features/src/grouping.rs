@@ -178,21 +178,13 @@ fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
         } else {
             (&px[row..row + w], &no_far[..])
         };
-        // Equal-length slices, so that the bounds checks go and the loop vectorises.
-        let (ca, cb) = (&claim[above..above + w], &claim[row..row + w]);
-        let (ka, kb) = (&code[above..above + w], &code[row..row + w]);
-        let (pa, pb) = (&px[above..above + w], &px[row..row + w]);
-        let (p1, p4, c1, c4) = (&p1[..w], &p4[..w], &p1_claimed[..w], &p4_claimed[..w]);
-        for x in 0..w {
-            link[x] = linked(
-                [ca[x], cb[x]],
-                [ka[x].0, kb[x].0],
-                [p1[x], pa[x], pb[x], p4[x]],
-                c1[x] | c4[x],
-                ArrowDirection::South,
-                contrast,
-            );
-        }
+        let pairs = Pairs {
+            claim: [&claim[above..above + w], &claim[row..row + w]],
+            code: [&code[above..above + w], &code[row..row + w]],
+            line: [p1, &px[above..above + w], &px[row..row + w], p4],
+            far_claimed: [p1_claimed, p4_claimed],
+        };
+        pairs.links(&mut link, ArrowDirection::South, contrast);
         // A run and the run above it need one link: once united, the next cells of the same
         // pair are skipped.
         let mut united = (u32::MAX, u32::MAX);
@@ -385,20 +377,42 @@ fn west_links(
         return;
     }
     let n = w - 3;
-    let out = &mut link[2..2 + n];
-    let (ca, cb) = (&claim[1..1 + n], &claim[2..2 + n]);
-    let (ka, kb) = (&code[1..1 + n], &code[2..2 + n]);
-    let (p1, pa, pb, p4) = (&px[..n], &px[1..1 + n], &px[2..2 + n], &px[3..3 + n]);
-    let (c1, c4) = (&claimed[..n], &claimed[3..3 + n]);
-    for k in 0..n {
-        out[k] = linked(
-            [ca[k], cb[k]],
-            [ka[k].0, kb[k].0],
-            [p1[k], pa[k], pb[k], p4[k]],
-            c1[k] | c4[k],
-            ArrowDirection::East,
-            contrast,
-        );
+    let pairs = Pairs {
+        claim: [&claim[1..1 + n], &claim[2..2 + n]],
+        code: [&code[1..1 + n], &code[2..2 + n]],
+        line: [&px[..n], &px[1..1 + n], &px[2..2 + n], &px[3..3 + n]],
+        far_claimed: [&claimed[..n], &claimed[3..3 + n]],
+    };
+    pairs.links(&mut link[2..2 + n], ArrowDirection::East, contrast);
+}
+
+/// A line of pairs (a, b) for [`linked`], as slices: a's and b's claims and codes, the
+/// 4-pixel lines P1 a b P4, and whether P1 and P4 are claimed (or off the image).
+struct Pairs<'a> {
+    claim: [&'a [u8]; 2],
+    code: [&'a [ArrowCell]; 2],
+    line: [&'a [u8]; 4],
+    far_claimed: [&'a [bool]; 2],
+}
+
+impl Pairs<'_> {
+    /// `link[k]` for the k-th pair; over equal-length slices, so that the bounds checks go and
+    /// the loop vectorises.
+    fn links(&self, link: &mut [bool], across: ArrowDirection, contrast: i16) {
+        let n = link.len();
+        let ([ca, cb], [ka, kb]) = (self.claim.map(|s| &s[..n]), self.code.map(|s| &s[..n]));
+        let [p1, pa, pb, p4] = self.line.map(|s| &s[..n]);
+        let [c1, c4] = self.far_claimed.map(|s| &s[..n]);
+        for k in 0..n {
+            link[k] = linked(
+                [ca[k], cb[k]],
+                [ka[k].0, kb[k].0],
+                [p1[k], pa[k], pb[k], p4[k]],
+                c1[k] | c4[k],
+                across,
+                contrast,
+            );
+        }
     }
 }
 
