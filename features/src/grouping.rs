@@ -43,7 +43,7 @@ pub struct GroupingParams {
     pub consume_gradient: u8,
 }
 
-/// A run of equal labels on one line: the unit the rest of chapter II works on.
+/// A maximal run of equal labels on one line (characterization reads these, not the pixels).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Run {
     pub line: u32,

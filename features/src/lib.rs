@@ -76,7 +76,8 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         nearest,
         ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
-    // The pools' sizes are bounded by the adjacency and the traces: no growth on the way.
+    // The pools are sized before they are filled: insiders and outsiders are each at most the
+    // adjacency's contacts, and a trace position rarely starts more than one interface span.
     network.regions.reserve_exact(n);
     network.insiders.reserve(adjacency.contacts());
     network.outsiders.reserve(adjacency.contacts());
