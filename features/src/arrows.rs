@@ -38,9 +38,12 @@ impl ArrowCell {
         self.0 & (3 << (2 * edge as u8)) != 0
     }
 
-    /// The Hamming difference of II C: the number of differing bits.
-    pub fn hamming(self, other: ArrowCell) -> u32 {
-        (self.0 ^ other.0).count_ones()
+    /// II C's merge test: the Hamming difference (the number of differing bits) is at most 1.
+    /// Tested as "at most one bit of the XOR set", without a popcount, so that loops of it
+    /// vectorise.
+    pub fn alike(self, other: ArrowCell) -> bool {
+        let differ = self.0 ^ other.0;
+        differ & differ.wrapping_sub(1) == 0
     }
 
     /// The same cell with every arrow reversed (out ↔ in).

@@ -207,10 +207,6 @@ fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
     // Per 2×2 block of a line, whether its main (a–d) and anti (b–c) diagonal pass the cell
     // tests (both cells of change, Hamming difference at most 1): computed for the whole line
     // at once, branch-free, so that only the blocks that pass need the union-find.
-    let alike = |p: ArrowCell, q: ArrowCell| {
-        let differ = p.0 ^ q.0;
-        differ & differ.wrapping_sub(1) == 0
-    };
     let mut main = vec![false; w];
     let mut anti = vec![false; w];
     for y in 0..h.saturating_sub(1) {
@@ -222,8 +218,8 @@ fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
         let (ka, kb, kc, kd) = (&ku[..n], &ku[1..], &kl[..n], &kl[1..]);
         let (ca, cb, cc, cd) = (&cu[..n], &cu[1..], &cl[..n], &cl[1..]);
         for x in 0..n {
-            main[x] = !ca[x] & !cd[x] & alike(ka[x], kd[x]);
-            anti[x] = !cb[x] & !cc[x] & alike(kb[x], kc[x]);
+            main[x] = !ca[x] & !cd[x] & ka[x].alike(kd[x]);
+            anti[x] = !cb[x] & !cc[x] & kb[x].alike(kc[x]);
         }
         for x in 0..n {
             if !(main[x] | anti[x]) {
@@ -316,7 +312,7 @@ fn number(
 #[inline(always)]
 fn linked(
     claim: [u8; 2],
-    code: [u8; 2],
+    code: [ArrowCell; 2],
     line: [u8; 4],
     far_claimed: bool,
     across: ArrowDirection,
@@ -326,9 +322,8 @@ fn linked(
     let (ua, ub) = (ca == ARROWLESS, cb == ARROWLESS);
     let arrowless = ua & (ub | (cb == EXTENDS + across.opposite() as u8));
     let extended = !ua & ub & (ca == EXTENDS + across as u8);
-    let differ = code[0] ^ code[1];
-    let alike = differ & differ.wrapping_sub(1) == 0;
-    let arrow = code[0] & (3 << (2 * across as u8)) != 0;
+    let alike = code[0].alike(code[1]);
+    let arrow = code[0].has_arrow(across);
     let [p1, pa, pb, p4] = line.map(|v| v as i16);
     let (d1, d2, d3) = (p1 - pa, pa - pb, pb - p4);
     let monotone = ((d1 > 0) & (d2 > 0) & (d3 > 0)) | ((d1 < 0) & (d2 < 0) & (d3 < 0));
@@ -364,7 +359,7 @@ fn west_links(
         let (p4, c4) = far(x + 1);
         link[x] = linked(
             [claim[x - 1], claim[x]],
-            [code[x - 1].0, code[x].0],
+            [code[x - 1], code[x]],
             [p1, px[x - 1], px[x], p4],
             c1 | c4,
             ArrowDirection::East,
@@ -406,7 +401,7 @@ impl Pairs<'_> {
         for k in 0..n {
             link[k] = linked(
                 [ca[k], cb[k]],
-                [ka[k].0, kb[k].0],
+                [ka[k], kb[k]],
                 [p1[k], pa[k], pb[k], p4[k]],
                 c1[k] | c4[k],
                 across,

@@ -102,8 +102,6 @@ impl Padded {
         codes: &mut Vec<u8>,
         positions: &mut Vec<(u32, u32)>,
     ) {
-        let stride = self.stride;
-        let index = |(x, y): (u32, u32)| (y as usize + 1) * stride + x as usize + 1;
         let next = |at: usize, arrived: u8| -> Option<u8> {
             SCAN[arrived as usize]
                 .iter()
@@ -112,7 +110,7 @@ impl Padded {
         };
         let codes_start = codes.len();
         positions.push(start);
-        let origin = index(start);
+        let origin = self.index(start.0, start.1);
         // At LOCATION the west, north-west, north and north-east cells are outside: scan as if
         // LOCATION had been entered by a move north.
         let Some(first_move) = next(origin, ChainDirection::North as u8) else {
