@@ -35,10 +35,13 @@
 //!   unfused region and opposing region, what is hopeless in any context (the 1-to-1 match
 //!   impossible, the expansion of a given match impossible or above that match's local
 //!   doubt) and does not ask again.
+//! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off for the thesis's
+//!   process): a grown match inherits which expansions could not lower its predecessor's local
+//!   doubt, and growth tries those again only where the added region changed their lines.
 
 use crate::evaluate::{
-    contextual_doubt, evaluate_alone_expanding, Alone, Bounds, Context, Evaluated, EvaluatorParams,
-    Expansion, Hypothesis, LineCache, MatchId,
+    contextual_doubt, evaluate_alone_expanding, extent, Alone, Bounds, Context, Evaluated,
+    EvaluatorParams, Expansion, Hypothesis, LineCache, MatchId,
 };
 use crate::memo::Memo;
 use crate::pool::Pool;
@@ -61,6 +64,11 @@ pub const DEFAULT_INTENSITY: crate::evaluate::IntensityComparison =
 /// Whether the photometric evidence is in local doubt unless asked otherwise (issue 13,
 /// chosen by measurement: ARCHITECTURE.md, "Seeing right").
 pub const DEFAULT_PHOTOMETRIC: bool = true;
+
+/// Whether growth carries what it learned of a match's expansions to the match it grows into
+/// unless asked otherwise (see [`FusionParams::carried_growth`]; measured: ARCHITECTURE.md,
+/// "Session 13").
+pub const DEFAULT_CARRIED_GROWTH: bool = true;
 
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
@@ -86,6 +94,11 @@ pub struct FusionParams {
     pub smoothness: bool,
     /// Photometric evidence in local doubt (see [`EvaluatorParams::photometric`]).
     pub photometric: bool,
+    /// Growth carries, from a match to the match it grows into, which of its expansions could
+    /// not lower its local doubt, and does not try them again unless the added region lies on
+    /// one of their lines or lengthens the match (issue 13; beyond the thesis: see
+    /// [`Fuser::growable_after`]).
+    pub carried_growth: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -261,8 +274,8 @@ pub struct Fuser<'a> {
     rng: SplitMix64,
     stats: FusionStats,
     memo: Memo,
-    /// Per match, once growth was tried: the expansions by one neighbour whose local doubt is
-    /// below the match's (the only ones a later attempt can make).
+    /// Per match, once growth was tried (or carried from the match it grew from): the
+    /// expansions by one neighbour a later attempt can make.
     growable: Vec<Option<Vec<(Side, u32)>>>,
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
@@ -1376,6 +1389,7 @@ impl<'a> Fuser<'a> {
             None => self.exterior_neighbours(&s.left_parts, &s.right_parts),
         };
         let mut kept = Vec::with_capacity(candidates.len());
+        let mut hopeless = Vec::new();
         // What the prior knows: a region is not grown into a match whose disparities lie
         // outside the region's window.
         let span = {
@@ -1408,6 +1422,7 @@ impl<'a> Fuser<'a> {
             // Local doubt is context-free: an expansion that does not lower it now never
             // will, and is not tried again for this match.
             let Ok(evaluation) = evaluation else {
+                hopeless.push((side, q));
                 continue;
             };
             kept.push((side, q));
@@ -1477,10 +1492,80 @@ impl<'a> Fuser<'a> {
             candidate.evaluation.into_evaluation(),
         ));
         self.index_lines(grown, true);
+        if self.params.carried_growth {
+            let extent = extent(
+                self.left,
+                self.right,
+                Hypothesis {
+                    left: &s.left_parts,
+                    right: &s.right_parts,
+                },
+            );
+            let carried = self.growable_after(grown, best_added, extent, kept, hopeless);
+            if self.growable.len() <= grown.0 as usize {
+                self.growable.resize(grown.0 as usize + 1, None);
+            }
+            self.growable[grown.0 as usize] = Some(carried);
+        }
         self.stats.made += 1;
         self.stats.grown += 1;
         self.net.refresh_total(grown);
         Some(grown)
+    }
+}
+
+impl Fuser<'_> {
+    /// The expansions growth may try for `grown`, the match made by adding `added` to a match
+    /// whose lines spanned `extent`: that match's expansions still possible (`kept`: those that
+    /// lowered its local doubt, or lay outside the prior's window), the added region's own
+    /// exterior, non-enclosing neighbours, and those of the `hopeless` expansions (the ones
+    /// that could not lower its local doubt) that the addition may have changed: a region
+    /// sharing a line with the added one, or all of them when it lengthens the match.
+    ///
+    /// Beyond the thesis, an approximation (issue 13): III E's *needs* holds that an expansion
+    /// failing the local growth condition fails it in any context, for the same match. Local
+    /// doubt sums line by line, so adding a region leaves the other lines' geometry as it
+    /// was; an expansion it does not touch is taken to fail again. Only the tie breakers'
+    /// averages over the whole match move. Without it, a match grown one region at a time tried
+    /// every neighbour again at each step: growth's cost grew with the square of a match's
+    /// size, and at the finer levels matches have hundreds of parts.
+    fn growable_after(
+        &self,
+        grown: MatchId,
+        added: (Side, u32),
+        (top, bottom): (u32, u32),
+        kept: Vec<(Side, u32)>,
+        hopeless: Vec<(Side, u32)>,
+    ) -> Vec<(Side, u32)> {
+        let (side, q) = added;
+        let region = self.view(side).region(q);
+        let (from, to) = (region.location.line, region.bottom);
+        let lengthens = from < top || to > bottom;
+        let mut carried: Vec<(Side, u32)> = kept.into_iter().filter(|&c| c != added).collect();
+        carried.extend(hopeless.into_iter().filter(|&(s, r)| {
+            let r = self.view(s).region(r);
+            lengthens || (r.location.line <= to && r.bottom >= from)
+        }));
+        let net = self.view(side).network;
+        let g = self.net.get(grown);
+        let parts = if side == Side::Left {
+            &g.left_parts
+        } else {
+            &g.right_parts
+        };
+        carried.extend(
+            net.outsiders_of(q as usize)
+                .iter()
+                .filter(|o| {
+                    !net.insiders_of(o.region as usize).contains(&q)
+                        && parts.binary_search(&o.region).is_err()
+                })
+                .map(|o| (side, o.region)),
+        );
+        // In the order `exterior_neighbours` gives: the left image first, each ascending.
+        carried.sort_by_key(|&(s, r)| (side_index(s), r));
+        carried.dedup();
+        carried
     }
 }
 

@@ -452,7 +452,7 @@ pub struct Expansion<'c> {
 }
 
 /// The lines `top..=bottom` of a hypothesis: its parts' extent in both images.
-fn extent(left: &View, right: &View, hypothesis: Hypothesis) -> (u32, u32) {
+pub(crate) fn extent(left: &View, right: &View, hypothesis: Hypothesis) -> (u32, u32) {
     let extent = |view: &View, parts: &[u32]| {
         let top = parts
             .iter()

@@ -25,8 +25,8 @@ pub mod unfused;
 pub mod view;
 
 pub use control::{
-    fuse, fuse_with_prior, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_INTENSITY,
-    DEFAULT_PHOTOMETRIC, DEFAULT_SMOOTHNESS,
+    fuse, fuse_with_prior, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_CARRIED_GROWTH,
+    DEFAULT_INTENSITY, DEFAULT_PHOTOMETRIC, DEFAULT_SMOOTHNESS,
 };
 pub use evaluate::{
     contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedPoint,

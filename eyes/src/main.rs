@@ -50,6 +50,10 @@ struct Args {
     /// intensity images to a fraction of a pixel: true or false.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     subpixel: bool,
+    /// Growth carries, from a match to the match it grows into, which expansions could not
+    /// lower its local doubt (issue 13, an approximation beyond the thesis): true or false.
+    #[arg(long, default_value_t = eyes::DEFAULT_CARRIED_GROWTH, action = clap::ArgAction::Set)]
+    carried_growth: bool,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
@@ -343,6 +347,7 @@ fn fuse_one(
         intensity,
         smoothness: args.smoothness,
         photometric: args.photometric,
+        carried_growth: args.carried_growth,
         stop_after: None,
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);

@@ -127,6 +127,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         intensity: eyes::IntensityComparison::LineByLine,
         smoothness: eyes::DEFAULT_SMOOTHNESS,
         photometric: eyes::DEFAULT_PHOTOMETRIC,
+        carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -37,7 +37,7 @@ pub struct Plan {
     /// Record every message between stages into an MCAP file, serve Foxglove live, or both.
     pub taps: Taps,
     /// The thesis's own process (issue 13): no photometric evidence, no sub-pixel points, no
-    /// coarse-to-fine fusion.
+    /// carried growth, no coarse-to-fine fusion.
     pub thesis: bool,
     /// The coarser block factors the eyes extract too, for coarse-to-fine fusion (coarsest
     /// first; empty: none).
@@ -198,7 +198,14 @@ impl Plan {
     pub fn eyes_flags(&self) -> Vec<String> {
         let mut flags = Vec::new();
         if self.thesis {
-            flags.extend(["--photometric", "false", "--subpixel", "false"]);
+            flags.extend([
+                "--photometric",
+                "false",
+                "--subpixel",
+                "false",
+                "--carried-growth",
+                "false",
+            ]);
         }
         if !self.hot_start {
             flags.extend(["--hot-start", "off"]);

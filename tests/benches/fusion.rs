@@ -39,6 +39,7 @@ fn fusion(c: &mut Criterion) {
             intensity: IntensityComparison::LineByLine,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: eyes::DEFAULT_PHOTOMETRIC,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -94,6 +95,7 @@ fn fusion_real(c: &mut Criterion) {
             intensity: IntensityComparison::LineByLine,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: eyes::DEFAULT_PHOTOMETRIC,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;
@@ -144,10 +146,12 @@ fn fusion_levels(c: &mut Criterion) {
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: true,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             stop_after: None,
         };
         let thesis = FusionParams {
             photometric: false,
+            carried_growth: false,
             ..params
         };
         group.bench_function(BenchmarkId::new(scene, "one level"), |b| {
@@ -201,6 +205,7 @@ fn fusion_threads(c: &mut Criterion) {
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: true,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             stop_after: None,
         };
         let window = eyes::coarse_to_fine::DEFAULT_WINDOW;

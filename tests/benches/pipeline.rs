@@ -21,6 +21,7 @@ const FUSION: FusionParams = FusionParams {
     intensity: IntensityComparison::LineByLine,
     smoothness: eyes::DEFAULT_SMOOTHNESS,
     photometric: eyes::DEFAULT_PHOTOMETRIC,
+    carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
     stop_after: None,
 };
 

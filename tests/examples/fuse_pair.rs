@@ -110,6 +110,9 @@ fn main() {
             // PHOTOMETRIC=1 or 0 overrides the default of the photometric evidence.
             photometric: std::env::var("PHOTOMETRIC")
                 .map_or(eyes::DEFAULT_PHOTOMETRIC, |v| v == "1"),
+            // CARRIED=1 or 0 overrides the default of carried growth.
+            carried_growth: std::env::var("CARRIED")
+                .map_or(eyes::DEFAULT_CARRIED_GROWTH, |v| v == "1"),
             stop_after: None,
         },
         window,

@@ -97,6 +97,7 @@ pub fn fuse_networks(
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness,
             photometric: eyes::DEFAULT_PHOTOMETRIC,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             stop_after: None,
         },
     )

@@ -80,6 +80,7 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: eyes::DEFAULT_PHOTOMETRIC,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             stop_after: None,
         };
         let fuse = || {

@@ -134,5 +134,6 @@ pub const FUSION: eyes::FusionParams = eyes::FusionParams {
     intensity: eyes::IntensityComparison::LineByLine,
     smoothness: eyes::DEFAULT_SMOOTHNESS,
     photometric: eyes::DEFAULT_PHOTOMETRIC,
+    carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
     stop_after: None,
 };
