@@ -35,8 +35,8 @@
 //!   unfused region and opposing region, what is hopeless in any context (the 1-to-1 match
 //!   impossible, the expansion of a given match impossible or above that match's local
 //!   doubt) and does not ask again.
-//! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off for the thesis's
-//!   process): a grown match inherits which expansions could not lower its predecessor's local
+//! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off by default and
+//!   for the thesis's process): a grown match inherits which expansions could not lower its predecessor's local
 //!   doubt, and growth tries those again only where the added region changed their lines.
 
 use crate::evaluate::{
@@ -66,9 +66,10 @@ pub const DEFAULT_INTENSITY: crate::evaluate::IntensityComparison =
 pub const DEFAULT_PHOTOMETRIC: bool = true;
 
 /// Whether growth carries what it learned of a match's expansions to the match it grows into
-/// unless asked otherwise (see [`FusionParams::carried_growth`]; measured: ARCHITECTURE.md,
-/// "Session 13").
-pub const DEFAULT_CARRIED_GROWTH: bool = true;
+/// unless asked otherwise (see [`FusionParams::carried_growth`]). Off: it makes the fusion
+/// about a fifth faster at block 4 but the disparity map a little worse (Cones bad-1 19.0 →
+/// 20.3 %, Teddy 16.2 → 16.5 %; ARCHITECTURE.md, "Session 13"), and seeing right comes first.
+pub const DEFAULT_CARRIED_GROWTH: bool = false;
 
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;

@@ -51,7 +51,8 @@ struct Args {
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     subpixel: bool,
     /// Growth carries, from a match to the match it grows into, which expansions could not
-    /// lower its local doubt (issue 13, an approximation beyond the thesis): true or false.
+    /// lower its local doubt (issue 13, an approximation beyond the thesis; faster, a little
+    /// less accurate): true or false.
     #[arg(long, default_value_t = eyes::DEFAULT_CARRIED_GROWTH, action = clap::ArgAction::Set)]
     carried_growth: bool,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
