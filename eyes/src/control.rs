@@ -36,8 +36,9 @@
 //!   impossible, the expansion of a given match impossible or above that match's local
 //!   doubt) and does not ask again.
 //! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off by default and
-//!   for the thesis's process): a grown match inherits which expansions could not lower its predecessor's local
-//!   doubt, and growth tries those again only where the added region changed their lines.
+//!   for the thesis's process): a grown match inherits which expansions could not lower its
+//!   predecessor's local doubt, and growth tries those again only where the added region
+//!   changed their lines.
 
 use crate::evaluate::{
     contextual_doubt, evaluate_alone_expanding, extent, Alone, Bounds, Context, Evaluated,
