@@ -1308,13 +1308,7 @@ impl<'a> Fuser<'a> {
             let net = self.view(side).network;
             let mut candidates = BTreeSet::new();
             for &p in parts {
-                for o in net.outsiders_of(p as usize) {
-                    if !net.insiders_of(o.region as usize).contains(&p)
-                        && parts.binary_search(&o.region).is_err()
-                    {
-                        candidates.insert(o.region);
-                    }
-                }
+                candidates.extend(exterior_of(net, p, parts));
             }
             found.extend(candidates.into_iter().map(|q| (side, q)));
         }
@@ -1424,7 +1418,9 @@ impl<'a> Fuser<'a> {
             // Local doubt is context-free: an expansion that does not lower it now never
             // will, and is not tried again for this match.
             let Ok(evaluation) = evaluation else {
-                hopeless.push((side, q));
+                if self.params.carried_growth {
+                    hopeless.push((side, q));
+                }
                 continue;
             };
             kept.push((side, q));
@@ -1555,15 +1551,7 @@ impl Fuser<'_> {
         } else {
             &g.right_parts
         };
-        carried.extend(
-            net.outsiders_of(q as usize)
-                .iter()
-                .filter(|o| {
-                    !net.insiders_of(o.region as usize).contains(&q)
-                        && parts.binary_search(&o.region).is_err()
-                })
-                .map(|o| (side, o.region)),
-        );
+        carried.extend(exterior_of(net, q, parts).map(|o| (side, o)));
         // In the order `exterior_neighbours` gives: the left image first, each ascending.
         carried.sort_by_key(|&(s, r)| (side_index(s), r));
         carried.dedup();
@@ -1586,6 +1574,21 @@ fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u
     } else {
         (left.to_vec(), with(right))
     }
+}
+
+/// The exterior, non-enclosing neighbours of part `p` of a match whose parts on `p`'s side are
+/// `parts` (ascending): its outsiders that do not enclose it and are not parts already.
+fn exterior_of<'n>(
+    net: &'n protocol::RegionNetwork,
+    p: u32,
+    parts: &'n [u32],
+) -> impl Iterator<Item = u32> + 'n {
+    net.outsiders_of(p as usize)
+        .iter()
+        .map(|o| o.region)
+        .filter(move |&o| {
+            !net.insiders_of(o as usize).contains(&p) && parts.binary_search(&o).is_err()
+        })
 }
 
 /// A region's neighbours in its network: outsiders, insiders and *nearest*.
