@@ -376,14 +376,12 @@ fn fuse_one(
         message.subpixel = eyes::subpixel::refine(&message.points, &lv, &rv, max_disparity);
     }
     // The images at their own size, for 3-BUILD's per-pixel step (issue 14).
-    let full = |n: &RegionNetwork| match (&n.original, &n.intensity_image) {
-        (Some(original), _) => Some(original.clone()),
-        (None, Some(pixels)) if n.params.block <= 1 => Some(protocol::GreyImage {
-            width: n.width,
-            height: n.height,
-            pixels: pixels.clone(),
-        }),
-        _ => None,
+    let full = |n: &RegionNetwork| {
+        eyes::subpixel::Image::full_size_of(n).map(|i| protocol::GreyImage {
+            width: i.width,
+            height: i.height,
+            pixels: i.pixels.to_vec(),
+        })
     };
     if let (Some(l), Some(r)) = (full(left), full(right)) {
         if (l.width, l.height) == (r.width, r.height) {

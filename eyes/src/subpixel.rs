@@ -1,41 +1,120 @@
 //! Issue 13, item 3: sub-pixel fused points. The regions' boundaries locate a fused point to the
 //! pixel at best, and a boundary drawn a pixel differently in the two images moves its
 //! disparity by one. Each fused point's disparity is therefore located again on the intensity
-//! images: the disparity near the fused one at which a window around the point matches best,
-//! to a fraction of a pixel.
+//! images at their own size: the disparity near the fused one at which a window around the
+//! point matches best, to a fraction of a pixel.
 //!
-//! Readings: the window is 7 columns by 3 lines centred on the point's left pixel (the boundary
-//! pixel, so it straddles the edge the region ends at); the measure is the sum of absolute
-//! differences after each window's mean is removed (robust to an offset between the cameras);
-//! the disparities tried are the fused one ± [`SEARCH`]; a parabola through the best one and its
-//! two neighbours gives the fraction. Where the best is at the end of the search, or the window
-//! is flat (no evidence where the point is), the fused disparity stays as it is.
+//! Readings: the window is 7 columns by 3 lines of the full-size images, centred on the
+//! point's pixel (at block k, the full-size pixel (k·x + k/2, k·y + k/2) of the fused pixel
+//! (x, y)), so that it straddles the edge the region ends at; the measure is the sum of
+//! absolute differences after each window's mean is removed (robust to an offset between the
+//! cameras); the disparities tried are the fused one ± [`SEARCH`] pixels of the fused image
+//! (each image's boundary may be off by a pixel of the fused image: at block k, ± k·SEARCH
+//! full-size pixels); a parabola through the best one and its two neighbours gives the
+//! fraction. Where the best is at the end of the search, or the window is flat (no evidence
+//! where the point is), the fused disparity stays as it is. The result is in the fused image's
+//! pixels, as the points' columns are.
 
 use crate::view::View;
-use protocol::FusedPoint;
+use protocol::{FusedPoint, GreyImage, RegionNetwork};
 
-/// How far (pixels) from its fused disparity a point's disparity is searched.
+/// How far (pixels of the fused image) from its fused disparity a point's disparity is searched.
 pub const SEARCH: i64 = 2;
 const HALF_WIDTH: i64 = 3;
 const HALF_HEIGHT: i64 = 1;
 
-/// The disparity of each of `points`, to a fraction of a pixel, within `0..=max_disparity`;
-/// the fused disparity itself where the images cannot say more (or carry no intensities).
+/// An intensity image, row by row, borrowed.
+#[derive(Debug, Clone, Copy)]
+pub struct Image<'a> {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: &'a [u8],
+}
+
+impl<'a> Image<'a> {
+    pub fn of(image: &'a GreyImage) -> Self {
+        Image {
+            width: image.width,
+            height: image.height,
+            pixels: &image.pixels,
+        }
+    }
+
+    /// The image `network` was extracted from at its own size, if it carries it: the original
+    /// of a block-averaged network, or a block-1 network's intensity image.
+    pub fn full_size_of(network: &'a RegionNetwork) -> Option<Self> {
+        match (&network.original, &network.intensity_image) {
+            (Some(original), _) => Some(Self::of(original)),
+            (None, Some(pixels)) if network.params.block <= 1 => Some(Image {
+                width: network.width,
+                height: network.height,
+                pixels,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// The disparity of each of `points` (fused on `left` and `right`), to a fraction of a pixel,
+/// within `0..=max_disparity`: located on the networks' full-size images when they carry them,
+/// else on their intensity images; the fused disparity itself where the images cannot say
+/// more (or none is carried).
 pub fn refine(points: &[FusedPoint], left: &View, right: &View, max_disparity: u32) -> Vec<f32> {
+    let full = (
+        Image::full_size_of(left.network),
+        Image::full_size_of(right.network),
+    );
+    let block = left.network.params.block.max(1);
+    match full {
+        (Some(l), Some(r)) if (l.width, l.height) == (r.width, r.height) => {
+            refine_on(points, (l, r), block, max_disparity)
+        }
+        _ => match (intensity_of(left), intensity_of(right)) {
+            (Some(l), Some(r)) => refine_on(points, (l, r), 1, max_disparity),
+            _ => points.iter().map(disparity).collect(),
+        },
+    }
+}
+
+fn intensity_of<'v>(view: &'v View) -> Option<Image<'v>> {
+    view.intensity().map(|pixels| Image {
+        width: view.width(),
+        height: view.height(),
+        pixels,
+    })
+}
+
+/// [`refine`] on `images`, which are the fused images' originals before averaging by `block`.
+pub fn refine_on(
+    points: &[FusedPoint],
+    images: (Image, Image),
+    block: u32,
+    max_disparity: u32,
+) -> Vec<f32> {
     points
         .iter()
-        .map(|p| {
-            let d = (p.column_left - p.column_right) as f64;
-            located(p, left, right, max_disparity).map_or(d, |r| r) as f32
-        })
+        .map(|p| located(p, images, block as i64, max_disparity).unwrap_or_else(|| disparity(p)))
         .collect()
 }
 
-fn located(p: &FusedPoint, left: &View, right: &View, max_disparity: u32) -> Option<f64> {
-    let (w, h) = (left.width() as i64, left.height() as i64);
-    let (li, ri) = (left.intensity()?, right.intensity()?);
-    let (y, xl) = (p.line as i64, p.column_left as i64);
-    let d0 = xl - p.column_right as i64;
+fn disparity(p: &FusedPoint) -> f32 {
+    (p.column_left - p.column_right) as f32
+}
+
+fn located(
+    p: &FusedPoint,
+    (left, right): (Image, Image),
+    b: i64,
+    max_disparity: u32,
+) -> Option<f32> {
+    let (w, h) = (left.width as i64, left.height as i64);
+    let (li, ri) = (left.pixels, right.pixels);
+    let (y, xl) = (p.line as i64 * b + b / 2, p.column_left as i64 * b + b / 2);
+    if y >= h || xl >= w {
+        return None;
+    }
+    let d0 = (p.column_left as i64 - p.column_right as i64) * b;
+    let (search, max_d) = (SEARCH * b, max_disparity as i64 * b);
     // The window, clipped to the image, the same for every disparity tried.
     let (x0, x1) = ((xl - HALF_WIDTH).max(0), (xl + HALF_WIDTH).min(w - 1));
     let (y0, y1) = ((y - HALF_HEIGHT).max(0), (y + HALF_HEIGHT).min(h - 1));
@@ -53,7 +132,7 @@ fn located(p: &FusedPoint, left: &View, right: &View, max_disparity: u32) -> Opt
         return None;
     }
     let cost = |d: i64| -> Option<f64> {
-        if d < 0 || d > max_disparity as i64 || x0 - d < 0 || x1 - d >= w {
+        if d < 0 || d > max_d || x0 - d < 0 || x1 - d >= w {
             return None;
         }
         let mut mean_right = 0.0;
@@ -71,23 +150,84 @@ fn located(p: &FusedPoint, left: &View, right: &View, max_disparity: u32) -> Opt
         }
         Some(sum)
     };
-    let costs: Vec<Option<f64>> = (-SEARCH..=SEARCH).map(|k| cost(d0 + k)).collect();
+    let costs: Vec<Option<f64>> = (-search..=search).map(|k| cost(d0 + k)).collect();
     // The best disparity tried; ties go to the one nearest the fused disparity.
     let (best, _) = costs
         .iter()
         .enumerate()
-        .filter_map(|(k, c)| c.map(|c| (k as i64 - SEARCH, c)))
+        .filter_map(|(k, c)| c.map(|c| (k as i64 - search, c)))
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.abs().cmp(&b.0.abs())))?;
-    if best.abs() == SEARCH {
+    if best.abs() == search {
         return None;
     }
-    let c = |k: i64| costs[(k + SEARCH) as usize];
-    let (a, b, e) = (c(best - 1)?, c(best)?, c(best + 1)?);
-    let curvature = a - 2.0 * b + e;
+    let c = |k: i64| costs[(k + search) as usize];
+    let (a, m, e) = (c(best - 1)?, c(best)?, c(best + 1)?);
+    let curvature = a - 2.0 * m + e;
     let fraction = if curvature > 0.0 {
         ((a - e) / (2.0 * curvature)).clamp(-0.5, 0.5)
     } else {
         0.0
     };
-    Some(((d0 + best) as f64 + fraction).clamp(0.0, max_disparity as f64))
+    let full = ((d0 + best) as f64 + fraction).clamp(0.0, max_d as f64);
+    Some((full / b as f64) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A textured pair whose right image is the left shifted by `shift` full-size pixels.
+    fn pair(width: u32, height: u32, shift: u32) -> (Vec<u8>, Vec<u8>) {
+        // A deterministic random texture, a hash of the pixel's place.
+        let at = |x: u32, y: u32| {
+            let mut v = x.wrapping_mul(0x9e37_79b9) ^ y.wrapping_mul(0x85eb_ca6b);
+            v ^= v >> 15;
+            v = v.wrapping_mul(0x2c1b_3c6d);
+            v ^= v >> 12;
+            (v % 200 + 20) as u8
+        };
+        let left = (0..height)
+            .flat_map(|y| (0..width).map(move |x| at(x, y)))
+            .collect();
+        let right = (0..height)
+            .flat_map(|y| (0..width).map(move |x| at(x + shift, y)))
+            .collect();
+        (left, right)
+    }
+
+    #[test]
+    fn a_point_fused_a_block_off_is_located_on_the_full_size_images() {
+        let (w, h) = (96, 24);
+        let (left, right) = pair(w, h, 10);
+        let image = |pixels| Image {
+            width: w,
+            height: h,
+            pixels,
+        };
+        // At block 4 the true disparity is 2.5 pixels of the fused image; the point was fused
+        // at 2 (a boundary a block off).
+        let point = FusedPoint {
+            line: 3,
+            column_left: 12,
+            column_right: 10,
+            east: false,
+        };
+        let refined = refine_on(&[point], (image(&left), image(&right)), 4, 20);
+        assert!((refined[0] - 2.5).abs() < 0.1, "{refined:?}");
+        // At block 1 the search reaches SEARCH pixels.
+        let near = FusedPoint {
+            line: 12,
+            column_left: 48,
+            column_right: 39,
+            east: false,
+        };
+        let refined = refine_on(&[near], (image(&left), image(&right)), 1, 20);
+        assert!((refined[0] - 10.0).abs() < 0.1, "{refined:?}");
+        // Where the window is flat there is no evidence: the fused disparity stays.
+        let flat = vec![128; (w * h) as usize];
+        assert_eq!(
+            refine_on(&[near], (image(&flat), image(&flat)), 1, 20),
+            [9.0]
+        );
+    }
 }

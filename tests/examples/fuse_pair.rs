@@ -35,9 +35,9 @@ fn main() {
         .unwrap()
     };
     let (left, right) = (open(&args[0]), open(&args[1]));
-    let gt = image::open(&args[2]).unwrap().into_luma8();
+    let gt_full = image::open(&args[2]).unwrap().into_luma8();
     let gt = features::input::prepare(
-        &gt,
+        &gt_full,
         InputOptions {
             window: None,
             block,
@@ -49,15 +49,23 @@ fn main() {
     let max_disparity: u32 = args.get(4).map_or(left.width() / 4, |s| s.parse().unwrap());
     let params = features::default_params();
     let t = Instant::now();
-    let network = |image: &image::GrayImage, side, block: u32| {
+    // Each network carries its image and, when block-averaged, the original (as `l_eye` sends
+    // them), for the points' sub-pixel location at full size.
+    let (full_left, full_right) = (open_full(&args[0]), open_full(&args[1]));
+    let network = |image: &image::GrayImage, full: &image::GrayImage, side, block: u32| {
         let mut params = params;
         params.block = block;
         let mut n = features::extract(image, side, 0, &params).network;
         n.intensity_image = Some(image.as_raw().clone());
+        n.original = (block > 1).then(|| protocol::GreyImage {
+            width: full.width(),
+            height: full.height(),
+            pixels: full.as_raw().clone(),
+        });
         n
     };
-    let mut ln = network(&left, Side::Left, block);
-    let mut rn = network(&right, Side::Right, block);
+    let mut ln = network(&left, &full_left, Side::Left, block);
+    let mut rn = network(&right, &full_right, Side::Right, block);
     ln.params.block = block;
     rn.params.block = block;
     // LEVELS=8,4: coarse-to-fine from these block factors down to BLOCK (issue 13).
@@ -78,8 +86,8 @@ fn main() {
                 .unwrap()
             };
             (
-                network(&open(&args[0]), Side::Left, k),
-                network(&open(&args[1]), Side::Right, k),
+                network(&open(&args[0]), &full_left, Side::Left, k),
+                network(&open(&args[1]), &full_right, Side::Right, k),
             )
         })
         .collect();
@@ -147,7 +155,7 @@ fn main() {
         score.points_with_truth
     );
     // Issue 13's diagnosis: wrong matches against right matches with mislocated points.
-    let d = tests::diagnose(&ln, &fusion, &gt, scale, block, None);
+    let d = tests::diagnose(&ln, &fusion, (&gt, Some(&gt_full)), scale, block, None);
     println!("{}", tests::Diagnosis::HEADER);
     println!("{}", d.row(&args[0]));
     let points: Vec<eyes::FusedPoint> = fusion
@@ -156,6 +164,24 @@ fn main() {
         .flat_map(|s| s.points.iter().copied())
         .collect();
     let refined = eyes::subpixel::refine(&points, &lv, &rv, max_disparity);
-    let d = tests::diagnose(&ln, &fusion, &gt, scale, block, Some(&refined));
+    let d = tests::diagnose(
+        &ln,
+        &fusion,
+        (&gt, Some(&gt_full)),
+        scale,
+        block,
+        Some(&refined),
+    );
     println!("{}", d.row("sub-pixel"));
+}
+
+fn open_full(p: &str) -> image::GrayImage {
+    load(
+        std::io::BufReader::new(std::fs::File::open(p).unwrap()),
+        InputOptions {
+            window: None,
+            block: 1,
+        },
+    )
+    .unwrap()
 }

@@ -128,7 +128,8 @@ pub fn block4(scene: &str, name: &str) -> image::GrayImage {
 
 /// The network of a Middlebury 2003 image (`data/middlebury2003/SCENE/NAME`) averaged in
 /// blocks of `block`, extracted with the default parameters (its `block` recorded) and carrying
-/// its intensity image, as `l_eye --block` sends it: a level of a coarse-to-fine pyramid.
+/// its intensity image and (block-averaged) its original, as `l_eye --block` sends it: a level
+/// of a coarse-to-fine pyramid.
 pub fn network_at(
     scene: &str,
     name: &str,
@@ -149,13 +150,18 @@ pub fn network_of(path: &Path, side: protocol::Side, block: u32) -> protocol::Re
         window: None,
         block,
     };
-    let image = features::input::prepare(&image, options).unwrap();
+    let averaged = features::input::prepare(&image, options).unwrap();
     let params = protocol::ExtractionParams {
         block,
         ..features::default_params()
     };
-    let mut network = features::extract(&image, side, 0, &params).network;
-    network.intensity_image = Some(image.as_raw().clone());
+    let mut network = features::extract(&averaged, side, 0, &params).network;
+    network.intensity_image = Some(averaged.as_raw().clone());
+    network.original = (block > 1).then(|| protocol::GreyImage {
+        width: image.width(),
+        height: image.height(),
+        pixels: image.into_raw(),
+    });
     network
 }
 
@@ -227,8 +233,13 @@ pub struct Diagnosis {
     pub right_within_1px: u64,
     /// In right matches, more than 1 px off.
     pub right_mislocated: u64,
-    /// All points within 1 px at the ground truth's full size (|d × block − truth| ≤ 1).
+    /// All points within 1 px at the ground truth's full size: |d × block − truth| ≤ 1, the
+    /// truth that of the full-size pixel at the fused pixel's centre where the full-size ground
+    /// truth is given (else the block-averaged one, which mixes surfaces at depth edges).
     pub within_1px_full: u64,
+    /// Of the points, those with a full-size ground truth (the denominator of
+    /// `within_1px_full` when it was given).
+    pub points_full: u64,
     /// Ground-truth pixels of the left image, those in matched regions, those in wrong matches.
     pub gt_pixels: u64,
     pub gt_matched: u64,
@@ -259,7 +270,7 @@ impl Diagnosis {
             p(self.in_wrong_matches, self.points),
             p(self.right_within_1px, self.points),
             p(self.right_mislocated, self.points),
-            p(self.within_1px_full, self.points),
+            p(self.within_1px_full, self.points_full),
             p(self.gt_matched, self.gt_pixels),
             p(self.gt_in_wrong, self.gt_pixels),
             self.wrong_matches,
@@ -271,11 +282,12 @@ impl Diagnosis {
 }
 
 /// `refined`: the points' sub-pixel disparities ([`eyes::subpixel::refine`]), in the order of
-/// the steregions' points, to be judged instead of the integer ones.
+/// the steregions' points, to be judged instead of the integer ones. `full`: the ground truth
+/// at full size (disparities × `scale / block`), for `within_1px_full`.
 pub fn diagnose(
     left: &protocol::RegionNetwork,
     fusion: &eyes::Fusion,
-    gt: &image::GrayImage,
+    (gt, full): (&image::GrayImage, Option<&image::GrayImage>),
     scale: f32,
     block: u32,
     refined: Option<&[f32]>,
@@ -322,7 +334,23 @@ pub fn diagnose(
                 continue;
             };
             d.points += 1;
-            d.within_1px_full += ((disparity - g).abs() * block as f32 <= 1.0) as u64;
+            let full_truth = match full {
+                None => Some(g * block as f32),
+                Some(full) => {
+                    let (x, y) = (
+                        p.column_left * block + block / 2,
+                        p.line * block + block / 2,
+                    );
+                    (x < full.width() && y < full.height())
+                        .then(|| full.get_pixel(x, y)[0])
+                        .filter(|&t| t > 0)
+                        .map(|t| t as f32 * block as f32 / scale)
+                }
+            };
+            if let Some(t) = full_truth {
+                d.points_full += 1;
+                d.within_1px_full += ((disparity * block as f32 - t).abs() <= 1.0) as u64;
+            }
             if wrong {
                 d.in_wrong_matches += 1;
             } else if (disparity - g).abs() <= 1.0 {

@@ -32,9 +32,9 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let dir = scratch("seeing");
     let default = eval(&dir.join("default"), &[]);
     let thesis = eval(&dir.join("thesis"), &["--thesis"]);
-    // (scene, most bad-1 with missing pixels counted as bad): measured 18.0 and 17.0 % (session
-    // 8, with the robust planes).
-    for (k, (scene, most)) in [("cones", 0.20), ("teddy", 0.19)].into_iter().enumerate() {
+    // (scene, most bad-1 with missing pixels counted as bad): measured 16.3 and 13.3 % (session
+    // 14, the fused points located on the full-size images).
+    for (k, (scene, most)) in [("cones", 0.18), ("teddy", 0.15)].into_iter().enumerate() {
         let (d, t) = (&default[k], &thesis[k]);
         assert_eq!(d["scene"], scene);
         let bad1 = d["bad1"].as_f64().unwrap();
@@ -56,9 +56,10 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
 #[test]
 fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
     use eyes::{FusionParams, View};
-    // (scene, least share of fused points within 1 px at full size, most share of the
-    // ground-truth pixels in wrong matches): measured 55.0 / 55.0 % and 12.6 / 19.8 %.
-    for (scene, within, wrong) in [("teddy", 0.52, 0.16), ("cones", 0.52, 0.22)] {
+    // (scene, least share of fused points within 1 px of the full-size ground truth, most
+    // share of the ground-truth pixels in wrong matches): measured 73.8 / 76.1 % and 12.7 /
+    // 13.8 % (session 14, points located on the full-size images).
+    for (scene, within, wrong) in [("teddy", 0.71, 0.15), ("cones", 0.73, 0.16)] {
         use protocol::Side::{Left, Right};
         let (ln, rn) = (
             network_at(scene, "im2.png", Left, 4),
@@ -109,12 +110,15 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
             .collect();
         let refined = eyes::subpixel::refine(&points, &lv, &rv, params.max_disparity);
         let gt = block4(scene, "disp2.png");
-        let d = tests::diagnose(&ln, &fusion, &gt, 16.0, 4, Some(&refined));
+        let gt_full = image::open(data(&format!("middlebury2003/{scene}/disp2.png")))
+            .unwrap()
+            .into_luma8();
+        let d = tests::diagnose(&ln, &fusion, (&gt, Some(&gt_full)), 16.0, 4, Some(&refined));
         eprintln!("{}", tests::Diagnosis::HEADER);
         eprintln!("{}", d.row(scene));
         let share = tests::Diagnosis::share;
         assert!(
-            share(d.within_1px_full, d.points) >= within,
+            share(d.within_1px_full, d.points_full) >= within,
             "{scene}: {d:?}"
         );
         assert!(share(d.gt_in_wrong, d.gt_pixels) <= wrong, "{scene}: {d:?}");
