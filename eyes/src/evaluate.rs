@@ -752,7 +752,7 @@ fn compare_stretched(g: &Group, (left, right): (&[u128], &[u128])) -> [u32; 2] {
 /// textured, the share of census bits that differ among those set in either image, averaged
 /// over those lines (each line weighs equally, as III D normalises by H); and the evidence,
 /// the share of the fusible lines that are textured (0 and 0 without any).
-fn photometric_doubt(lines: &[Line]) -> (f64, f64) {
+fn photometric_doubt(lines: &[&Line]) -> (f64, f64) {
     let (mut sum, mut count, mut fusible) = (0.0, 0usize, 0usize);
     for l in lines.iter().filter(|l| l.possible()) {
         fusible += 1;
@@ -1016,16 +1016,25 @@ fn evaluate_lines(
         }
         lines.push(line);
     }
-    if let LineSource::Expansion { cache, rows, .. } = &source {
-        // The kept lines above and below the region's rows, around the fresh ones.
-        let above = (*rows.start()).clamp(top, bottom + 1) - top;
-        let below = (rows.end() + 1).clamp(top, bottom + 1) - top;
-        let fresh = std::mem::replace(&mut lines, Vec::with_capacity(height as usize));
-        lines.extend_from_slice(&cache.lines[..above as usize]);
-        lines.extend(fresh);
-        lines.extend_from_slice(&cache.lines[below as usize..]);
-    }
-    if !lines.iter().any(Line::possible) {
+    // The hypothesis's lines: for an expansion, the kept lines above and below the region's
+    // rows around the fresh ones, borrowed (a line is a few hundred bytes, a match has hundreds
+    // of lines and growth evaluates hundreds of expansions of it).
+    let fresh = lines;
+    let lines: Vec<&Line> = match &source {
+        LineSource::Expansion { cache, rows, .. } => {
+            let above = ((*rows.start()).clamp(top, bottom + 1) - top) as usize;
+            let below = ((rows.end() + 1).clamp(top, bottom + 1) - top) as usize;
+            let mut all = Vec::with_capacity(height as usize);
+            all.extend(&cache.lines[..above]);
+            all.extend(&fresh);
+            all.extend(&cache.lines[below..]);
+            all
+        }
+        LineSource::Spans(..) => fresh.iter().collect(),
+    };
+    // Each line's doubt, geometric and then with its smoothness.
+    let mut doubts: Vec<f64> = lines.iter().map(|l| l.doubt).collect();
+    if !lines.iter().any(|l| l.possible()) {
         return Alone::Impossible;
     }
     // No evidence, no match (issue 17): a match's disparity is told by its fused boundaries,
@@ -1067,17 +1076,17 @@ fn evaluate_lines(
         if dif == 0.0 {
             continue;
         }
-        let line = &mut lines[i];
+        let line = lines[i];
         let wl: i64 = line.groups.iter().map(|g| g.virtual_width.0).sum();
         let wr: i64 = line.groups.iter().map(|g| g.virtual_width.1).sum();
         let fl = wl - line.groups.iter().map(|g| g.occluded.0).sum::<i64>();
         let fr = wr - line.groups.iter().map(|g| g.occluded.1).sum::<i64>();
         let rough = per_line
             * ((dif / 2.0).min(fl as f64) / wl as f64 + (dif / 2.0).min(fr as f64) / wr as f64);
-        line.doubt = (line.doubt + rough).min(per_line);
+        doubts[i] = (doubts[i] + rough).min(per_line);
     }
-    let shape_doubt: f64 = lines.iter().map(|l| l.doubt).sum();
-    let p = lines.iter().map(|l| 1.0 - l.doubt / per_line).sum::<f64>() / lines.len() as f64;
+    let shape_doubt: f64 = doubts.iter().sum();
+    let p = doubts.iter().map(|d| 1.0 - d / per_line).sum::<f64>() / lines.len() as f64;
 
     let (left_parts, right_parts) = (Parts::new(hypothesis.left), Parts::new(hypothesis.right));
     // Tie breakers: average intensity and shade vectors, area to area.
@@ -1150,8 +1159,10 @@ fn evaluate_lines(
     type Pair = (Option<u32>, Option<u32>);
     let mut pairs: Vec<(Pair, f64)> = Vec::new();
     let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
+    // Keys are unique in their list, so searching from its end finds the same entry, soonest:
+    // a line's neighbours are mostly the line above's.
     fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
-        match list.iter().position(|(k, _)| *k == key) {
+        match list.iter().rposition(|(k, _)| *k == key) {
             Some(k) => {
                 list[k].1 += factor;
                 k as u32
@@ -1196,7 +1207,7 @@ fn evaluate_lines(
         found.retain(|&q| !parts.contains(q));
         match excuses
             .iter()
-            .position(|((s, o), _)| *s == side && o.as_slice() == found.as_slice())
+            .rposition(|((s, o), _)| *s == side && o.as_slice() == found.as_slice())
         {
             Some(k) => excuses[k].1 += factor,
             None => excuses.push(((side, found.clone()), factor)),
@@ -1207,7 +1218,7 @@ fn evaluate_lines(
     let d = minimum_disparity as i64;
     let whole = 1.0 / height as f64;
     let mut points = Vec::with_capacity(fused_boundaries);
-    for line in &lines {
+    for &line in &lines {
         let y = line.y;
         let yi = y as i64;
         if line.groups.is_empty() {
