@@ -1067,7 +1067,7 @@ fn evaluate_lines(
     // Disparity smoothness along the outer vertical boundaries.
     for i in 1..lines.len().saturating_sub(1) {
         let trend = |side: fn(&Line) -> Option<i64>| -> f64 {
-            match (side(&lines[i - 1]), side(&lines[i]), side(&lines[i + 1])) {
+            match (side(lines[i - 1]), side(lines[i]), side(lines[i + 1])) {
                 (Some(a), Some(b), Some(c)) => ((a + c) as f64 / 2.0 - b as f64).abs(),
                 _ => 0.0,
             }
