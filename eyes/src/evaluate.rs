@@ -723,14 +723,22 @@ fn compare_stretched(g: &Group, (left, right): (&[u128], &[u128])) -> [u32; 2] {
     match (g.west, g.east) {
         (Some(_), Some(_)) => {
             let (wl, wr) = (le - lw, re - rw);
-            for xl in lw..=le {
-                // Rounded to the nearest pixel, in integers.
-                let xr = if wl == 0 {
-                    rw
-                } else {
-                    rw + ((xl - lw) * wr * 2 + wl) / (2 * wl)
-                };
-                compare(xl, xr);
+            if wl == 0 {
+                compare(lw, rw);
+            } else {
+                // xr = rw + ((xl − lw)·2wr + wl) div 2wl, rounded to the nearest pixel in
+                // integers, stepped west to east without a division per pixel.
+                let (step, carry) = ((2 * wr) / (2 * wl), (2 * wr) % (2 * wl));
+                let (mut xr, mut rest) = (rw + wl / (2 * wl), wl % (2 * wl));
+                for xl in lw..=le {
+                    compare(xl, xr);
+                    xr += step;
+                    rest += carry;
+                    if rest >= 2 * wl {
+                        rest -= 2 * wl;
+                        xr += 1;
+                    }
+                }
             }
         }
         (Some(d), None) => {
