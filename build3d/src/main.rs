@@ -212,6 +212,15 @@ fn run(args: &Args) -> Result<()> {
                 (!args.no_cloud).then(|| build3d::export::cloud(map, camera, left))
             };
             let cloud;
+            // The camera of the input images, for a map at their size.
+            let full_camera = |left: &protocol::GreyImage| {
+                let full_rig = match &rig_file {
+                    Some(rig) => rig.clone(),
+                    None => Rig::nominal(left.width),
+                };
+                full_rig.camera(left.width, left.height)
+            };
+            let mut carried_camera = None;
             let (map, map_max) = match (&fusion.images, args.refine) {
                 (Some((left, right)), Switch::On) => {
                     let full = max_disparity * fusion.block;
@@ -233,11 +242,7 @@ fn run(args: &Args) -> Result<()> {
                         full,
                         &params,
                     );
-                    let full_rig = match &rig_file {
-                        Some(rig) => rig.clone(),
-                        None => Rig::nominal(left.width),
-                    };
-                    let full_camera = full_rig.camera(left.width, left.height);
+                    let full_camera = full_camera(left);
                     // The cloud holds the checked pixels only: a point is evidence, never fill.
                     cloud = export_cloud(&checked, &full_camera, Some(left));
                     surfaces = Some((
@@ -253,14 +258,28 @@ fn run(args: &Args) -> Result<()> {
                 _ => {
                     let mold = build3d::disparity::disparity_map(&model, &camera);
                     cloud = export_cloud(&mold, &camera, None);
-                    (mold, max_disparity)
+                    match &fusion.images {
+                        // The mold carried to the input images' size, whatever block the
+                        // fusion used (issue 14, item 4).
+                        Some((left, _)) if fusion.block > 1 => {
+                            carried_camera = Some(full_camera(left));
+                            let map = build3d::refine::carried(
+                                &mold,
+                                fusion.block,
+                                left.width,
+                                left.height,
+                            );
+                            (map, max_disparity * fusion.block)
+                        }
+                        _ => (mold, max_disparity),
+                    }
                 }
             };
-            // The camera of the map's pixels: the per-pixel step's (the input images'), else
-            // the fused images'.
-            let map_camera = match &surfaces {
-                Some((_, c)) => c.to_message(map.width, map.height),
-                None => camera.to_message(map.width, map.height),
+            // The camera of the map's pixels: the input images' where the map has their size,
+            // else the fused images'.
+            let map_camera = match (&surfaces, &carried_camera) {
+                (Some((_, c)), _) | (None, Some(c)) => c.to_message(map.width, map.height),
+                (None, None) => camera.to_message(map.width, map.height),
             };
             let bytes = publisher
                 .publish(

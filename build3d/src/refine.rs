@@ -243,19 +243,12 @@ fn best(lo: i64, costs: &[Option<u32>]) -> Option<f32> {
     Some((lo + k as i64) as f32 + fraction)
 }
 
-/// The mold's map `surface` (the fused images' size, their pixels as units) refined on the
-/// input `images` (`block` times larger), each disparity within `max_disparity` (pixels of the
-/// input images). Returns the refined map at the images' size.
-pub fn refine(
-    surface: &DisparityMap,
-    block: u32,
-    (left, right): (&GreyImage, &GreyImage),
-    max_disparity: u32,
-    params: &RefineParams,
-) -> DisparityMap {
-    let (w, h) = (left.width, left.height);
+/// The map `surface` of block-`block` images carried to the images' own `w`×`h` (its
+/// disparities times the block): each fused pixel stands for a k×k block, bilinear between the
+/// fused pixels' centres where all four are known and within a pixel of each other (not across
+/// a jump between surfaces), the fused pixel's own value elsewhere.
+pub fn carried(surface: &DisparityMap, block: u32, w: u32, h: u32) -> DisparityMap {
     let k = block.max(1);
-    // The surface at the images' size: each fused pixel stands for a k×k block.
     let mut s_left = vec![f32::INFINITY; (w * h) as usize];
     let (sw, sh) = (surface.width as i64, surface.height as i64);
     for y in 0..h {
@@ -288,6 +281,25 @@ pub fn refine(
             s_left[(y * w + x) as usize] = v * k as f32;
         }
     }
+    DisparityMap {
+        width: w,
+        height: h,
+        values: s_left,
+    }
+}
+
+/// The mold's map `surface` (the fused images' size, their pixels as units) refined on the
+/// input `images` (`block` times larger), each disparity within `max_disparity` (pixels of the
+/// input images). Returns the refined map at the images' size.
+pub fn refine(
+    surface: &DisparityMap,
+    block: u32,
+    (left, right): (&GreyImage, &GreyImage),
+    max_disparity: u32,
+    params: &RefineParams,
+) -> DisparityMap {
+    let (w, h) = (left.width, left.height);
+    let s_left = carried(surface, block, w, h).values;
     // The right image's surface: each left pixel moved by its disparity, nearer winning.
     let mut s_right = vec![f32::INFINITY; (w * h) as usize];
     for y in 0..h {

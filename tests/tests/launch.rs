@@ -131,6 +131,48 @@ fn a_full_run_writes_every_output_and_reports_four_processes() {
     assert!(good >= 0.8, "{:.1} % within 1 px", 100.0 * good);
 }
 
+/// Issue 14, item 4: the disparity map has the input's size and its pixels as units, whatever
+/// block the fusion used, the thesis's 3-BUILD output (no per-pixel step) included.
+#[test]
+fn the_map_has_the_input_size_at_any_block_and_without_the_per_pixel_step() {
+    let dir = scratch("launch_sizes");
+    let sg = Stereogram::new(96, 50, 3);
+    let (l, r) = write_pair(&dir, "rds", &sg);
+    let (w, h) = (sg.left.width() as usize, sg.left.height() as usize);
+    for (name, extra) in [("block2", &[][..]), ("thesis", &["--thesis"][..])] {
+        let out = dir.join(name);
+        let mut args = run_args([("--left", &l), ("--right", &r)], &out);
+        let block = args.iter().position(|&a| a == "--block").expect("--block") + 1;
+        args[block] = "2";
+        args.extend(extra);
+        let o = launch(&args);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let bytes = std::fs::read(out.join("disparity.pfm")).unwrap();
+        let text = String::from_utf8_lossy(&bytes[..16]).to_string();
+        let size: Vec<usize> = text
+            .split_ascii_whitespace()
+            .skip(1)
+            .take(2)
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(size, [w, h], "{name}");
+        // Disparities in the input's pixels: the stereogram's lie in 0..=10.
+        let map = read_pfm(&out.join("disparity.pfm"));
+        let known: Vec<f32> = map.into_iter().filter(|v| v.is_finite()).collect();
+        assert!(!known.is_empty(), "{name}: nothing fused");
+        assert!(
+            known.iter().all(|&d| (0.0..=12.0).contains(&d)),
+            "{name}: {:?}",
+            known.iter().copied().fold(f32::MIN, f32::max)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn a_stage_can_be_swapped_and_two_pipelines_run_side_by_side() {
     let dir = scratch("launch_swap");
