@@ -24,17 +24,8 @@ fn main() {
     }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let block: u32 = args.get(5).map_or(1, |s| s.parse().unwrap());
-    let open = |p: &str| {
-        load(
-            std::io::BufReader::new(std::fs::File::open(p).unwrap()),
-            InputOptions {
-                window: None,
-                block,
-            },
-        )
-        .unwrap()
-    };
-    let (left, right) = (open(&args[0]), open(&args[1]));
+    // Each image decoded once, at its own size.
+    let (full_left, full_right) = (open_full(&args[0]), open_full(&args[1]));
     let gt_full = image::open(&args[2]).unwrap().into_luma8();
     let gt = features::input::prepare(
         &gt_full,
@@ -46,28 +37,14 @@ fn main() {
     .unwrap();
     // Block averaging divides disparities by the block factor too.
     let scale: f32 = args.get(3).map_or(4.0, |s| s.parse().unwrap()) * block as f32;
-    let max_disparity: u32 = args.get(4).map_or(left.width() / 4, |s| s.parse().unwrap());
-    let params = features::default_params();
+    let max_disparity: u32 = args
+        .get(4)
+        .map_or(full_left.width() / block / 4, |s| s.parse().unwrap());
     let t = Instant::now();
     // Each network carries its image and, when block-averaged, the original (as `l_eye` sends
     // them), for the points' sub-pixel location at full size.
-    let (full_left, full_right) = (open_full(&args[0]), open_full(&args[1]));
-    let network = |image: &image::GrayImage, full: &image::GrayImage, side, block: u32| {
-        let mut params = params;
-        params.block = block;
-        let mut n = features::extract(image, side, 0, &params).network;
-        n.intensity_image = Some(image.as_raw().clone());
-        n.original = (block > 1).then(|| protocol::GreyImage {
-            width: full.width(),
-            height: full.height(),
-            pixels: full.as_raw().clone(),
-        });
-        n
-    };
-    let mut ln = network(&left, &full_left, Side::Left, block);
-    let mut rn = network(&right, &full_right, Side::Right, block);
-    ln.params.block = block;
-    rn.params.block = block;
+    let ln = tests::network_of_image(&full_left, Side::Left, block);
+    let rn = tests::network_of_image(&full_right, Side::Right, block);
     // LEVELS=8,4: coarse-to-fine from these block factors down to BLOCK (issue 13).
     let coarse: Vec<u32> = std::env::var("LEVELS").map_or(Vec::new(), |v| {
         v.split(',').map(|s| s.parse().unwrap()).collect()
@@ -75,19 +52,9 @@ fn main() {
     let pyramid: Vec<_> = coarse
         .iter()
         .map(|&k| {
-            let open = |p: &str| {
-                load(
-                    std::io::BufReader::new(std::fs::File::open(p).unwrap()),
-                    InputOptions {
-                        window: None,
-                        block: k,
-                    },
-                )
-                .unwrap()
-            };
             (
-                network(&open(&args[0]), &full_left, Side::Left, k),
-                network(&open(&args[1]), &full_right, Side::Right, k),
+                tests::network_of_image(&full_left, Side::Left, k),
+                tests::network_of_image(&full_right, Side::Right, k),
             )
         })
         .collect();

@@ -8,7 +8,6 @@
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-use features::input::{prepare, InputOptions};
 use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake};
 
 fn main() {
@@ -32,25 +31,10 @@ fn main() {
         let (w, _) = scene.left.dimensions();
         // A network of the block-averaged image, with (`full`) or without its original.
         let network = |image: &image::GrayImage, side, full: bool| {
-            let averaged = prepare(
-                image,
-                InputOptions {
-                    window: None,
-                    block,
-                },
-            )
-            .unwrap();
-            let params = protocol::ExtractionParams {
-                block,
-                ..features::default_params()
-            };
-            let mut n = features::extract(&averaged, side, 0, &params).network;
-            n.intensity_image = Some(averaged.as_raw().clone());
-            n.original = full.then(|| protocol::GreyImage {
-                width: image.width(),
-                height: image.height(),
-                pixels: image.as_raw().clone(),
-            });
+            let mut n = tests::network_of_image(image, side, block);
+            if !full {
+                n.original = None;
+            }
             n
         };
         use protocol::Side::{Left, Right};

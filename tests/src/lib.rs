@@ -145,12 +145,20 @@ pub fn network_at(
 
 /// [`network_at`] for any image file.
 pub fn network_of(path: &Path, side: protocol::Side, block: u32) -> protocol::RegionNetwork {
-    let image = image::open(path).unwrap().into_luma8();
+    network_of_image(&image::open(path).unwrap().into_luma8(), side, block)
+}
+
+/// [`network_at`] for an image in memory.
+pub fn network_of_image(
+    image: &image::GrayImage,
+    side: protocol::Side,
+    block: u32,
+) -> protocol::RegionNetwork {
     let options = features::input::InputOptions {
         window: None,
         block,
     };
-    let averaged = features::input::prepare(&image, options).unwrap();
+    let averaged = features::input::prepare(image, options).unwrap();
     let params = protocol::ExtractionParams {
         block,
         ..features::default_params()
@@ -160,7 +168,7 @@ pub fn network_of(path: &Path, side: protocol::Side, block: u32) -> protocol::Re
     network.original = (block > 1).then(|| protocol::GreyImage {
         width: image.width(),
         height: image.height(),
-        pixels: image.into_raw(),
+        pixels: image.as_raw().clone(),
     });
     network
 }
