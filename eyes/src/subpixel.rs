@@ -4,15 +4,19 @@
 //! images at their own size: the disparity near the fused one at which a window around the
 //! point matches best, to a fraction of a pixel.
 //!
-//! Readings: the window is 7 columns by 3 lines of the full-size images, centred on the
+//! Readings: the window is 7 columns by 5 lines of the full-size images, centred on the
 //! point's pixel (at block k, the full-size pixel (k·x + k/2, k·y + k/2) of the fused pixel
 //! (x, y)), so that it straddles the edge the region ends at; the measure is the sum of
 //! absolute differences after each window's mean is removed (robust to an offset between the
 //! cameras); the disparities tried are the fused one ± [`SEARCH`] pixels of the fused image
 //! (each image's boundary may be off by a pixel of the fused image: at block k, ± k·SEARCH
-//! full-size pixels); a parabola through the best one and its two neighbours gives the
-//! fraction. Where the best is at the end of the search, or the window is flat (no evidence
-//! where the point is), the fused disparity stays as it is. The result is in the fused image's
+//! full-size pixels). Where the best of them is at the search's end and the cost still falls
+//! beyond it, the cost is followed downhill to its minimum (at most [`DESCENT`] fused pixels
+//! out): the optimum nearest the fused disparity, which the fusion's disparity leads to, not
+//! the best over the whole range, which would replace the fusion's decision. A parabola through
+//! the best one and its two neighbours gives the fraction. Where the descent reaches its end,
+//! or the window is flat (no evidence where the point is), the fused disparity stays as it
+//! is. The result is in the fused image's
 //! pixels, as the points' columns are.
 
 use crate::view::View;
@@ -20,8 +24,13 @@ use protocol::{FusedPoint, GreyImage, RegionNetwork};
 
 /// How far (pixels of the fused image) from its fused disparity a point's disparity is searched.
 pub const SEARCH: i64 = 2;
+/// How far (pixels of the fused image) a point's cost is followed downhill beyond [`SEARCH`],
+/// where the best within it is at its end. Measured: the same points at 4 as at 12.
+pub const DESCENT: i64 = 4;
+// A located point must stay within what the protocol accepts.
+const _: () = assert!(DESCENT as f32 + 0.5 <= protocol::MAX_SUBPIXEL_SHIFT);
 const HALF_WIDTH: i64 = 3;
-const HALF_HEIGHT: i64 = 1;
+const HALF_HEIGHT: i64 = 2;
 
 /// An intensity image, row by row, borrowed.
 #[derive(Debug, Clone, Copy)]
@@ -150,18 +159,24 @@ fn located(
         }
         Some(sum)
     };
-    let costs: Vec<Option<f64>> = (-search..=search).map(|k| cost(d0 + k)).collect();
-    // The best disparity tried; ties go to the one nearest the fused disparity.
-    let (best, _) = costs
-        .iter()
-        .enumerate()
-        .filter_map(|(k, c)| c.map(|c| (k as i64 - search, c)))
+    let reach = DESCENT * b;
+    let c = |k: i64| if k.abs() <= reach { cost(d0 + k) } else { None };
+    // The best disparity within the search; ties go to the one nearest the fused disparity.
+    let (mut best, mut here) = (-search..=search)
+        .filter_map(|k| c(k).map(|c| (k, c)))
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.abs().cmp(&b.0.abs())))?;
+    // At the search's end the cost may still fall outward: follow it down to its minimum, the
+    // optimum nearest the fused disparity.
     if best.abs() == search {
-        return None;
+        let step = best.signum();
+        while let Some(next) = c(best + step).filter(|&next| next < here) {
+            (best, here) = (best + step, next);
+        }
+        if best.abs() == reach {
+            return None;
+        }
     }
-    let c = |k: i64| costs[(k + search) as usize];
-    let (a, m, e) = (c(best - 1)?, c(best)?, c(best + 1)?);
+    let (a, m, e) = (c(best - 1)?, here, c(best + 1)?);
     let curvature = a - 2.0 * m + e;
     let fraction = if curvature > 0.0 {
         ((a - e) / (2.0 * curvature)).clamp(-0.5, 0.5)
@@ -213,6 +228,33 @@ mod tests {
             east: false,
         };
         let refined = refine_on(&[point], (image(&left), image(&right)), 4, 20);
+        assert!((refined[0] - 2.5).abs() < 0.1, "{refined:?}");
+        // Fused further off than the search reaches (at 5: 20 ± 8 full-size pixels), the cost
+        // is followed down to its optimum where it falls toward it: a smooth texture.
+        let smooth = |shift: u32| -> Vec<u8> {
+            (0..h)
+                .flat_map(|y| {
+                    (0..w).map(move |x| {
+                        let x = (x + shift) as f64;
+                        (128.0 + 60.0 * (x / 6.0).sin() + 30.0 * (y as f64 / 3.0 + x / 13.0).sin())
+                            as u8
+                    })
+                })
+                .collect()
+        };
+        let (smooth_left, smooth_right) = (smooth(0), smooth(10));
+        let beyond = FusedPoint {
+            line: 3,
+            column_left: 12,
+            column_right: 7,
+            east: false,
+        };
+        let refined = refine_on(
+            &[beyond],
+            (image(&smooth_left), image(&smooth_right)),
+            4,
+            20,
+        );
         assert!((refined[0] - 2.5).abs() < 0.1, "{refined:?}");
         // At block 1 the search reaches SEARCH pixels.
         let near = FusedPoint {

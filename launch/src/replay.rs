@@ -54,6 +54,17 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     frames.sort_unstable();
     frames.dedup();
     if frames.is_empty() {
+        // Messages there, but none readable (a recording of another protocol version): say why.
+        if let Some(error) = messages
+            .iter()
+            .find_map(|m| protocol::decode_header(&m.bytes).err())
+        {
+            bail!(
+                "{}: its {} messages cannot be replayed: {error}",
+                args.file.display(),
+                topics[0]
+            );
+        }
         bail!(
             "{}: no {} messages to replay",
             args.file.display(),

@@ -53,8 +53,9 @@ pub struct Fusion {
     pub block: u32,
 }
 
-/// How far a point's sub-pixel disparity may lie from its integer one, in pixels.
-pub const MAX_SUBPIXEL_SHIFT: f32 = 2.5;
+/// How far a point's sub-pixel disparity may lie from its integer one, in pixels: EYES's search
+/// and descent (`eyes::subpixel::DESCENT`, 4 fused pixels) and half a pixel of interpolation.
+pub const MAX_SUBPIXEL_SHIFT: f32 = 4.5;
 
 impl Fusion {
     pub fn left_parts_of(&self, s: usize) -> &[u32] {

@@ -25,7 +25,7 @@ pub use envelope::{
     decode, decode_header, encode_into, encode_to_vec, encoded_len, DecodeError, EncodeError,
     Header, Message, MessageKind, HEADER_LEN, MAGIC, MAX_BODY_LEN, PROTOCOL_VERSION,
 };
-pub use fusion::{FusedPoint, Fusion, SteregionRecord};
+pub use fusion::{FusedPoint, Fusion, SteregionRecord, MAX_SUBPIXEL_SHIFT};
 pub use mesh::{Mesh, RigCamera};
 pub use network::{
     ArrowDirection, ChainDirection, ExtractionParams, GreyImage, Interval, InvalidNetwork,

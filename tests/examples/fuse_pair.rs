@@ -6,7 +6,8 @@
 //! (`area`: compare intensities area to area instead of line by line). `LEVELS=8,4` fuses coarse
 //! to fine from those block factors down to BLOCK, `WINDOW=2` its window (issue 13).
 //! (Middlebury 2003: GT = disp2.png, SCALE = 4). Last, issue 13's diagnosis table ([`tests::diagnose`]):
-//! the fused points in wrong matches, in right matches within 1 px, and mislocated.
+//! the fused points in wrong matches, in right matches within 1 px, and mislocated; and how far
+//! the located points are from the full-size truth.
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
@@ -140,6 +141,8 @@ fn main() {
         Some(&refined),
     );
     println!("{}", d.row("sub-pixel"));
+    let gt_scale = args.get(3).map_or(4.0, |s| s.parse().unwrap());
+    error_histogram(&points, &refined, &gt_full, block, gt_scale);
 }
 
 fn open_full(p: &str) -> image::GrayImage {
@@ -151,4 +154,34 @@ fn open_full(p: &str) -> image::GrayImage {
         },
     )
     .unwrap()
+}
+
+/// How far the located points are from the full-size ground truth (full-size pixels), split
+/// into those the sub-pixel step located and those it left at their fused disparity (flat
+/// window, or no optimum within its reach).
+fn error_histogram(
+    points: &[eyes::FusedPoint],
+    refined: &[f32],
+    gt_full: &image::GrayImage,
+    block: u32,
+    gt_scale: f32,
+) {
+    const BOUNDS: [f32; 5] = [1.0, 2.0, 4.0, 8.0, 16.0];
+    let mut counts = [[0u32; 6]; 2];
+    for (p, &r) in points.iter().zip(refined) {
+        let (x, y) = (
+            p.column_left * block + block / 2,
+            p.line * block + block / 2,
+        );
+        if x >= gt_full.width() || y >= gt_full.height() || gt_full.get_pixel(x, y)[0] == 0 {
+            continue;
+        }
+        let truth = gt_full.get_pixel(x, y)[0] as f32 / gt_scale;
+        let kept = r == p.column_left as f32 - p.column_right as f32;
+        let error = (r * block as f32 - truth).abs();
+        counts[kept as usize][BOUNDS.iter().take_while(|&&b| error > b).count()] += 1;
+    }
+    println!("error at full size (px):  <=1 <=2 <=4 <=8 <=16 >16");
+    println!("located:                  {:?}", counts[0]);
+    println!("left at the fused one:    {:?}", counts[1]);
 }
