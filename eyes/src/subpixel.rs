@@ -6,20 +6,27 @@
 //!
 //! Readings: the window is 7 columns by 5 lines of the full-size images, centred on the
 //! point's pixel (at block k, the full-size pixel (k·x + k/2, k·y + k/2) of the fused pixel
-//! (x, y)), so that it straddles the edge the region ends at; the measure is the sum of
-//! absolute differences after each window's mean is removed (robust to an offset between the
-//! cameras); the disparities tried are the fused one ± [`SEARCH`] pixels of the fused image
-//! (each image's boundary may be off by a pixel of the fused image: at block k, ± k·SEARCH
+//! (x, y)), so that it straddles the edge the region ends at; the measure is the Hamming
+//! distance of the pixels' census signatures over the window, the same ternary 7×7 census
+//! ([`crate::view::census`], dead band half the CONTRAST) as III D's photometric evidence:
+//! it depends only on the order of intensities, so a gain or an offset between the cameras
+//! changes nothing. The disparities tried are the fused one ± [`SEARCH`] pixels of the fused
+//! image (each image's boundary may be off by a pixel of the fused image: at block k, ± k·SEARCH
 //! full-size pixels). Where the best of them is at the search's end and the cost still falls
 //! beyond it, the cost is followed downhill to its minimum (at most [`DESCENT`] fused pixels
 //! out): the optimum nearest the fused disparity, which the fusion's disparity leads to, not
 //! the best over the whole range, which would replace the fusion's decision. A parabola through
 //! the best one and its two neighbours gives the fraction. Where the descent reaches its end,
 //! or the window is flat (no evidence where the point is), the fused disparity stays as it
-//! is. The result is in the fused image's
-//! pixels, as the points' columns are.
+//! is. The result is in the fused image's pixels, as the points' columns are.
+//!
+//! Measured (`fuse_pair`, Teddy / Cones at block 4, within 1 px at full size; `suite_points`
+//! at 256×256, block 4): zero-mean SAD within ± SEARCH, 73.8 / 76.1 %, suite 89.8 %; with the
+//! descent, 75.9 / 79.3 %, 90.9 %; the census instead, 77.9 / 81.7 %, 91.2 %. Windows shifted
+//! to the best of three offsets (shiftable windows) gained on the two pairs (78.3 / 82.4 %
+//! with the SAD) but lost on the suite's random bars (90.9 → 89.3 %).
 
-use crate::view::View;
+use crate::view::{census, View};
 use protocol::{FusedPoint, GreyImage, RegionNetwork};
 
 /// How far (pixels of the fused image) from its fused disparity a point's disparity is searched.
@@ -74,12 +81,13 @@ pub fn refine(points: &[FusedPoint], left: &View, right: &View, max_disparity: u
         Image::full_size_of(right.network),
     );
     let block = left.network.params.block.max(1);
+    let dead_band = left.network.params.contrast / 2;
     match full {
         (Some(l), Some(r)) if (l.width, l.height) == (r.width, r.height) => {
-            refine_on(points, (l, r), block, max_disparity)
+            refine_on(points, (l, r), block, max_disparity, dead_band)
         }
         _ => match (intensity_of(left), intensity_of(right)) {
-            (Some(l), Some(r)) => refine_on(points, (l, r), 1, max_disparity),
+            (Some(l), Some(r)) => refine_on(points, (l, r), 1, max_disparity, dead_band),
             _ => points.iter().map(disparity).collect(),
         },
     }
@@ -93,16 +101,33 @@ fn intensity_of<'v>(view: &'v View) -> Option<Image<'v>> {
     })
 }
 
-/// [`refine`] on `images`, which are the fused images' originals before averaging by `block`.
+/// [`refine`] on `images`, which are the fused images' originals before averaging by `block`,
+/// compared by their census with `dead_band`.
 pub fn refine_on(
     points: &[FusedPoint],
     images: (Image, Image),
     block: u32,
     max_disparity: u32,
+    dead_band: u8,
 ) -> Vec<f32> {
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let signatures = |image: Image| {
+        census(
+            image.pixels,
+            image.width as usize,
+            image.height as usize,
+            dead_band,
+        )
+    };
+    let signatures = (signatures(images.0), signatures(images.1));
     points
         .iter()
-        .map(|p| located(p, images, block as i64, max_disparity).unwrap_or_else(|| disparity(p)))
+        .map(|p| {
+            located(p, images, &signatures, block as i64, max_disparity)
+                .unwrap_or_else(|| disparity(p))
+        })
         .collect()
 }
 
@@ -112,12 +137,13 @@ fn disparity(p: &FusedPoint) -> f32 {
 
 fn located(
     p: &FusedPoint,
-    (left, right): (Image, Image),
+    (left, _): (Image, Image),
+    (left_census, right_census): &(Vec<u128>, Vec<u128>),
     b: i64,
     max_disparity: u32,
 ) -> Option<f32> {
     let (w, h) = (left.width as i64, left.height as i64);
-    let (li, ri) = (left.pixels, right.pixels);
+    let li = left.pixels;
     let (y, xl) = (p.line as i64 * b + b / 2, p.column_left as i64 * b + b / 2);
     if y >= h || xl >= w {
         return None;
@@ -140,21 +166,15 @@ fn located(
     if flat {
         return None;
     }
-    let cost = |d: i64| -> Option<f64> {
+    let cost = |d: i64| -> Option<u32> {
         if d < 0 || d > max_d || x0 - d < 0 || x1 - d >= w {
             return None;
         }
-        let mut mean_right = 0.0;
+        let mut sum = 0;
         for y in y0..=y1 {
-            for x in x0..=x1 {
-                mean_right += at(ri, y, x - d);
-            }
-        }
-        mean_right /= n;
-        let mut sum = 0.0;
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                sum += ((at(li, y, x) - mean_left) - (at(ri, y, x - d) - mean_right)).abs();
+            let row = (y * w) as usize;
+            for x in x0 as usize..=x1 as usize {
+                sum += (left_census[row + x] ^ right_census[row + x - d as usize]).count_ones();
             }
         }
         Some(sum)
@@ -164,7 +184,7 @@ fn located(
     // The best disparity within the search; ties go to the one nearest the fused disparity.
     let (mut best, mut here) = (-search..=search)
         .filter_map(|k| c(k).map(|c| (k, c)))
-        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.abs().cmp(&b.0.abs())))?;
+        .min_by(|a, b| a.1.cmp(&b.1).then(a.0.abs().cmp(&b.0.abs())))?;
     // At the search's end the cost may still fall outward: follow it down to its minimum, the
     // optimum nearest the fused disparity.
     if best.abs() == search {
@@ -176,7 +196,7 @@ fn located(
             return None;
         }
     }
-    let (a, m, e) = (c(best - 1)?, here, c(best + 1)?);
+    let (a, m, e) = (c(best - 1)? as f64, here as f64, c(best + 1)? as f64);
     let curvature = a - 2.0 * m + e;
     let fraction = if curvature > 0.0 {
         ((a - e) / (2.0 * curvature)).clamp(-0.5, 0.5)
@@ -227,7 +247,7 @@ mod tests {
             column_right: 10,
             east: false,
         };
-        let refined = refine_on(&[point], (image(&left), image(&right)), 4, 20);
+        let refined = refine_on(&[point], (image(&left), image(&right)), 4, 20, 4);
         assert!((refined[0] - 2.5).abs() < 0.1, "{refined:?}");
         // Fused further off than the search reaches (at 5: 20 ± 8 full-size pixels), the cost
         // is followed down to its optimum where it falls toward it: a smooth texture.
@@ -254,6 +274,7 @@ mod tests {
             (image(&smooth_left), image(&smooth_right)),
             4,
             20,
+            4,
         );
         assert!((refined[0] - 2.5).abs() < 0.1, "{refined:?}");
         // At block 1 the search reaches SEARCH pixels.
@@ -263,12 +284,12 @@ mod tests {
             column_right: 39,
             east: false,
         };
-        let refined = refine_on(&[near], (image(&left), image(&right)), 1, 20);
+        let refined = refine_on(&[near], (image(&left), image(&right)), 1, 20, 4);
         assert!((refined[0] - 10.0).abs() < 0.1, "{refined:?}");
         // Where the window is flat there is no evidence: the fused disparity stays.
         let flat = vec![128; (w * h) as usize];
         assert_eq!(
-            refine_on(&[near], (image(&flat), image(&flat)), 1, 20),
+            refine_on(&[near], (image(&flat), image(&flat)), 1, 20, 4),
             [9.0]
         );
     }

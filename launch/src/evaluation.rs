@@ -58,6 +58,8 @@ pub struct Settings<'a> {
     pub block: &'a str,
     pub thesis: bool,
     pub levels: &'a str,
+    /// 3-BUILD's per-pixel step (off: the mold).
+    pub refine: bool,
     pub max_disparity: Option<u32>,
     pub rig: Option<PathBuf>,
     pub stages: &'a [String],
@@ -74,7 +76,7 @@ pub fn evaluate(scenes: &[Scene], settings: &Settings) -> Result<()> {
     let mut rows: Vec<(String, u32, Score)> = Vec::new();
     for scene in scenes {
         let out = settings.out.join(&scene.name);
-        let plan = run::plan(
+        let mut plan = run::plan(
             vec![(scene.left.clone(), scene.right.clone())],
             false,
             out.clone(),
@@ -85,6 +87,7 @@ pub fn evaluate(scenes: &[Scene], settings: &Settings) -> Result<()> {
             settings.stages,
             settings.timeout,
         )?;
+        plan.refine &= settings.refine;
         let truth = truth_image(&scene.truth)?;
         let truth_right = scene.truth_right.as_deref().map(truth_image).transpose()?;
         let (w, h) = truth.dimensions();

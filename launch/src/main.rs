@@ -102,6 +102,9 @@ enum Command {
         /// Coarse-to-fine levels: `auto`, `none` or block factors (see `launch run --help`).
         #[arg(long, default_value = "auto")]
         levels: String,
+        /// 3-BUILD's per-pixel step: `off`, the thesis's mold (see `launch run --help`).
+        #[arg(long, value_enum, default_value_t = OnOff::On)]
+        refine: OnOff,
         /// Largest disparity searched, in pixels of the input images [default: the rig file's,
         /// else a quarter of the image width].
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
@@ -181,7 +184,7 @@ struct RunArgs {
     block: String,
     /// The thesis's own process, to study and compare it: no photometric evidence, no
     /// sub-pixel points, no carried growth, no coarse-to-fine fusion, no per-pixel step (the
-    /// mold's disparity map at the fused images' size).
+    /// mold's disparity map, carried to the input's size).
     #[arg(long)]
     thesis: bool,
     /// Coarse-to-fine fusion (issue 13): `auto` (block factors doubling from --block while
@@ -208,6 +211,10 @@ struct RunArgs {
     /// and region boundaries, the fusion's match links) or `none` (faster).
     #[arg(long, value_enum, default_value_t = Plots::All)]
     plots: Plots,
+    /// 3-BUILD's per-pixel step on the full-size images (issue 14): `off` writes the thesis's
+    /// mold, the polygons' disparities carried to the input's size (`--thesis` implies it).
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    refine: OnOff,
     /// Give up after this many seconds.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     timeout: Option<u64>,
@@ -272,6 +279,7 @@ fn main() -> std::process::ExitCode {
             block,
             thesis,
             levels,
+            refine,
             max_disparity,
             rig,
             stage,
@@ -302,6 +310,7 @@ fn main() -> std::process::ExitCode {
                     block: &block,
                     thesis,
                     levels: &levels,
+                    refine: refine == OnOff::On,
                     max_disparity,
                     rig,
                     stages: &stage,
@@ -372,6 +381,7 @@ fn run(args: RunArgs) -> Result<()> {
     plan.plots = args.plots == Plots::All;
     plan.threads = args.threads.map(|n| n as usize);
     plan.hot_start = args.hot_start == OnOff::On && !args.thesis;
+    plan.refine = args.refine == OnOff::On && !args.thesis;
     plan.cameras = cameras;
     run::run(&plan)?;
     eprintln!(

@@ -51,6 +51,8 @@ pub struct Plan {
     pub threads: Option<usize>,
     /// A movie's frames fused from the previous frame's (issue 15; off with `--thesis`).
     pub hot_start: bool,
+    /// 3-BUILD's per-pixel step (issue 14; off with `--thesis`): off, the thesis's mold.
+    pub refine: bool,
     /// The cameras' calibration files (issue 16), given to the eyes (which rectify) and to
     /// 3-BUILD (whose rig they are).
     pub cameras: Option<Cameras>,
@@ -180,6 +182,7 @@ pub fn plan(
         plots: false,
         threads: None,
         hot_start: !thesis,
+        refine: !thesis,
         cameras: None,
     })
 }
@@ -187,7 +190,7 @@ pub fn plan(
 impl Plan {
     /// The build3d stage's arguments beyond the frames, block and rig.
     pub fn build3d_flags(&self) -> Vec<String> {
-        if self.thesis {
+        if self.thesis || !self.refine {
             vec!["--refine".into(), "off".into()]
         } else {
             Vec::new()

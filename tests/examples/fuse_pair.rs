@@ -131,7 +131,13 @@ fn main() {
         .iter()
         .flat_map(|s| s.points.iter().copied())
         .collect();
+    let t = Instant::now();
     let refined = eyes::subpixel::refine(&points, &lv, &rv, max_disparity);
+    println!(
+        "{} points located in {:.1} ms",
+        points.len(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
     let d = tests::diagnose(
         &ln,
         &fusion,

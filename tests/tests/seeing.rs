@@ -32,19 +32,28 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let dir = scratch("seeing");
     let default = eval(&dir.join("default"), &[]);
     let thesis = eval(&dir.join("thesis"), &["--thesis"]);
-    // (scene, most bad-1 with missing pixels counted as bad): measured 16.3 and 13.3 % (session
-    // 14, the fused points located on the full-size images).
-    for (k, (scene, most)) in [("cones", 0.18), ("teddy", 0.15)].into_iter().enumerate() {
-        let (d, t) = (&default[k], &thesis[k]);
+    let mold = eval(&dir.join("mold"), &["--refine", "off"]);
+    // (scene, most bad-1 with missing pixels counted as bad, the same without the per-pixel
+    // step): measured 16.0 / 35.4 % and 12.5 / 32.1 % (session 15, the points located by the
+    // census, downhill beyond the search).
+    let scenes = [("cones", 0.17, 0.37), ("teddy", 0.14, 0.34)];
+    for (k, (scene, most, most_mold)) in scenes.into_iter().enumerate() {
+        let (d, t, m) = (&default[k], &thesis[k], &mold[k]);
         assert_eq!(d["scene"], scene);
         let bad1 = d["bad1"].as_f64().unwrap();
+        let mold_bad1 = m["bad1"].as_f64().unwrap();
         eprintln!(
-            "{scene}: bad-1 {:.1} % (thesis {:.1} %), density {:.1} %",
+            "{scene}: bad-1 {:.1} % (--refine off {:.1} %, thesis {:.1} %), density {:.1} %",
             100.0 * bad1,
+            100.0 * mold_bad1,
             100.0 * t["bad1"].as_f64().unwrap(),
             100.0 * d["density"].as_f64().unwrap()
         );
         assert!(bad1 <= most, "{scene}: bad-1 {bad1}");
+        assert!(
+            mold_bad1 <= most_mold,
+            "{scene}: --refine off bad-1 {mold_bad1}"
+        );
         assert!(
             bad1 + 0.2 < t["bad1"].as_f64().unwrap(),
             "{scene}: {d} vs {t}"
@@ -57,9 +66,9 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
 fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
     use eyes::{FusionParams, View};
     // (scene, least share of fused points within 1 px of the full-size ground truth, most
-    // share of the ground-truth pixels in wrong matches): measured 73.8 / 76.1 % and 12.7 /
-    // 13.8 % (session 14, points located on the full-size images).
-    for (scene, within, wrong) in [("teddy", 0.71, 0.15), ("cones", 0.73, 0.16)] {
+    // share of the ground-truth pixels in wrong matches): measured 77.9 / 81.7 % and 12.2 /
+    // 13.8 % (session 15, points located by the census, downhill beyond the search).
+    for (scene, within, wrong) in [("teddy", 0.76, 0.14), ("cones", 0.80, 0.15)] {
         use protocol::Side::{Left, Right};
         let (ln, rn) = (
             network_at(scene, "im2.png", Left, 4),
