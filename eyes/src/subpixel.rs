@@ -121,7 +121,16 @@ pub fn refine_on(
             dead_band,
         )
     };
-    let signatures = (signatures(images.0), signatures(images.1));
+    // The two images' signatures side by side when the fusion has threads to spare.
+    let signatures = if crate::pool::threads() > 1 {
+        std::thread::scope(|s| {
+            let right = s.spawn(|| signatures(images.1));
+            let left = signatures(images.0);
+            (left, right.join().expect("the census does not panic"))
+        })
+    } else {
+        (signatures(images.0), signatures(images.1))
+    };
     points
         .iter()
         .map(|p| {

@@ -45,26 +45,48 @@ pub const CENSUS_RADIUS: i64 = 3;
 /// band t (half the CONTRAST that makes an arrow, about the noise) both bits are clear, so the
 /// inside of a uniform region has an empty signature: no evidence, rather than noise.
 pub fn census(image: &[u8], width: usize, height: usize, t: u8) -> Vec<u128> {
+    const SIDE: usize = 2 * CENSUS_RADIUS as usize + 1;
+    let r = CENSUS_RADIUS as usize;
     let mut out = vec![0u128; width * height];
-    let (w, h) = (width as i64, height as i64);
-    for y in 0..h {
-        for x in 0..w {
-            let p = image[(y * w + x) as usize] as i16;
-            let mut bits = 0u128;
-            let mut k = 0;
-            for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
-                let row = (y + dy).clamp(0, h - 1) * w;
-                for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
-                    if dx == 0 && dy == 0 {
-                        continue;
-                    }
-                    let q = image[(row + (x + dx).clamp(0, w - 1)) as usize] as i16;
-                    bits |= ((q > p + t as i16) as u128) << k;
-                    bits |= ((q < p - t as i16) as u128) << (k + 1);
-                    k += 2;
+    if width == 0 {
+        return out;
+    }
+    let t = t as i16;
+    // A line's signatures as their low and high 64 bits (a pair of bits never straddles them),
+    // made neighbour by neighbour along the whole line, so that the comparisons vectorise.
+    let (mut low, mut high) = (vec![0u64; width], vec![0u64; width]);
+    // The line a neighbour's columns are read from: its own, clamped at the ends.
+    let mut padded = vec![0u8; width + 2 * r];
+    for (y, line) in out.chunks_exact_mut(width).enumerate() {
+        low.fill(0);
+        high.fill(0);
+        let centre = &image[y * width..(y + 1) * width];
+        let mut k = 0;
+        for dy in 0..SIDE {
+            let yy = (y + dy).saturating_sub(r).min(height - 1);
+            let row = &image[yy * width..(yy + 1) * width];
+            padded[r..r + width].copy_from_slice(row);
+            padded[..r].fill(row[0]);
+            padded[r + width..].fill(row[width - 1]);
+            for dx in 0..SIDE {
+                if dy == r && dx == r {
+                    continue;
                 }
+                let (word, shift) = if k < 64 {
+                    (&mut low, k)
+                } else {
+                    (&mut high, k - 64)
+                };
+                let neighbours = &padded[dx..dx + width];
+                for ((bits, &p), &q) in word.iter_mut().zip(centre).zip(neighbours) {
+                    let (p, q) = (p as i16, q as i16);
+                    *bits |= (((q > p + t) as u64) | ((q < p - t) as u64) << 1) << shift;
+                }
+                k += 2;
             }
-            out[(y * w + x) as usize] = bits;
+        }
+        for ((out, &l), &h) in line.iter_mut().zip(&low).zip(&high) {
+            *out = (h as u128) << 64 | l as u128;
         }
     }
     out
@@ -247,5 +269,50 @@ impl<'a> View<'a> {
         let start = all.partition_point(|iv| iv.line < line);
         let end = start + all[start..].partition_point(|iv| iv.line == line);
         &all[start..end]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The census as its definition reads: pixel by pixel, every neighbour clamped.
+    fn census_by_definition(image: &[u8], w: i64, h: i64, t: i16) -> Vec<u128> {
+        let mut out = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let p = image[(y * w + x) as usize] as i16;
+                let (mut bits, mut k) = (0u128, 0);
+                for dy in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                    for dx in -CENSUS_RADIUS..=CENSUS_RADIUS {
+                        if dx == 0 && dy == 0 {
+                            continue;
+                        }
+                        let (yy, xx) = ((y + dy).clamp(0, h - 1), (x + dx).clamp(0, w - 1));
+                        let q = image[(yy * w + xx) as usize] as i16;
+                        bits |= ((q > p + t) as u128) << k | ((q < p - t) as u128) << (k + 1);
+                        k += 2;
+                    }
+                }
+                out.push(bits);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_census_is_its_definition_at_the_edges_too() {
+        for (w, h) in [(1, 1), (2, 5), (5, 2), (13, 11), (40, 9)] {
+            let image: Vec<u8> = (0..w * h)
+                .map(|i| ((i as u32).wrapping_mul(2_654_435_761) >> 24) as u8)
+                .collect();
+            for t in [0, 4] {
+                assert_eq!(
+                    census(&image, w, h, t),
+                    census_by_definition(&image, w as i64, h as i64, t as i16),
+                    "{w}×{h}, dead band {t}"
+                );
+            }
+        }
     }
 }

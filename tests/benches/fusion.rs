@@ -10,6 +10,9 @@
 //! And (issue 15) the real pairs fused coarse to fine on one thread and on two: Cones and Teddy
 //! at block 4 (levels 8, 4) and Teddy at block 2 (levels 8, 4, 2).
 //!
+//! And (issue 13) the sub-pixel location of a fusion's points on the full-size images: the
+//! committed block-4 fusions of Cones and Teddy (`data/fusions/`), about 5 500 points each.
+//!
 //! `cargo bench -p tests --bench fusion`
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
@@ -229,5 +232,48 @@ fn fusion_threads(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, fusion, fusion_real, fusion_levels, fusion_threads);
+fn subpixel(c: &mut Criterion) {
+    let mut group = c.benchmark_group("subpixel");
+    group.sample_size(20);
+    for scene in ["cones", "teddy"] {
+        let bytes = std::fs::read(tests::data(&format!("fusions/{scene}_block4.fusion"))).unwrap();
+        let fusion = protocol::decode::<protocol::Fusion>(&bytes).unwrap().1;
+        let image = |name: &str| {
+            image::open(tests::data(&format!("middlebury2003/{scene}/{name}")))
+                .unwrap()
+                .into_luma8()
+        };
+        let (left, right) = (image("im2.png"), image("im6.png"));
+        fn view(i: &image::GrayImage) -> eyes::subpixel::Image<'_> {
+            eyes::subpixel::Image {
+                width: i.width(),
+                height: i.height(),
+                pixels: i.as_raw(),
+            }
+        }
+        let dead_band = features::DEFAULT_CONTRAST / 2;
+        group.throughput(Throughput::Elements(fusion.points.len() as u64));
+        group.bench_function(scene, |b| {
+            b.iter(|| {
+                eyes::subpixel::refine_on(
+                    &fusion.points,
+                    (view(&left), view(&right)),
+                    4,
+                    fusion.max_disparity,
+                    dead_band,
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    fusion,
+    fusion_real,
+    fusion_levels,
+    fusion_threads,
+    subpixel
+);
 criterion_main!(benches);
