@@ -6,8 +6,10 @@
 //! (`area`: compare intensities area to area instead of line by line). `LEVELS=8,4` fuses coarse
 //! to fine from those block factors down to BLOCK, `WINDOW=2` its window (issue 13).
 //! (Middlebury 2003: GT = disp2.png, SCALE = 4). Last, issue 13's diagnosis table ([`tests::diagnose`]):
-//! the fused points in wrong matches, in right matches within 1 px, and mislocated; and how far
-//! the located points are from the full-size truth.
+//! the fused points in wrong matches, in right matches within 1 px, and mislocated; within 1 px
+//! at full size, of all points and of those not occluded (by the left-right check of the truth,
+//! `disp6.png` beside GT's `disp2.png`); and how far the located points are from the full-size
+//! truth.
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
@@ -28,6 +30,10 @@ fn main() {
     // Each image decoded once, at its own size.
     let (full_left, full_right) = (open_full(&args[0]), open_full(&args[1]));
     let gt_full = image::open(&args[2]).unwrap().into_luma8();
+    // The right image's truth, for the left-right check, where GT is Middlebury's disp2.png.
+    let gt_right = Some(args[2].replace("disp2.png", "disp6.png"))
+        .filter(|p| *p != args[2] && std::path::Path::new(p).is_file())
+        .map(|p| image::open(p).unwrap().into_luma8());
     let gt = features::input::prepare(
         &gt_full,
         InputOptions {
@@ -123,7 +129,14 @@ fn main() {
         score.points_with_truth
     );
     // Issue 13's diagnosis: wrong matches against right matches with mislocated points.
-    let d = tests::diagnose(&ln, &fusion, (&gt, Some(&gt_full)), scale, block, None);
+    let d = tests::diagnose(
+        &ln,
+        &fusion,
+        (&gt, Some((&gt_full, gt_right.as_ref()))),
+        scale,
+        block,
+        None,
+    );
     println!("{}", tests::Diagnosis::HEADER);
     println!("{}", d.row(&args[0]));
     let points: Vec<eyes::FusedPoint> = fusion
@@ -141,7 +154,7 @@ fn main() {
     let d = tests::diagnose(
         &ln,
         &fusion,
-        (&gt, Some(&gt_full)),
+        (&gt, Some((&gt_full, gt_right.as_ref()))),
         scale,
         block,
         Some(&refined),

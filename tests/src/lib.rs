@@ -248,6 +248,11 @@ pub struct Diagnosis {
     /// Of the points, those with a full-size ground truth (the denominator of
     /// `within_1px_full` when it was given).
     pub points_full: u64,
+    /// The same two counts over the points whose full-size pixel is visible in both images (the
+    /// left-right check of the ground truth, as `launch eval` scores maps), when the right
+    /// image's full-size truth is given: an occluded point has nothing to be fused with.
+    pub within_1px_visible: u64,
+    pub points_visible: u64,
     /// Ground-truth pixels of the left image, those in matched regions, those in wrong matches.
     pub gt_pixels: u64,
     pub gt_matched: u64,
@@ -273,12 +278,13 @@ impl Diagnosis {
     pub fn row(&self, name: &str) -> String {
         let p = |a: u64, b: u64| format!("{:.1}", 100.0 * Self::share(a, b));
         format!(
-            "| {name} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
             self.points,
             p(self.in_wrong_matches, self.points),
             p(self.right_within_1px, self.points),
             p(self.right_mislocated, self.points),
             p(self.within_1px_full, self.points_full),
+            p(self.within_1px_visible, self.points_visible),
             p(self.gt_matched, self.gt_pixels),
             p(self.gt_in_wrong, self.gt_pixels),
             self.wrong_matches,
@@ -286,16 +292,20 @@ impl Diagnosis {
         )
     }
 
-    pub const HEADER: &'static str = "| pair | points | in wrong matches % | right, within 1 px % | right, mislocated % | within 1 px full size % | gt pixels matched % | gt pixels in wrong matches % | wrong / matches |\n|---|---|---|---|---|---|---|---|---|";
+    pub const HEADER: &'static str = "| pair | points | in wrong matches % | right, within 1 px % | right, mislocated % | within 1 px full size % | the same, non-occluded % | gt pixels matched % | gt pixels in wrong matches % | wrong / matches |\n|---|---|---|---|---|---|---|---|---|---|";
 }
 
 /// `refined`: the points' sub-pixel disparities ([`eyes::subpixel::refine`]), in the order of
 /// the steregions' points, to be judged instead of the integer ones. `full`: the ground truth
-/// at full size (disparities × `scale / block`), for `within_1px_full`.
+/// at full size (disparities × `scale / block`), for `within_1px_full`, and the right image's,
+/// for `within_1px_visible`.
 pub fn diagnose(
     left: &protocol::RegionNetwork,
     fusion: &eyes::Fusion,
-    (gt, full): (&image::GrayImage, Option<&image::GrayImage>),
+    (gt, full): (
+        &image::GrayImage,
+        Option<(&image::GrayImage, Option<&image::GrayImage>)>,
+    ),
     scale: f32,
     block: u32,
     refined: Option<&[f32]>,
@@ -317,6 +327,9 @@ pub fn diagnose(
         v[v.len() / 2]
     };
     let tolerance = Diagnosis::tolerance(block);
+    let visible = full
+        .and_then(|(l, r)| r.map(|r| launch::eval::non_occluded(l, Some(r), scale / block as f32)));
+    let full = full.map(|(l, _)| l);
     let mut matched = vec![false; left.regions.len()];
     for s in &fusion.steregions {
         let mut under = Vec::new();
@@ -356,8 +369,21 @@ pub fn diagnose(
                 }
             };
             if let Some(t) = full_truth {
+                let within = ((disparity * block as f32 - t).abs() <= 1.0) as u64;
                 d.points_full += 1;
-                d.within_1px_full += ((disparity * block as f32 - t).abs() <= 1.0) as u64;
+                d.within_1px_full += within;
+                let (x, y) = (
+                    p.column_left * block + block / 2,
+                    p.line * block + block / 2,
+                );
+                let full_width = full.map_or(0, |f| f.width());
+                if visible
+                    .as_ref()
+                    .is_some_and(|v| v[(y * full_width + x) as usize].is_some())
+                {
+                    d.points_visible += 1;
+                    d.within_1px_visible += within;
+                }
             }
             if wrong {
                 d.in_wrong_matches += 1;

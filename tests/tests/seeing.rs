@@ -65,10 +65,12 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
 #[test]
 fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
     use eyes::{FusionParams, View};
-    // (scene, least share of fused points within 1 px of the full-size ground truth, most
-    // share of the ground-truth pixels in wrong matches): measured 77.9 / 81.7 % and 12.2 /
-    // 13.8 % (session 15, points located by the census, downhill beyond the search).
-    for (scene, within, wrong) in [("teddy", 0.76, 0.14), ("cones", 0.80, 0.15)] {
+    // (scene, least share of fused points within 1 px of the full-size ground truth, the same
+    // of the points not occluded, most share of the ground-truth pixels in wrong matches):
+    // measured 77.9 / 81.7 %, 84.1 / 86.6 % and 12.2 / 13.8 % (session 15, points located by
+    // the census, downhill beyond the search).
+    let scenes = [("teddy", 0.76, 0.82, 0.14), ("cones", 0.80, 0.84, 0.15)];
+    for (scene, within, within_visible, wrong) in scenes {
         use protocol::Side::{Left, Right};
         let (ln, rn) = (
             network_at(scene, "im2.png", Left, 4),
@@ -122,12 +124,26 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
         let gt_full = image::open(data(&format!("middlebury2003/{scene}/disp2.png")))
             .unwrap()
             .into_luma8();
-        let d = tests::diagnose(&ln, &fusion, (&gt, Some(&gt_full)), 16.0, 4, Some(&refined));
+        let gt_right = image::open(data(&format!("middlebury2003/{scene}/disp6.png")))
+            .unwrap()
+            .into_luma8();
+        let d = tests::diagnose(
+            &ln,
+            &fusion,
+            (&gt, Some((&gt_full, Some(&gt_right)))),
+            16.0,
+            4,
+            Some(&refined),
+        );
         eprintln!("{}", tests::Diagnosis::HEADER);
         eprintln!("{}", d.row(scene));
         let share = tests::Diagnosis::share;
         assert!(
             share(d.within_1px_full, d.points_full) >= within,
+            "{scene}: {d:?}"
+        );
+        assert!(
+            share(d.within_1px_visible, d.points_visible) >= within_visible,
             "{scene}: {d:?}"
         );
         assert!(share(d.gt_in_wrong, d.gt_pixels) <= wrong, "{scene}: {d:?}");
