@@ -170,17 +170,24 @@ fn run(args: &Args) -> Result<()> {
         .context("opening the mesh service")?;
     let mut built = 0u64;
     let mut last_built: Option<u64> = None;
+    // Frames whose fusion arrived malformed (and not since built), and why.
+    let mut unbuilt: Vec<(u64, String)> = Vec::new();
     while ipc::wait_for_any(&[&subscriber], Duration::from_millis(200))? {
         // EYES, pacing itself by the meshes, learns how far this stage has come from the
         // history, which only a publisher delivers: idle, it still does.
         publisher
             .update_connections()
             .context("serving late subscribers")?;
-        while let Some(received) = subscriber.receive::<Fusion>()? {
-            let (header, fusion) = match received {
-                Ok((header, fusion, _)) => (header, fusion),
+        while let Some(bytes) = subscriber.receive_bytes()? {
+            let (header, fusion) = match protocol::decode::<Fusion>(&bytes) {
+                Ok(received) => received,
                 Err(error) => {
                     tracing::warn!(%error, "malformed fusion skipped");
+                    // Whose envelope is intact, a frame came that cannot be built: it counts
+                    // toward --frames (a bounded run still ends) and fails the run at the end.
+                    if let Ok(header) = protocol::decode_header(&bytes) {
+                        unbuilt.push((header.frame, error.to_string()));
+                    }
                     continue;
                 }
             };
@@ -334,13 +341,28 @@ fn run(args: &Args) -> Result<()> {
             tracing::info!(frame = fusion.frame, polygons = model.polygons.len(), bytes, dir = %dir.display(), "built");
             built += 1;
             last_built = Some(fusion.frame);
+            unbuilt.retain(|&(frame, _)| frame != fusion.frame);
         }
-        if args.frames.is_some_and(|n| built >= n) {
+        if args
+            .frames
+            .is_some_and(|n| built + unbuilt.len() as u64 >= n)
+        {
             // Serve the last meshes to a late subscriber before leaving.
             std::thread::sleep(Duration::from_millis(300));
             publisher.update_connections()?;
             break;
         }
+    }
+    if !unbuilt.is_empty() {
+        let why: Vec<String> = unbuilt
+            .iter()
+            .map(|(frame, error)| format!("frame {frame}: {error}"))
+            .collect();
+        anyhow::bail!(
+            "{} frame(s) not built, their fusion malformed: {}",
+            unbuilt.len(),
+            why.join("; ")
+        );
     }
     Ok(())
 }

@@ -115,3 +115,64 @@ fn receive_until(
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// A fusion whose envelope is intact but whose body is inconsistent is a frame that came and
+/// cannot be built: a bounded build3d does not wait for it forever, and fails naming it.
+#[test]
+fn build3d_ends_a_bounded_run_naming_a_frame_it_could_not_build() {
+    let dir = scratch("malformed_frame");
+    let prefix = format!("malformed_frame{}/", std::process::id());
+    let node = ipc::node("malformed_frame_test").unwrap();
+    let sg = Stereogram::new(32, 50, 3);
+    let params = features::default_params();
+    let (ln, rn) = (
+        features::extract(&sg.left, Side::Left, 0, &params).network,
+        features::extract(&sg.right, Side::Right, 0, &params).network,
+    );
+    let fusion = eyes::fuse(
+        &eyes::View::new(&ln),
+        &eyes::View::new(&rn),
+        eyes::FusionParams {
+            max_disparity: 10,
+            seed: 1,
+            intensity: eyes::DEFAULT_INTENSITY,
+            smoothness: eyes::DEFAULT_SMOOTHNESS,
+            photometric: eyes::DEFAULT_PHOTOMETRIC,
+            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+            stop_after: None,
+        },
+    )
+    .unwrap();
+    let mut message = fusion.to_message(7, ln.width, ln.height, 10);
+    assert!(!message.points.is_empty());
+    // A sub-pixel disparity far beyond the range: the body fails its check.
+    message.subpixel = vec![1e6; message.points.len()];
+    let bad = protocol::encode_to_vec(&message, 0).unwrap();
+    assert!(protocol::decode::<Fusion>(&bad).is_err());
+    let build3d = Command::new(binary("build3d"))
+        .args(["--prefix", &prefix, "--frames", "1", "--no-views", "--out"])
+        .arg(dir.join("out"))
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let fusion_out = ipc::Publisher::new(&node, &services::fusion(&prefix)).unwrap();
+    fusion_out.publish_bytes(&bad).unwrap();
+    // Serve the history until build3d connects and leaves.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let id = build3d.id();
+    let output = std::thread::spawn(move || build3d.wait_with_output().unwrap());
+    while !output.is_finished() {
+        fusion_out.update_connections().unwrap();
+        assert!(
+            std::time::Instant::now() < deadline,
+            "build3d {id} still waiting"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let output = output.join().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(stderr.contains("frame 7"), "{stderr}");
+    assert!(stderr.contains("not built"), "{stderr}");
+}
