@@ -128,7 +128,7 @@ pub fn block4(scene: &str, name: &str) -> image::GrayImage {
 
 /// The network of a Middlebury 2003 image (`data/middlebury2003/SCENE/NAME`) averaged in
 /// blocks of `block`, extracted with the default parameters (its `block` recorded) and carrying
-/// its intensity image and (block-averaged) its original, as `l_eye --block` sends it: a level
+/// its intensity image and, when block-averaged, its original, as `l_eye --block` sends it: a level
 /// of a coarse-to-fine pyramid.
 pub fn network_at(
     scene: &str,
