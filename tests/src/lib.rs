@@ -257,6 +257,10 @@ pub struct Diagnosis {
     pub gt_pixels: u64,
     pub gt_matched: u64,
     pub gt_in_wrong: u64,
+    /// Of the ground-truth pixels, those not occluded (as for `within_1px_visible`), and those
+    /// of them in matched regions: an occluded region left unmatched is the fusion right.
+    pub gt_visible: u64,
+    pub gt_visible_matched: u64,
     /// Steregions with ground truth, and the wrong ones among them.
     pub matches: u64,
     pub wrong_matches: u64,
@@ -274,11 +278,12 @@ impl Diagnosis {
     }
 
     /// One Markdown table row: points, wrong, right within 1 px, right mislocated, within 1 px
-    /// at full size, gt pixels matched, gt pixels in wrong matches (shares in %).
+    /// at full size (of all points, of the non-occluded), gt pixels matched (of all, of the
+    /// non-occluded), gt pixels in wrong matches (shares in %).
     pub fn row(&self, name: &str) -> String {
         let p = |a: u64, b: u64| format!("{:.1}", 100.0 * Self::share(a, b));
         format!(
-            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
             self.points,
             p(self.in_wrong_matches, self.points),
             p(self.right_within_1px, self.points),
@@ -286,13 +291,14 @@ impl Diagnosis {
             p(self.within_1px_full, self.points_full),
             p(self.within_1px_visible, self.points_visible),
             p(self.gt_matched, self.gt_pixels),
+            p(self.gt_visible_matched, self.gt_visible),
             p(self.gt_in_wrong, self.gt_pixels),
             self.wrong_matches,
             self.matches
         )
     }
 
-    pub const HEADER: &'static str = "| pair | points | in wrong matches % | right, within 1 px % | right, mislocated % | within 1 px full size % | the same, non-occluded % | gt pixels matched % | gt pixels in wrong matches % | wrong / matches |\n|---|---|---|---|---|---|---|---|---|---|";
+    pub const HEADER: &'static str = "| pair | points | in wrong matches % | right, within 1 px % | right, mislocated % | within 1 px full size % | the same, non-occluded % | gt pixels matched % | the same, non-occluded % | gt pixels in wrong matches % | wrong / matches |\n|---|---|---|---|---|---|---|---|---|---|---|";
 }
 
 /// `refined`: the points' sub-pixel disparities ([`eyes::subpixel::refine`]), in the order of
@@ -330,6 +336,16 @@ pub fn diagnose(
     let visible = full
         .and_then(|(l, r)| r.map(|r| launch::eval::non_occluded(l, Some(r), scale / block as f32)));
     let full = full.map(|(l, _)| l);
+    // A fused pixel is visible where the full-size pixel at its centre is.
+    let visible_at = |x: u32, y: u32| {
+        let full_width = full.map_or(0, |f| f.width());
+        let (x, y) = (x * block + block / 2, y * block + block / 2);
+        visible.as_ref().is_some_and(|v| {
+            x < full_width
+                && ((y * full_width + x) as usize) < v.len()
+                && v[(y * full_width + x) as usize].is_some()
+        })
+    };
     let mut matched = vec![false; left.regions.len()];
     for s in &fusion.steregions {
         let mut under = Vec::new();
@@ -372,15 +388,7 @@ pub fn diagnose(
                 let within = ((disparity * block as f32 - t).abs() <= 1.0) as u64;
                 d.points_full += 1;
                 d.within_1px_full += within;
-                let (x, y) = (
-                    p.column_left * block + block / 2,
-                    p.line * block + block / 2,
-                );
-                let full_width = full.map_or(0, |f| f.width());
-                if visible
-                    .as_ref()
-                    .is_some_and(|v| v[(y * full_width + x) as usize].is_some())
-                {
+                if visible_at(p.column_left, p.line) {
                     d.points_visible += 1;
                     d.within_1px_visible += within;
                 }
@@ -396,11 +404,14 @@ pub fn diagnose(
     }
     for (r, &m) in matched.iter().enumerate() {
         for iv in left.intervals_of(r) {
-            let n = (iv.start..=iv.end)
-                .filter(|&x| truth(x, iv.line).is_some())
-                .count() as u64;
+            let known = (iv.start..=iv.end).filter(|&x| truth(x, iv.line).is_some());
+            let (n, seen) = known.fold((0, 0), |(n, seen), x| {
+                (n + 1, seen + visible_at(x, iv.line) as u64)
+            });
             d.gt_pixels += n;
             d.gt_matched += if m { n } else { 0 };
+            d.gt_visible += seen;
+            d.gt_visible_matched += if m { seen } else { 0 };
         }
     }
     d

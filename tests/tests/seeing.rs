@@ -146,6 +146,11 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
             share(d.within_1px_visible, d.points_visible) >= within_visible,
             "{scene}: {d:?}"
         );
+        // Ground-truth pixels not occluded in matched regions: measured 95.9 / 93.7 %.
+        assert!(
+            share(d.gt_visible_matched, d.gt_visible) >= 0.92,
+            "{scene}: {d:?}"
+        );
         assert!(share(d.gt_in_wrong, d.gt_pixels) <= wrong, "{scene}: {d:?}");
     }
 }
