@@ -108,6 +108,22 @@ pub struct FusionParams {
     pub stop_after: Option<u64>,
 }
 
+impl FusionParams {
+    /// The defaults the `eyes` process fuses with (seed 1, every `DEFAULT_*`), over
+    /// `0..=max_disparity`.
+    pub fn defaults(max_disparity: u32) -> Self {
+        FusionParams {
+            max_disparity,
+            intensity: DEFAULT_INTENSITY,
+            smoothness: DEFAULT_SMOOTHNESS,
+            photometric: DEFAULT_PHOTOMETRIC,
+            carried_growth: DEFAULT_CARRIED_GROWTH,
+            seed: 1,
+            stop_after: None,
+        }
+    }
+}
+
 /// Counts of what the process did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FusionStats {

@@ -129,14 +129,11 @@ fn main() {
         score.points_with_truth
     );
     // Issue 13's diagnosis: wrong matches against right matches with mislocated points.
-    let d = tests::diagnose(
-        &ln,
-        &fusion,
-        (&gt, Some((&gt_full, gt_right.as_ref()))),
-        scale,
-        block,
-        None,
-    );
+    let diagnose = |refined: Option<&[f32]>| {
+        let truth = (&gt, Some((&gt_full, gt_right.as_ref())));
+        tests::diagnose(&ln, &fusion, truth, scale, block, refined)
+    };
+    let d = diagnose(None);
     println!("{}", tests::Diagnosis::HEADER);
     println!("{}", d.row(&args[0]));
     let points: Vec<eyes::FusedPoint> = fusion
@@ -151,14 +148,7 @@ fn main() {
         points.len(),
         t.elapsed().as_secs_f64() * 1e3
     );
-    let d = tests::diagnose(
-        &ln,
-        &fusion,
-        (&gt, Some((&gt_full, gt_right.as_ref()))),
-        scale,
-        block,
-        Some(&refined),
-    );
+    let d = diagnose(Some(&refined));
     println!("{}", d.row("sub-pixel"));
     let gt_scale = args.get(3).map_or(4.0, |s| s.parse().unwrap());
     error_histogram(&points, &refined, &gt_full, block, gt_scale);

@@ -92,13 +92,8 @@ pub fn fuse_networks(
         ln,
         rn,
         eyes::FusionParams {
-            max_disparity,
-            seed: 1,
-            intensity: eyes::DEFAULT_INTENSITY,
             smoothness,
-            photometric: eyes::DEFAULT_PHOTOMETRIC,
-            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
-            stop_after: None,
+            ..eyes::FusionParams::defaults(max_disparity)
         },
     )
 }

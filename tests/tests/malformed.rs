@@ -132,15 +132,7 @@ fn build3d_ends_a_bounded_run_naming_a_frame_it_could_not_build() {
     let fusion = eyes::fuse(
         &eyes::View::new(&ln),
         &eyes::View::new(&rn),
-        eyes::FusionParams {
-            max_disparity: 10,
-            seed: 1,
-            intensity: eyes::DEFAULT_INTENSITY,
-            smoothness: eyes::DEFAULT_SMOOTHNESS,
-            photometric: eyes::DEFAULT_PHOTOMETRIC,
-            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
-            stop_after: None,
-        },
+        eyes::FusionParams::defaults(10),
     )
     .unwrap();
     let mut message = fusion.to_message(7, ln.width, ln.height, 10);

@@ -86,15 +86,7 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
             View::new(&cl),
             View::new(&cr),
         );
-        let params = FusionParams {
-            max_disparity: ln.width / 4,
-            seed: 1,
-            intensity: eyes::DEFAULT_INTENSITY,
-            smoothness: eyes::DEFAULT_SMOOTHNESS,
-            photometric: eyes::DEFAULT_PHOTOMETRIC,
-            carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
-            stop_after: None,
-        };
+        let params = FusionParams::defaults(ln.width / 4);
         let fuse = || {
             eyes::coarse_to_fine::fuse_levels(
                 &[(&clv, &crv), (&lv, &rv)],

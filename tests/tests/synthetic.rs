@@ -159,19 +159,7 @@ fn images_without_evidence_give_no_surface() {
     for grey in [0u8, 128] {
         let image = image::GrayImage::from_pixel(64, 48, image::Luma([grey]));
         let (ln, rn) = tests::networks(&image, &image);
-        let fusion = tests::fuse_networks_with(
-            &ln,
-            &rn,
-            eyes::FusionParams {
-                max_disparity: 16,
-                seed: 1,
-                intensity: eyes::DEFAULT_INTENSITY,
-                smoothness: eyes::DEFAULT_SMOOTHNESS,
-                photometric: eyes::DEFAULT_PHOTOMETRIC,
-                carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
-                stop_after: None,
-            },
-        );
+        let fusion = tests::fuse_networks_with(&ln, &rn, eyes::FusionParams::defaults(16));
         assert!(
             fusion.steregions.is_empty(),
             "grey {grey}: {} matches",
