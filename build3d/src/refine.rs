@@ -29,7 +29,8 @@ pub enum Fill {
     /// From the nearest checked pixels west, east, north and south: the lower median of those
     /// found, so that of a west and an east one the farther (smaller-disparity) one, the surface
     /// an occluder hides being the background; with more, a vote that does not streak along
-    /// the line.
+    /// the line. A pixel the right camera cannot see, west of its image's edge at the
+    /// disparity of the surface east of it, takes that surface.
     #[default]
     Background,
 }
@@ -433,6 +434,15 @@ pub fn filled(map: &DisparityMap) -> DisparityMap {
         if value.is_finite() {
             continue;
         }
+        // West of the right image's left edge at the disparity of the surface east of it
+        // (x < d), the right camera cannot see the pixel, and that surface is the only one
+        // beside it: it goes on to the image's edge. (Above and below such a strip lie other
+        // surfaces, whose vote would draw stripes down it.)
+        let east = nearest[1][i];
+        if east.is_finite() && ((i % w) as f32) < east {
+            *value = east;
+            continue;
+        }
         let mut found = [f32::INFINITY; 4];
         let mut n = 0;
         for d in nearest.iter().map(|m| m[i]).filter(|d| d.is_finite()) {
@@ -704,16 +714,33 @@ mod tests {
     }
 
     #[test]
+    fn the_strip_the_right_camera_cannot_see_takes_the_surface_east_of_it() {
+        // A far surface (1 px) along the top; below it a near one (5 px) from column 2 on. The
+        // pixels west of it are beyond the right image's edge at 5 px: they take the near
+        // surface, not the far one above them.
+        let m = map(4, 3, |x, y| match (x, y) {
+            (_, 0) => 1.0,
+            (0 | 1, _) => f32::INFINITY,
+            _ => 5.0,
+        });
+        let f = filled(&m);
+        for y in 1..3 {
+            assert_eq!((f.get(0, y), f.get(1, y)), (5.0, 5.0), "line {y}");
+        }
+    }
+
+    #[test]
     fn a_hole_takes_the_lower_median_of_its_four_neighbours() {
-        // A hole at the centre of a 3×3 map: west 2, east 8, north 5, south 6.
-        let m = map(3, 3, |x, y| match (x, y) {
-            (0, 1) => 2.0,
-            (2, 1) => 8.0,
-            (1, 0) => 5.0,
-            (1, 2) => 6.0,
+        // A hole at (9, 1) of a 12×3 map (the right camera sees it): west 2, east 8, north 5,
+        // south 6.
+        let m = map(12, 3, |x, y| match (x, y) {
+            (8, 1) => 2.0,
+            (10, 1) => 8.0,
+            (9, 0) => 5.0,
+            (9, 2) => 6.0,
             _ => f32::INFINITY,
         });
-        assert_eq!(filled(&m).get(1, 1), 5.0);
+        assert_eq!(filled(&m).get(9, 1), 5.0);
     }
 
     #[test]
