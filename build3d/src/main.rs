@@ -186,7 +186,9 @@ fn run(args: &Args) -> Result<()> {
                     // Whose envelope is intact, a frame came that cannot be built: it counts
                     // toward --frames (a bounded run still ends) and fails the run at the end.
                     if let Ok(header) = protocol::decode_header(&bytes) {
-                        unbuilt.push((header.frame, error.to_string()));
+                        if unbuilt.iter().all(|&(frame, _)| frame != header.frame) {
+                            unbuilt.push((header.frame, error.to_string()));
+                        }
                     }
                     continue;
                 }

@@ -134,7 +134,7 @@ pub fn refine_on(
     points
         .iter()
         .map(|p| {
-            located(p, images, &signatures, block as i64, max_disparity)
+            located(p, images.0, &signatures, block as i64, max_disparity)
                 .unwrap_or_else(|| disparity(p))
         })
         .collect()
@@ -146,7 +146,7 @@ fn disparity(p: &FusedPoint) -> f32 {
 
 fn located(
     p: &FusedPoint,
-    (left, _): (Image, Image),
+    left: Image,
     (left_census, right_census): &(Vec<u128>, Vec<u128>),
     b: i64,
     max_disparity: u32,
