@@ -82,15 +82,30 @@ pub fn refine(points: &[FusedPoint], left: &View, right: &View, max_disparity: u
     );
     let block = left.network.params.block.max(1);
     let dead_band = left.network.params.contrast / 2;
-    match full {
-        (Some(l), Some(r)) if (l.width, l.height) == (r.width, r.height) => {
-            refine_on(points, (l, r), block, max_disparity, dead_band)
-        }
+    let (images, block) = match full {
+        (Some(l), Some(r)) if (l.width, l.height) == (r.width, r.height) => ((l, r), block),
         _ => match (intensity_of(left), intensity_of(right)) {
-            (Some(l), Some(r)) => refine_on(points, (l, r), 1, max_disparity, dead_band),
-            _ => points.iter().map(disparity).collect(),
+            (Some(l), Some(r)) => ((l, r), 1),
+            _ => return points.iter().map(disparity).collect(),
         },
+    };
+    // Where the images are the views' own (block 1), the views' census is already made, with
+    // the same dead band, for the fusion's photometric evidence.
+    let same_band = right.network.params.contrast / 2 == dead_band;
+    match (cached(left, images.0), cached(right, images.1)) {
+        (Some(l), Some(r)) if same_band => {
+            located_all(points, images.0, (l, r), block, max_disparity)
+        }
+        _ => refine_on(points, images, block, max_disparity, dead_band),
     }
+}
+
+/// `view`'s census when `image` is the view's own intensity image.
+fn cached<'v>(view: &'v View, image: Image) -> Option<&'v [u128]> {
+    let own = view
+        .intensity()
+        .is_some_and(|pixels| std::ptr::eq(pixels, image.pixels));
+    own.then(|| view.census()).flatten()
 }
 
 fn intensity_of<'v>(view: &'v View) -> Option<Image<'v>> {
@@ -131,10 +146,27 @@ pub fn refine_on(
     } else {
         (signatures(images.0), signatures(images.1))
     };
+    located_all(
+        points,
+        images.0,
+        (&signatures.0, &signatures.1),
+        block,
+        max_disparity,
+    )
+}
+
+/// Each of `points` located on `left` by the two images' census `signatures`.
+fn located_all(
+    points: &[FusedPoint],
+    left: Image,
+    signatures: (&[u128], &[u128]),
+    block: u32,
+    max_disparity: u32,
+) -> Vec<f32> {
     points
         .iter()
         .map(|p| {
-            located(p, images.0, &signatures, block as i64, max_disparity)
+            located(p, left, signatures, block as i64, max_disparity)
                 .unwrap_or_else(|| disparity(p))
         })
         .collect()
@@ -147,7 +179,7 @@ fn disparity(p: &FusedPoint) -> f32 {
 fn located(
     p: &FusedPoint,
     left: Image,
-    (left_census, right_census): &(Vec<u128>, Vec<u128>),
+    (left_census, right_census): (&[u128], &[u128]),
     b: i64,
     max_disparity: u32,
 ) -> Option<f32> {

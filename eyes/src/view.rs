@@ -195,17 +195,25 @@ impl<'a> View<'a> {
         self.network.intensity_image.as_deref()
     }
 
+    /// The census signatures of the intensity image (dead band CONTRAST/2), row by row, if the
+    /// network carries it; made once.
+    pub fn census(&self) -> Option<&[u128]> {
+        let (w, h) = (self.network.width as usize, self.network.height as usize);
+        let contrast = self.network.params.contrast;
+        self.census
+            .get_or_init(|| {
+                self.network
+                    .intensity_image
+                    .as_ref()
+                    .map(|image| census(image, w, h, contrast / 2))
+            })
+            .as_deref()
+    }
+
     /// The census signatures of `line`, if the network carries its intensity image.
     pub fn census_row(&self, line: u32) -> Option<&[u128]> {
-        let (w, h) = (self.network.width as usize, self.network.height as usize);
-        let census = self.census.get_or_init(|| {
-            let contrast = self.network.params.contrast;
-            self.network
-                .intensity_image
-                .as_ref()
-                .map(|image| census(image, w, h, contrast / 2))
-        });
-        Some(&census.as_ref()?[line as usize * w..(line as usize + 1) * w])
+        let w = self.network.width as usize;
+        Some(&self.census()?[line as usize * w..(line as usize + 1) * w])
     }
 
     /// The sums of I and of x·I over columns `start..=end` of `line` of the intensity image,
