@@ -333,13 +333,11 @@ pub fn diagnose(
     let full = full.map(|(l, _)| l);
     // A fused pixel is visible where the full-size pixel at its centre is.
     let visible_at = |x: u32, y: u32| {
-        let full_width = full.map_or(0, |f| f.width());
+        let (Some(full), Some(visible)) = (full, &visible) else {
+            return false;
+        };
         let (x, y) = (x * block + block / 2, y * block + block / 2);
-        visible.as_ref().is_some_and(|v| {
-            x < full_width
-                && ((y * full_width + x) as usize) < v.len()
-                && v[(y * full_width + x) as usize].is_some()
-        })
+        x < full.width() && y < full.height() && visible[(y * full.width() + x) as usize].is_some()
     };
     let mut matched = vec![false; left.regions.len()];
     for s in &fusion.steregions {
