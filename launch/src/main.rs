@@ -381,7 +381,7 @@ fn run(args: RunArgs) -> Result<()> {
     plan.plots = args.plots == Plots::All;
     plan.threads = args.threads.map(|n| n as usize);
     plan.hot_start = args.hot_start == OnOff::On && !args.thesis;
-    plan.refine = args.refine == OnOff::On && !args.thesis;
+    plan.refine &= args.refine == OnOff::On;
     plan.cameras = cameras;
     run::run(&plan)?;
     eprintln!(

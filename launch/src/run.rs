@@ -190,7 +190,7 @@ pub fn plan(
 impl Plan {
     /// The build3d stage's arguments beyond the frames, block and rig.
     pub fn build3d_flags(&self) -> Vec<String> {
-        if self.thesis || !self.refine {
+        if !self.refine {
             vec!["--refine".into(), "off".into()]
         } else {
             Vec::new()
