@@ -438,7 +438,7 @@ pub fn filled(map: &DisparityMap) -> DisparityMap {
         // (x < d), the right camera cannot see the pixel, and that surface is the only one
         // beside it: it goes on to the image's edge. (Above and below such a strip lie other
         // surfaces, whose vote would draw stripes down it.)
-        let east = nearest[1][i];
+        let east = nearest[1][i]; // [west, east, north, south]
         if east.is_finite() && ((i % w) as f32) < east {
             *value = east;
             continue;
