@@ -2,7 +2,8 @@
 //! times, for instruction counts that do not drift with the machine's speed:
 //! `valgrind --tool=callgrind target/release/examples/refine_once cones 3` (the bench,
 //! `cargo bench -p build3d --bench build -- refine`, gives the wall time). Prints a digest of
-//! the refined map, so that a change that must not change the map can be checked.
+//! the refined map, so that a change that must not change the map can be checked, and the mean
+//! wall time of a refinement.
 
 use build3d::{build, disparity, BuildParams, Rig};
 
@@ -30,7 +31,9 @@ fn main() {
     };
     let (left, right) = (image("im2.png"), image("im6.png"));
     let mut digest = 0u64;
+    let mut took = std::time::Duration::ZERO;
     for _ in 0..times {
+        let start = std::time::Instant::now();
         let map = build3d::refine::refine(
             &mold,
             4,
@@ -38,6 +41,7 @@ fn main() {
             4 * fusion.max_disparity,
             &Default::default(),
         );
+        took += start.elapsed();
         // FNV-1a over the values' bits.
         digest = 0xcbf2_9ce4_8422_2325;
         for v in &map.values {
@@ -46,5 +50,6 @@ fn main() {
             }
         }
     }
-    println!("{scene}: refined map digest {digest:016x}");
+    let each = took.as_secs_f64() * 1e3 / times.max(1) as f64;
+    println!("{scene}: refined map digest {digest:016x}, {each:.1} ms a refinement");
 }

@@ -46,8 +46,8 @@ pub struct RefineParams {
     /// (as OpenCV's filterSpeckles; measured in ARCHITECTURE.md, "Seeing right").
     pub speckle_share: f64,
     pub fill: Fill,
-    /// Threads: with two or more, the left and right images' census and searches run side by
-    /// side (the same result; issue 15).
+    /// Threads: with two or more, the left and right images' census run side by side, and the
+    /// searches share out the tiles' lines (the same result; issue 15).
     pub threads: usize,
 }
 
@@ -116,120 +116,315 @@ struct Signatures {
     h: i64,
 }
 
-/// One search's column sums: the Hamming distances of one column of the box's lines, for one
-/// disparity, kept per disparity and column with the line they were made for. The next line's
-/// sum is the last one less the line that leaves the box and plus the line that enters, and
-/// each box's cost is five of them: the same integers as summing afresh.
-struct Columns {
-    sums: Vec<u32>,
-    /// The line each sum was made for, plus one (0: never).
-    made_for: Vec<u32>,
-    /// Per disparity, the last box's cost and the (line + 1, column + 1) it serves next.
-    box_sum: Vec<u32>,
-    box_at: Vec<(u32, usize)>,
+/// The side of the left search's tiles, in pixels. Each tile is scored densely over the union
+/// of its pixels' bands: within a surface that union is a few disparities wider than one band,
+/// and the costs are then sums of whole arrays, which run as vectors.
+const TILE: usize = 16;
+
+/// A scored tile of the left image: the box cost of each of its pixels (line by line, `w`
+/// wide) at each disparity of [`lo`, `hi`], lane `hi − d`; none when `lo > hi`.
+#[derive(Default)]
+struct Tile {
+    lo: usize,
+    hi: usize,
+    w: usize,
+    boxes: Vec<u16>,
 }
 
-/// The best disparity of each pixel of `this` within its `band` (a disparity d pairs column
-/// x with column x + sign × d of `other`), to a fraction of a pixel; +inf where it has none.
-fn search(
-    (this, other): (&Signatures, &Signatures),
-    sign: i64,
-    bands: impl Fn(usize) -> Option<(i64, i64)>,
+impl Tile {
+    /// The box cost of the tile's pixel (`x`, `y`) (within the tile) at `d`, if scored.
+    #[inline]
+    fn cost(&self, x: usize, y: usize, d: usize) -> Option<u16> {
+        if self.lo <= d && d <= self.hi {
+            let lanes = self.hi - self.lo + 1;
+            self.boxes
+                .get((y * self.w + x) * lanes + self.hi - d)
+                .copied()
+        } else {
+            None
+        }
+    }
+}
+
+/// A pixel's band of disparities, lo..=hi; empty (lo > hi) where it has none.
+type Band = (usize, usize);
+
+/// What a tile's scoring works in, kept from tile to tile.
+#[derive(Default)]
+struct Scratch {
+    distances: Vec<u16>,
+    columns: Vec<u16>,
+    costs: Vec<u32>,
+}
+
+/// The best disparity of each pixel of the left and of the right image within its band (a
+/// left pixel x at disparity d pairs with right pixel x − d), to a fraction of a pixel; +inf
+/// where it has none. The bands are given per pixel of each image, empty (lo > hi) where it
+/// has none. With `threads` > 1 the tiles' lines are shared out (the same result).
+///
+/// The left image is scored tile by tile (see [`score_tile`]). A right pixel's box at d is the
+/// left box at x + d, the same five column pairs, wherever neither box is clipped by an
+/// image's edge: it is read from the left tiles where they scored that disparity, and summed
+/// afresh elsewhere (near the edges, and where the two images' bands part, as in occlusions).
+fn searches(
+    (left, right): (&Signatures, &Signatures),
+    (left_bands, right_bands): (&[Band], &[Band]),
     max_disparity: u32,
-) -> Vec<f32> {
-    let (w, h) = (this.w as usize, this.h as usize);
-    let mut out = vec![f32::INFINITY; w * h];
-    // A disparity of the image's width or more leaves the other image everywhere.
-    let disparities = (max_disparity as usize).min(w.saturating_sub(1)) + 1;
-    let mut columns = Columns {
-        sums: vec![0; w * disparities],
-        made_for: vec![0; w * disparities],
-        box_sum: vec![0; disparities],
-        box_at: vec![(0, 0); disparities],
-    };
-    let distance = |y: usize, x: usize, xo: usize| {
-        (this.bits[y * w + x] ^ other.bits[y * w + xo]).count_ones()
-    };
-    let r = BOX_RADIUS as usize;
-    let mut costs = Vec::new();
-    for y in 0..h {
-        let stamp = y as u32 + 1;
-        let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
-        for x in 0..w {
-            let Some((a, b)) = bands(y * w + x) else {
-                continue;
+    threads: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let (w, h) = (left.w as usize, left.h as usize);
+    let mut d_left = vec![f32::INFINITY; w * h];
+    let mut d_right = vec![f32::INFINITY; w * h];
+    if w == 0 || h == 0 {
+        return (d_left, d_right);
+    }
+    let rows = h.div_ceil(TILE);
+    let share = rows.div_ceil(threads.clamp(1, rows));
+    let work = |first: usize, (out_left, out_right): (&mut [f32], &mut [f32])| {
+        let mut scratch = Scratch::default();
+        let mut tiles: Vec<Tile> = (0..w.div_ceil(TILE)).map(|_| Tile::default()).collect();
+        let lines = TILE * w;
+        for (k, (out_left, out_right)) in out_left
+            .chunks_mut(lines)
+            .zip(out_right.chunks_mut(lines))
+            .enumerate()
+        {
+            let ty = (first + k) * TILE;
+            let search = Search {
+                images: (left, right),
+                bands: (left_bands, right_bands),
+                disparities: (max_disparity as usize).min(w - 1) + 1,
             };
-            let (x0, x1) = (x.saturating_sub(r), (x + r).min(w - 1));
-            costs.clear();
-            for d in a..=b {
-                let d = d as usize;
-                let inside = d < disparities && if sign < 0 { x0 >= d } else { x1 + d < w };
-                if !inside {
-                    costs.push(None);
+            for (t, tile) in tiles.iter_mut().enumerate() {
+                search.score_tile((t * TILE, ty), tile, &mut scratch, out_left);
+            }
+            search.right_lines(ty, &tiles, &mut scratch.costs, out_right);
+        }
+    };
+    let lines = share * TILE * w;
+    std::thread::scope(|scope| {
+        let mut parts = d_left.chunks_mut(lines).zip(d_right.chunks_mut(lines));
+        let mine = parts.next();
+        let helpers: Vec<_> = parts
+            .enumerate()
+            .map(|(k, part)| scope.spawn(move || work((k + 1) * share, part)))
+            .collect();
+        if let Some(part) = mine {
+            work(0, part);
+        }
+        for helper in helpers {
+            helper
+                .join()
+                .unwrap_or_else(|e| std::panic::resume_unwind(e));
+        }
+    });
+    (d_left, d_right)
+}
+
+/// One pair's searches: the census signatures, the bands, and how many disparities the images
+/// allow (a disparity of the image's width or more leaves the other image everywhere).
+struct Search<'a> {
+    images: (&'a Signatures, &'a Signatures),
+    bands: (&'a [Band], &'a [Band]),
+    disparities: usize,
+}
+
+impl Search<'_> {
+    /// Scores the left tile at (`tx`, `ty`) into `tile`, and writes its pixels' best
+    /// disparities into `out` (the lines of the tile's row).
+    ///
+    /// Over the union of the tile's bands: the Hamming distances of every pixel its boxes
+    /// reach (columns beyond the image's edges zeros, so that a box clipped by an edge is the
+    /// sum of what is left); then line by line the sums of each column's box lines (rolled down
+    /// the tile: less the line that leaves the box, plus the line that enters) and the sums of
+    /// five columns. The same integers as summing each box afresh.
+    fn score_tile(
+        &self,
+        (tx, ty): (usize, usize),
+        tile: &mut Tile,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
+        let (this, other) = self.images;
+        let (w, h) = (this.w as usize, this.h as usize);
+        let band = self.bands.0;
+        let r = BOX_RADIUS as usize;
+        let (y1, x1) = ((ty + TILE).min(h), (tx + TILE).min(w));
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for y in ty..y1 {
+            for &(a, b) in &band[y * w + tx..y * w + x1] {
+                if a <= b {
+                    lo = lo.min(a);
+                    hi = hi.max(b);
+                }
+            }
+        }
+        // (A band wholly beyond the largest disparity has no costs, so no disparity.)
+        hi = hi.min(self.disparities - 1);
+        (tile.lo, tile.hi, tile.w) = (lo, hi, x1 - tx);
+        if lo > hi {
+            return;
+        }
+        let nd = hi - lo + 1;
+        // The lines the tile's boxes reach, and its columns with r more either side: padded
+        // column j is the image's column tx + j − r. Lane k is disparity hi − k, so that lane
+        // k's partner is column xx − hi + k: a column's partners are consecutive.
+        let (ly0, ly1) = (ty.saturating_sub(r), (y1 + r).min(h));
+        let tw = x1 - tx;
+        let stride = (tw + 2 * r) * nd;
+        let distances = &mut scratch.distances;
+        distances.resize(distances.len().max((ly1 - ly0) * stride), 0);
+        for (yy, line) in (ly0..ly1).zip(distances.chunks_exact_mut(stride)) {
+            let (row_this, row_other) = (&this.bits[yy * w..][..w], &other.bits[yy * w..][..w]);
+            for (j, at) in line.chunks_exact_mut(nd).enumerate() {
+                let xx = (tx + j).wrapping_sub(r);
+                // Beyond the image's edge, or the lanes whose partner lies west of the other
+                // image (their boxes have no cost, so they are never read): zeros.
+                let k0 = if xx < w {
+                    hi.saturating_sub(xx).min(nd)
+                } else {
+                    nd
+                };
+                if k0 > 0 {
+                    at[..k0].fill(0);
+                }
+                if k0 == nd {
                     continue;
                 }
-                // The box of (x − 1, d) less its west column plus the east one, where this
-                // line has it; else its five columns.
-                let rolled = columns.box_at[d] == (stamp, x);
-                let mut sum = if rolled { columns.box_sum[d] } else { 0 };
-                if rolled && x > r {
-                    sum -= columns.sums[d * w + x - r - 1];
+                let t = row_this[xx];
+                let partners = &row_other[xx + k0 - hi..][..nd - k0];
+                for (o, &q) in at[k0..].iter_mut().zip(partners) {
+                    *o = (t ^ q).count_ones() as u16;
                 }
-                // (At the east edge the box only shrinks.)
-                let first = match (rolled, x + r < w) {
-                    (false, _) => x0,
-                    (true, true) => x1,
-                    (true, false) => x1 + 1,
-                };
-                for xx in first..=x1 {
-                    let i = d * w + xx;
-                    if columns.made_for[i] != stamp {
-                        let xo = if sign < 0 { xx - d } else { xx + d };
-                        columns.sums[i] = if stamp > 1 && columns.made_for[i] == stamp - 1 {
-                            let mut s = columns.sums[i];
-                            if y > r {
-                                s -= distance(y - r - 1, xx, xo);
-                            }
-                            if y + r < h {
-                                s += distance(y + r, xx, xo);
-                            }
-                            s
-                        } else {
-                            lines.clone().map(|yy| distance(yy, xx, xo)).sum()
-                        };
-                        columns.made_for[i] = stamp;
-                    }
-                    sum += columns.sums[i];
-                }
-                columns.box_sum[d] = sum;
-                columns.box_at[d] = (stamp, x + 1);
-                costs.push(Some(sum));
             }
-            if let Some(d) = best(a, &costs) {
-                out[y * w + x] = d;
+        }
+        let distances = &scratch.distances;
+        let line = |yy: usize| &distances[(yy - ly0) * stride..][..stride];
+        let columns = &mut scratch.columns;
+        columns.clear();
+        columns.resize(stride, 0);
+        tile.boxes.resize((y1 - ty) * tw * nd, 0);
+        for (y, boxes) in (ty..y1).zip(tile.boxes.chunks_exact_mut(tw * nd)) {
+            if y == ty {
+                for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                    add(columns, line(yy));
+                }
+            } else {
+                if y > r {
+                    let leaving = line(y - r - 1);
+                    columns.iter_mut().zip(leaving).for_each(|(c, &v)| *c -= v);
+                }
+                if y + r < h {
+                    add(columns, line(y + r));
+                }
+            }
+            // The box of the tile's column i is padded columns i..=i + 2r.
+            boxes.copy_from_slice(&columns[..tw * nd]);
+            for j in 1..=2 * r {
+                add(boxes, &columns[j * nd..][..tw * nd]);
+            }
+            for (x, at) in (tx..x1).zip(boxes.chunks_exact(nd)) {
+                let (a, b) = band[y * w + x];
+                if a > b {
+                    continue;
+                }
+                // The disparities whose box stays within the other image.
+                let inside = x.saturating_sub(r).min(self.disparities - 1);
+                let costs = &mut scratch.costs;
+                costs.clear();
+                for d in a..=b {
+                    costs.push(if d <= inside {
+                        at[hi - d] as u32
+                    } else {
+                        NO_COST
+                    });
+                }
+                if let Some(d) = best(a as i64, costs) {
+                    out[(y - ty) * w + x] = d;
+                }
             }
         }
     }
-    out
+
+    /// The right image's pixels of the lines of the tile row at `ty`, whose left `tiles` are
+    /// scored, into `out` (those lines).
+    fn right_lines(&self, ty: usize, tiles: &[Tile], costs: &mut Vec<u32>, out: &mut [f32]) {
+        let (left, right) = self.images;
+        let (w, h) = (left.w as usize, left.h as usize);
+        let r = BOX_RADIUS as usize;
+        for y in ty..(ty + TILE).min(h) {
+            let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
+            for xr in 0..w {
+                let (a, b) = self.bands.1[y * w + xr];
+                if a > b {
+                    continue;
+                }
+                let (bx0, bx1) = (xr.saturating_sub(r), (xr + r).min(w - 1));
+                // The disparities whose box stays within the left image.
+                let inside = (w - 1 - bx1).min(self.disparities - 1);
+                // Not clipped by an edge: the left box at xr + d is the same.
+                let interior = xr >= r && xr + r < w;
+                costs.clear();
+                for d in a..=b {
+                    costs.push(if d > inside {
+                        NO_COST
+                    } else {
+                        let x = xr + d;
+                        match tiles[x / TILE].cost(x % TILE, y - ty, d) {
+                            Some(c) if interior => c as u32,
+                            _ => lines
+                                .clone()
+                                .map(|yy| {
+                                    let (rr, ll) = (&right.bits[yy * w..], &left.bits[yy * w..]);
+                                    (bx0..=bx1)
+                                        .map(|xx| (rr[xx] ^ ll[xx + d]).count_ones())
+                                        .sum::<u32>()
+                                })
+                                .sum(),
+                        }
+                    });
+                }
+                if let Some(d) = best(a as i64, costs) {
+                    out[(y - ty) * w + xr] = d;
+                }
+            }
+        }
+    }
 }
 
-/// The best disparity of a band starting at `lo`, given its `costs` (`None` where the box
+/// `sums` plus `v`, element by element.
+fn add(sums: &mut [u16], v: &[u16]) {
+    sums.iter_mut().zip(v).for_each(|(s, &v)| *s += v);
+}
+
+/// A disparity whose box leaves the other image.
+const NO_COST: u32 = u32::MAX;
+
+/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
 /// leaves the other image), to a fraction of a pixel.
-fn best(lo: i64, costs: &[Option<u32>]) -> Option<f32> {
-    let (k, c) = costs
-        .iter()
-        .enumerate()
-        .filter_map(|(k, c)| c.map(|c| (k, c)))
-        .min_by_key(|&(k, c)| (c, k))?;
-    // Every disparity of the band equally good (a textureless patch): no evidence, no
+fn best(lo: i64, costs: &[u32]) -> Option<f32> {
+    // The first of the least, and whether any two costs differ.
+    let (mut k, mut c) = (usize::MAX, NO_COST);
+    let (mut first, mut differ) = (NO_COST, false);
+    for (j, &v) in costs.iter().enumerate() {
+        if v == NO_COST {
+            continue;
+        }
+        if first == NO_COST {
+            first = v;
+        }
+        differ |= v != first;
+        if v < c {
+            (k, c) = (j, v);
+        }
+    }
+    // None, or every disparity of the band equally good (a textureless patch): no evidence, no
     // disparity.
-    if costs.iter().flatten().all(|&other| other == c) && costs.len() > 1 {
+    if k == usize::MAX || (costs.len() > 1 && !differ) {
         return None;
     }
-    let fraction = match (
-        k.checked_sub(1).and_then(|j| costs[j]),
-        costs.get(k + 1).copied().flatten(),
-    ) {
+    let cost = |k: usize| costs.get(k).copied().filter(|&c| c != NO_COST);
+    let fraction = match (k.checked_sub(1).and_then(cost), cost(k + 1)) {
         (Some(a), Some(b)) => {
             let (a, b, c) = (a as f32, b as f32, c as f32);
             let curvature = a - 2.0 * c + b;
@@ -326,18 +521,23 @@ pub fn refine(
         h: h as i64,
     };
     let (cl, cr) = (sig(cl), sig(cr));
-    let band = |s: f32| -> Option<(i64, i64)> {
-        if !s.is_finite() {
-            return None;
+    // Each pixel's band; empty (lo > hi) where it has none.
+    let band = |s: &f32| -> (usize, usize) {
+        let lo = (s - params.band).ceil().max(0.0);
+        let hi = (s + params.band).floor().min(max_disparity as f32);
+        if s.is_finite() && lo <= hi {
+            (lo as usize, hi as usize)
+        } else {
+            (1, 0)
         }
-        let lo = ((s - params.band).ceil() as i64).max(0);
-        let hi = ((s + params.band).floor() as i64).min(max_disparity as i64);
-        (lo <= hi).then_some((lo, hi))
     };
-    let (d_left, d_right) = both(
-        parallel,
-        || search((&cl, &cr), -1, |i| band(s_left[i]), max_disparity),
-        || search((&cr, &cl), 1, |i| band(s_right[i]), max_disparity),
+    let bands = |surface: &[f32]| surface.iter().map(band).collect::<Vec<_>>();
+    let (left_bands, right_bands) = (bands(&s_left), bands(&s_right));
+    let (d_left, d_right) = searches(
+        (&cl, &cr),
+        (&left_bands, &right_bands),
+        max_disparity,
+        params.threads,
     );
     let mut values = vec![f32::INFINITY; (w * h) as usize];
     for y in 0..h {
@@ -644,9 +844,10 @@ mod tests {
     }
 
     #[test]
-    fn the_carried_sums_are_the_box_sums() {
-        // Random-looking signatures and bands: every pixel's result as summing each box afresh.
-        let (w, h) = (37usize, 23usize);
+    fn the_tiled_and_shared_sums_are_the_box_sums() {
+        // Random-looking signatures and bands: every pixel's result as summing each box afresh,
+        // on one thread and on three.
+        let (w, h) = (37usize, 39usize);
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = move || {
             state ^= state << 13;
@@ -659,27 +860,51 @@ mod tests {
             w: w as i64,
             h: h as i64,
         };
-        let this = signatures((0..w * h).map(|_| next()).collect());
-        let other = signatures((0..w * h).map(|_| next()).collect());
-        let bands: Vec<Option<(i64, i64)>> = (0..w * h)
-            .map(|_| {
-                let lo = (next() % 11) as i64;
-                (next() % 5 != 0).then_some((lo, lo + (next() % 5) as i64))
-            })
-            .collect();
-        for sign in [-1i64, 1] {
-            let fast = search((&this, &other), sign, |i| bands[i], 14);
-            for y in 0..h as i64 {
-                for x in 0..w as i64 {
-                    let i = y as usize * w + x as usize;
-                    let expected = bands[i].and_then(|(a, b)| {
-                        let costs: Vec<Option<u32>> = (a..=b)
+        let left = signatures((0..w * h).map(|_| next()).collect());
+        let right = signatures((0..w * h).map(|_| next()).collect());
+        let mut bands = || -> Vec<Band> {
+            (0..w * h)
+                .map(|_| {
+                    let lo = (next() % 11) as usize;
+                    let hi = lo + (next() % 5) as usize;
+                    if next() % 5 != 0 {
+                        (lo, hi)
+                    } else {
+                        (1, 0)
+                    }
+                })
+                .collect()
+        };
+        let left_bands = bands();
+        // The right bands: half the left ones moved by their disparity (so that the left
+        // tiles' boxes serve them), half random.
+        let mut right_bands = bands();
+        for y in 0..h {
+            for x in 0..w {
+                let (a, b) = left_bands[y * w + x];
+                if a <= b && x >= a && next() % 2 == 0 {
+                    right_bands[y * w + x - a] = (a, b);
+                }
+            }
+        }
+        for threads in [1, 3] {
+            let (d_left, d_right) =
+                searches((&left, &right), (&left_bands, &right_bands), 14, threads);
+            for (this, other, sign, bands, found) in [
+                (&left, &right, -1i64, &left_bands, &d_left),
+                (&right, &left, 1, &right_bands, &d_right),
+            ] {
+                for y in 0..h as i64 {
+                    for x in 0..w as i64 {
+                        let i = y as usize * w + x as usize;
+                        let (a, b) = bands[i];
+                        let costs: Vec<u32> = (a..=b)
                             .map(|d| {
                                 let mut sum = 0;
                                 for xx in (x - 2).max(0)..=(x + 2).min(w as i64 - 1) {
-                                    let xo = xx + sign * d;
+                                    let xo = xx + sign * d as i64;
                                     if xo < 0 || xo >= w as i64 {
-                                        return None;
+                                        return NO_COST;
                                     }
                                     for yy in (y - 2).max(0)..=(y + 2).min(h as i64 - 1) {
                                         let k = yy as usize * w;
@@ -688,15 +913,15 @@ mod tests {
                                             .count_ones();
                                     }
                                 }
-                                Some(sum)
+                                sum
                             })
                             .collect();
-                        best(a, &costs)
-                    });
-                    let got = fast[i];
-                    match expected {
-                        Some(e) => assert_eq!(got, e, "({x}, {y}) sign {sign}"),
-                        None => assert!(got.is_infinite(), "({x}, {y}) sign {sign}"),
+                        let expected = if a <= b { best(a as i64, &costs) } else { None };
+                        let got = found[i];
+                        match expected {
+                            Some(e) => assert_eq!(got, e, "({x}, {y}) sign {sign}"),
+                            None => assert!(got.is_infinite(), "({x}, {y}) sign {sign}"),
+                        }
                     }
                 }
             }
