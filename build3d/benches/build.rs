@@ -52,9 +52,11 @@ fn bench(c: &mut Criterion) {
         };
         let (left, right) = (image("im2.png"), image("im6.png"));
         let mold = disparity::disparity_map(&model, &camera);
+        // One refiner for all the frames, as the stage keeps.
+        let mut refiner = build3d::refine::Refiner::default();
         c.bench_function(&format!("build3d/{name}/refine (full size)"), |b| {
             b.iter(|| {
-                build3d::refine::refine(
+                refiner.refine(
                     &mold,
                     4,
                     (&left, &right),
@@ -70,9 +72,7 @@ fn bench(c: &mut Criterion) {
                     threads: 2,
                     ..Default::default()
                 };
-                b.iter(|| {
-                    build3d::refine::refine(&mold, 4, (&left, &right), 4 * f.max_disparity, &params)
-                })
+                b.iter(|| refiner.refine(&mold, 4, (&left, &right), 4 * f.max_disparity, &params))
             },
         );
         c.bench_function(&format!("build3d/{name}/views"), |b| {

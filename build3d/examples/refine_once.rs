@@ -32,9 +32,10 @@ fn main() {
     let (left, right) = (image("im2.png"), image("im6.png"));
     let mut digest = 0u64;
     let mut took = std::time::Duration::ZERO;
+    let mut refiner = build3d::refine::Refiner::default();
     for _ in 0..times {
         let start = std::time::Instant::now();
-        let map = build3d::refine::refine(
+        let map = refiner.refine(
             &mold,
             4,
             (&left, &right),

@@ -172,6 +172,8 @@ fn run(args: &Args) -> Result<()> {
     let mut last_built: Option<u64> = None;
     // Frames whose fusion arrived malformed (and not since built), and why.
     let mut unbuilt: Vec<(u64, String)> = Vec::new();
+    // The per-pixel step's working arrays, kept from frame to frame.
+    let mut refiner = build3d::refine::Refiner::default();
     while ipc::wait_for_any(&[&subscriber], Duration::from_millis(200))? {
         // EYES, pacing itself by the meshes, learns how far this stage has come from the
         // history, which only a publisher delivers: idle, it still does.
@@ -244,13 +246,8 @@ fn run(args: &Args) -> Result<()> {
                     };
                     let centre =
                         build3d::surfaces::band_centre(&model, &camera, fusion.block, &surface);
-                    let checked = build3d::refine::refine(
-                        &centre,
-                        fusion.block,
-                        (left, right),
-                        full,
-                        &params,
-                    );
+                    let checked =
+                        refiner.refine(&centre, fusion.block, (left, right), full, &params);
                     let full_camera = full_camera(left);
                     // The cloud holds the checked pixels only: a point is evidence, never fill.
                     cloud = export_cloud(&checked, &full_camera, Some(left));
@@ -260,7 +257,7 @@ fn run(args: &Args) -> Result<()> {
                     ));
                     let refined = match args.fill {
                         FillArg::None => checked,
-                        FillArg::Background => build3d::refine::filled(&checked),
+                        FillArg::Background => refiner.filled(&checked),
                     };
                     (refined, full)
                 }

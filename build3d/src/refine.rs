@@ -69,14 +69,17 @@ const BOX_RADIUS: i64 = 2;
 /// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
 /// (clamped at the edges) is darker than it. Made one neighbour at a time over a whole line of
 /// an edge-replicated copy, so that the comparisons run as vectors.
-fn census(image: &GreyImage) -> Vec<u64> {
+fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
     let (w, h) = (image.width as usize, image.height as usize);
+    out.clear();
+    out.resize(w * h, 0);
     if w == 0 || h == 0 {
-        return Vec::new();
+        return;
     }
     let r = CENSUS_RADIUS as usize;
     let pw = w + 2 * r;
-    let mut padded = vec![0u8; pw * (h + 2 * r)];
+    // (Every byte is written below.)
+    padded.resize(pw * (h + 2 * r), 0);
     for (py, line) in padded.chunks_exact_mut(pw).enumerate() {
         let y = py.saturating_sub(r).min(h - 1);
         for (px, p) in line.iter_mut().enumerate() {
@@ -89,7 +92,6 @@ fn census(image: &GreyImage) -> Vec<u64> {
         .filter(|&(dx, dy)| dx != r || dy != r)
         .map(|(dx, dy)| dy * pw + dx)
         .collect();
-    let mut out = vec![0u64; w * h];
     let mut byte = vec![0u8; w];
     for (y, bits) in out.chunks_exact_mut(w).enumerate() {
         let centre = &padded[(y + r) * pw + r..][..w];
@@ -106,12 +108,11 @@ fn census(image: &GreyImage) -> Vec<u64> {
             }
         }
     }
-    out
 }
 
 /// One image's census and size, for costs against the other.
-struct Signatures {
-    bits: Vec<u64>,
+struct Signatures<'a> {
+    bits: &'a [u64],
     w: i64,
     h: i64,
 }
@@ -171,12 +172,15 @@ fn searches(
     (left_bands, right_bands): (&[Band], &[Band]),
     max_disparity: u32,
     threads: usize,
-) -> (Vec<f32>, Vec<f32>) {
+    (d_left, d_right): (&mut Vec<f32>, &mut Vec<f32>),
+) {
     let (w, h) = (left.w as usize, left.h as usize);
-    let mut d_left = vec![f32::INFINITY; w * h];
-    let mut d_right = vec![f32::INFINITY; w * h];
+    for found in [&mut *d_left, &mut *d_right] {
+        found.clear();
+        found.resize(w * h, f32::INFINITY);
+    }
     if w == 0 || h == 0 {
-        return (d_left, d_right);
+        return;
     }
     let rows = h.div_ceil(TILE);
     let share = rows.div_ceil(threads.clamp(1, rows));
@@ -218,13 +222,12 @@ fn searches(
                 .unwrap_or_else(|e| std::panic::resume_unwind(e));
         }
     });
-    (d_left, d_right)
 }
 
 /// One pair's searches: the census signatures, the bands, and how many disparities the images
 /// allow (a disparity of the image's width or more leaves the other image everywhere).
 struct Search<'a> {
-    images: (&'a Signatures, &'a Signatures),
+    images: (&'a Signatures<'a>, &'a Signatures<'a>),
     bands: (&'a [Band], &'a [Band]),
     disparities: usize,
 }
@@ -444,8 +447,20 @@ fn best(lo: i64, costs: &[u32]) -> Option<f32> {
 /// fused pixels' centres where all four are known and within a pixel of each other (not across
 /// a jump between surfaces), the fused pixel's own value elsewhere.
 pub fn carried(surface: &DisparityMap, block: u32, w: u32, h: u32) -> DisparityMap {
+    let mut values = Vec::new();
+    carried_into(surface, block, (w, h), &mut values);
+    DisparityMap {
+        width: w,
+        height: h,
+        values,
+    }
+}
+
+/// [`carried`], into `s_left`.
+fn carried_into(surface: &DisparityMap, block: u32, (w, h): (u32, u32), s_left: &mut Vec<f32>) {
     let k = block.max(1);
-    let mut s_left = vec![f32::INFINITY; (w * h) as usize];
+    s_left.clear();
+    s_left.resize((w * h) as usize, f32::INFINITY);
     let (sw, sh) = (surface.width as i64, surface.height as i64);
     for y in 0..h {
         let sy = (y / k).min(surface.height.saturating_sub(1));
@@ -477,98 +492,149 @@ pub fn carried(surface: &DisparityMap, block: u32, w: u32, h: u32) -> DisparityM
             s_left[(y * w + x) as usize] = v * k as f32;
         }
     }
-    DisparityMap {
-        width: w,
-        height: h,
-        values: s_left,
-    }
 }
 
 /// The mold's map `surface` (the fused images' size, their pixels as units) refined on the
 /// input `images` (`block` times larger), each disparity within `max_disparity` (pixels of the
-/// input images). Returns the refined map at the images' size.
+/// input images). Returns the refined map at the images' size. (One refinement; a run of
+/// frames keeps a [`Refiner`].)
 pub fn refine(
     surface: &DisparityMap,
     block: u32,
-    (left, right): (&GreyImage, &GreyImage),
+    images: (&GreyImage, &GreyImage),
     max_disparity: u32,
     params: &RefineParams,
 ) -> DisparityMap {
-    let (w, h) = (left.width, left.height);
-    let s_left = carried(surface, block, w, h).values;
-    // The right image's surface: each left pixel moved by its disparity, nearer winning.
-    let mut s_right = vec![f32::INFINITY; (w * h) as usize];
-    for y in 0..h {
-        for x in 0..w {
-            let d = s_left[(y * w + x) as usize];
-            if d.is_finite() {
-                let xr = (x as f32 - d).round();
-                if xr >= 0.0 {
-                    let v = &mut s_right[(y * w + xr as u32) as usize];
-                    if !v.is_finite() || d > *v {
-                        *v = d;
+    Refiner::default().refine(surface, block, images, max_disparity, params)
+}
+
+/// `map` with its unknown pixels filled from the background (see [`Fill`]).
+pub fn filled(map: &DisparityMap) -> DisparityMap {
+    Refiner::default().filled(map)
+}
+
+/// The per-pixel step's working arrays, kept from one frame to the next. Made afresh for each
+/// frame, a full-size frame's dozen arrays are pages the kernel must find and clear every time:
+/// on Cones that cost a fifth of the step (ARCHITECTURE.md, session 16).
+#[derive(Default)]
+pub struct Refiner {
+    surfaces: [Vec<f32>; 2],
+    padded: [Vec<u8>; 2],
+    signatures: [Vec<u64>; 2],
+    bands: [Vec<Band>; 2],
+    found: [Vec<f32>; 2],
+    labels: Vec<u32>,
+    stack: Vec<usize>,
+    piece: Vec<usize>,
+    nearest: [Vec<f32>; 4],
+}
+
+impl Refiner {
+    /// See [`refine`].
+    pub fn refine(
+        &mut self,
+        surface: &DisparityMap,
+        block: u32,
+        (left, right): (&GreyImage, &GreyImage),
+        max_disparity: u32,
+        params: &RefineParams,
+    ) -> DisparityMap {
+        let (w, h) = (left.width, left.height);
+        let [s_left, s_right] = &mut self.surfaces;
+        carried_into(surface, block, (w, h), s_left);
+        // The right image's surface: each left pixel moved by its disparity, nearer winning.
+        s_right.clear();
+        s_right.resize((w * h) as usize, f32::INFINITY);
+        for y in 0..h {
+            for x in 0..w {
+                let d = s_left[(y * w + x) as usize];
+                if d.is_finite() {
+                    let xr = (x as f32 - d).round();
+                    if xr >= 0.0 {
+                        let v = &mut s_right[(y * w + xr as u32) as usize];
+                        if !v.is_finite() || d > *v {
+                            *v = d;
+                        }
                     }
                 }
             }
+            close_small_gaps(&mut s_right[(y * w) as usize..((y + 1) * w) as usize], 2);
         }
-        close_small_gaps(&mut s_right[(y * w) as usize..((y + 1) * w) as usize], 2);
+        let parallel = params.threads > 1;
+        let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
+        both(parallel, || census(left, pl, cl), || census(right, pr, cr));
+        let sig = |bits| Signatures {
+            bits,
+            w: w as i64,
+            h: h as i64,
+        };
+        let (cl, cr) = (sig(cl), sig(cr));
+        // Each pixel's band; empty (lo > hi) where it has none.
+        let band = |s: &f32| -> Band {
+            let lo = (s - params.band).ceil().max(0.0);
+            let hi = (s + params.band).floor().min(max_disparity as f32);
+            if s.is_finite() && lo <= hi {
+                (lo as usize, hi as usize)
+            } else {
+                (1, 0)
+            }
+        };
+        let [left_bands, right_bands] = &mut self.bands;
+        for (bands, surface) in [(&mut *left_bands, &*s_left), (&mut *right_bands, &*s_right)] {
+            bands.clear();
+            bands.extend(surface.iter().map(band));
+        }
+        let [d_left, d_right] = &mut self.found;
+        searches(
+            (&cl, &cr),
+            (left_bands, right_bands),
+            max_disparity,
+            params.threads,
+            (d_left, d_right),
+        );
+        let mut values = vec![f32::INFINITY; (w * h) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                let d = d_left[i];
+                if !d.is_finite() {
+                    continue;
+                }
+                let xr = (x as f32 - d).round();
+                if xr < 0.0 {
+                    continue;
+                }
+                let e = d_right[(y * w + xr as u32) as usize];
+                if e.is_finite() && (d - e).abs() <= params.check {
+                    values[i] = d;
+                }
+            }
+        }
+        // Speckles: pieces too small to be a surface a robot would care about, and mostly wrong
+        // (a scatter of pixels whose band's best happened to agree), are unknown, to be filled.
+        let smallest = ((w as f64 * h as f64) * params.speckle_share).round() as usize;
+        let buffers = (&mut self.labels, &mut self.stack, &mut self.piece);
+        remove_speckles(
+            &mut values,
+            (w as usize, h as usize),
+            smallest,
+            params.check,
+            buffers,
+        );
+        let checked = DisparityMap {
+            width: w,
+            height: h,
+            values,
+        };
+        match params.fill {
+            Fill::None => checked,
+            Fill::Background => self.filled(&checked),
+        }
     }
-    let parallel = params.threads > 1;
-    let (cl, cr) = both(parallel, || census(left), || census(right));
-    let sig = |bits| Signatures {
-        bits,
-        w: w as i64,
-        h: h as i64,
-    };
-    let (cl, cr) = (sig(cl), sig(cr));
-    // Each pixel's band; empty (lo > hi) where it has none.
-    let band = |s: &f32| -> (usize, usize) {
-        let lo = (s - params.band).ceil().max(0.0);
-        let hi = (s + params.band).floor().min(max_disparity as f32);
-        if s.is_finite() && lo <= hi {
-            (lo as usize, hi as usize)
-        } else {
-            (1, 0)
-        }
-    };
-    let bands = |surface: &[f32]| surface.iter().map(band).collect::<Vec<_>>();
-    let (left_bands, right_bands) = (bands(&s_left), bands(&s_right));
-    let (d_left, d_right) = searches(
-        (&cl, &cr),
-        (&left_bands, &right_bands),
-        max_disparity,
-        params.threads,
-    );
-    let mut values = vec![f32::INFINITY; (w * h) as usize];
-    for y in 0..h {
-        for x in 0..w {
-            let i = (y * w + x) as usize;
-            let d = d_left[i];
-            if !d.is_finite() {
-                continue;
-            }
-            let xr = (x as f32 - d).round();
-            if xr < 0.0 {
-                continue;
-            }
-            let e = d_right[(y * w + xr as u32) as usize];
-            if e.is_finite() && (d - e).abs() <= params.check {
-                values[i] = d;
-            }
-        }
-    }
-    // Speckles: pieces too small to be a surface a robot would care about, and mostly wrong
-    // (a scatter of pixels whose band's best happened to agree), are unknown, to be filled.
-    let smallest = ((w as f64 * h as f64) * params.speckle_share).round() as usize;
-    remove_speckles(&mut values, w as usize, h as usize, smallest, params.check);
-    let checked = DisparityMap {
-        width: w,
-        height: h,
-        values,
-    };
-    match params.fill {
-        Fill::None => checked,
-        Fill::Background => filled(&checked),
+
+    /// See [`filled`].
+    pub fn filled(&mut self, map: &DisparityMap) -> DisparityMap {
+        filled_with(map, &mut self.nearest)
     }
 }
 
@@ -588,14 +654,17 @@ fn both<A: Send, B: Send>(
     })
 }
 
-/// `map` with its unknown pixels filled from the background (see [`Fill`]).
-pub fn filled(map: &DisparityMap) -> DisparityMap {
+/// [`filled`], the nearest known disparities west, east, north and south made in `nearest`.
+fn filled_with(map: &DisparityMap, nearest: &mut [Vec<f32>; 4]) -> DisparityMap {
     let (w, h) = (map.width as usize, map.height as usize);
     let v = &map.values;
     // The nearest known disparity in each of the four directions, by one sweep each (line by
-    // line, the north and south ones carrying a line of what each column saw last).
-    let mut nearest = [(); 4].map(|_| vec![f32::INFINITY; w * h]);
-    let [west, east, north, south] = &mut nearest;
+    // line, the north and south ones carrying a line of what each column saw last). Every
+    // pixel of each is written.
+    for m in nearest.iter_mut() {
+        m.resize(w * h, f32::INFINITY);
+    }
+    let [west, east, north, south] = nearest;
     for y in 0..h {
         let line = y * w..(y + 1) * w;
         let mut seen = f32::INFINITY;
@@ -666,10 +735,16 @@ pub fn filled(map: &DisparityMap) -> DisparityMap {
 
 /// Pixels of connected pieces (4-neighbours within `step` of each other) smaller than
 /// `smallest` pixels become unknown.
-fn remove_speckles(values: &mut [f32], w: usize, h: usize, smallest: usize, step: f32) {
-    let mut label = vec![u32::MAX; w * h];
-    let mut stack = Vec::new();
-    let mut piece = Vec::new();
+fn remove_speckles(
+    values: &mut [f32],
+    (w, h): (usize, usize),
+    smallest: usize,
+    step: f32,
+    (label, stack, piece): (&mut Vec<u32>, &mut Vec<usize>, &mut Vec<usize>),
+) {
+    label.clear();
+    label.resize(w * h, u32::MAX);
+    stack.clear();
     for start in 0..w * h {
         if !values[start].is_finite() || label[start] != u32::MAX {
             continue;
@@ -703,7 +778,7 @@ fn remove_speckles(values: &mut [f32], w: usize, h: usize, smallest: usize, step
             }
         }
         if piece.len() < smallest {
-            for &i in &piece {
+            for &i in piece.iter() {
                 values[i] = f32::INFINITY;
             }
         }
@@ -825,7 +900,8 @@ mod tests {
             pixels: pixels.clone(),
         };
         let at = |x: i64, y: i64| pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
-        let fast = census(&image);
+        let mut fast = Vec::new();
+        census(&image, &mut Vec::new(), &mut fast);
         for y in 0..h {
             for x in 0..w {
                 let mut bits = 0u64;
@@ -855,13 +931,15 @@ mod tests {
             state ^= state << 17;
             state
         };
-        let signatures = |bits: Vec<u64>| Signatures {
-            bits,
-            w: w as i64,
-            h: h as i64,
-        };
-        let left = signatures((0..w * h).map(|_| next()).collect());
-        let right = signatures((0..w * h).map(|_| next()).collect());
+        let (left_bits, right_bits): (Vec<u64>, Vec<u64>) =
+            (0..w * h).map(|_| (next(), next())).unzip();
+        let (left, right) = [&left_bits, &right_bits]
+            .map(|bits| Signatures {
+                bits,
+                w: w as i64,
+                h: h as i64,
+            })
+            .into();
         let mut bands = || -> Vec<Band> {
             (0..w * h)
                 .map(|_| {
@@ -888,8 +966,15 @@ mod tests {
             }
         }
         for threads in [1, 3] {
-            let (d_left, d_right) =
-                searches((&left, &right), (&left_bands, &right_bands), 14, threads);
+            let (mut d_left, mut d_right) = (Vec::new(), Vec::new());
+            let found = (&mut d_left, &mut d_right);
+            searches(
+                (&left, &right),
+                (&left_bands, &right_bands),
+                14,
+                threads,
+                found,
+            );
             for (this, other, sign, bands, found) in [
                 (&left, &right, -1i64, &left_bands, &d_left),
                 (&right, &left, 1, &right_bands, &d_right),
@@ -980,7 +1065,8 @@ mod tests {
                 }
             })
             .collect();
-        remove_speckles(&mut values, 6, 6, 5, 1.0);
+        let buffers = (&mut Vec::new(), &mut Vec::new(), &mut Vec::new());
+        remove_speckles(&mut values, (6, 6), 5, 1.0, buffers);
         assert!([14, 15, 20, 21].iter().all(|&i| values[i].is_infinite()));
         assert_eq!(values.iter().filter(|v| v.is_finite()).count(), 32);
     }
