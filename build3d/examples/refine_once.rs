@@ -3,7 +3,7 @@
 //! `valgrind --tool=callgrind target/release/examples/refine_once cones 3` (the bench,
 //! `cargo bench -p build3d --bench build -- refine`, gives the wall time). Prints a digest of
 //! the refined map, so that a change that must not change the map can be checked, and the mean
-//! wall time of a refinement.
+//! and least wall time of a refinement.
 
 use build3d::{build, disparity, BuildParams, Rig};
 
@@ -31,7 +31,7 @@ fn main() {
     };
     let (left, right) = (image("im2.png"), image("im6.png"));
     let mut digest = 0u64;
-    let mut took = std::time::Duration::ZERO;
+    let (mut took, mut least) = (std::time::Duration::ZERO, std::time::Duration::MAX);
     let mut refiner = build3d::refine::Refiner::default();
     for _ in 0..times {
         let start = std::time::Instant::now();
@@ -43,6 +43,7 @@ fn main() {
             &Default::default(),
         );
         took += start.elapsed();
+        least = least.min(start.elapsed());
         // FNV-1a over the values' bits.
         digest = 0xcbf2_9ce4_8422_2325;
         for v in &map.values {
@@ -52,5 +53,8 @@ fn main() {
         }
     }
     let each = took.as_secs_f64() * 1e3 / times.max(1) as f64;
-    println!("{scene}: refined map digest {digest:016x}, {each:.1} ms a refinement");
+    let least = least.as_secs_f64() * 1e3;
+    println!(
+        "{scene}: refined map digest {digest:016x}, {each:.1} ms a refinement (least {least:.1})"
+    );
 }

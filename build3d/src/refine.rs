@@ -459,37 +459,45 @@ pub fn carried(surface: &DisparityMap, block: u32, w: u32, h: u32) -> DisparityM
 /// [`carried`], into `s_left`.
 fn carried_into(surface: &DisparityMap, block: u32, (w, h): (u32, u32), s_left: &mut Vec<f32>) {
     let k = block.max(1);
+    let (w, h) = (w as usize, h as usize);
     s_left.clear();
-    s_left.resize((w * h) as usize, f32::INFINITY);
-    let (sw, sh) = (surface.width as i64, surface.height as i64);
-    for y in 0..h {
-        let sy = (y / k).min(surface.height.saturating_sub(1));
-        for x in 0..w {
-            let sx = (x / k).min(surface.width.saturating_sub(1));
-            let d = surface.get(sx, sy);
+    s_left.resize(w * h, f32::INFINITY);
+    let (sw, sh) = (surface.width as usize, surface.height as usize);
+    if sw == 0 || sh == 0 {
+        return;
+    }
+    // Per column (and likewise per line): its fused pixel, the two fused pixels whose centres
+    // it lies between (clamped at the edges), and how far along; made once, not per pixel.
+    let place = |x: usize, n: usize| {
+        let fx = (x as f32 + 0.5) / k as f32 - 0.5;
+        let x0 = fx.floor() as i64;
+        let clamp = |x: i64| x.clamp(0, n as i64 - 1) as usize;
+        let own = (x / k as usize).min(n - 1);
+        (own, clamp(x0), clamp(x0 + 1), fx - x0 as f32)
+    };
+    let columns: Vec<_> = (0..w).map(|x| place(x, sw)).collect();
+    let values = &surface.values;
+    for (y, out) in s_left.chunks_exact_mut(w).enumerate() {
+        let (sy, y0, y1, ty) = place(y, sh);
+        let (own, above, below) = (
+            &values[sy * sw..][..sw],
+            &values[y0 * sw..][..sw],
+            &values[y1 * sw..][..sw],
+        );
+        for (o, &(sx, x0, x1, tx)) in out.iter_mut().zip(&columns) {
+            let d = own[sx];
             if !d.is_finite() {
                 continue;
             }
             // Between the fused pixels' centres, bilinearly where all four are known.
-            let fx = (x as f32 + 0.5) / k as f32 - 0.5;
-            let fy = (y as f32 + 0.5) / k as f32 - 0.5;
-            let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
-            let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-            let get =
-                |x: i64, y: i64| surface.get(x.clamp(0, sw - 1) as u32, y.clamp(0, sh - 1) as u32);
-            let q = [
-                get(x0, y0),
-                get(x0 + 1, y0),
-                get(x0, y0 + 1),
-                get(x0 + 1, y0 + 1),
-            ];
+            let q = [above[x0], above[x1], below[x0], below[x1]];
             // (Not across a jump: a neighbour more than a pixel away is another surface.)
             let v = if q.iter().all(|v| v.is_finite() && (v - d).abs() <= 1.0) {
                 (q[0] * (1.0 - tx) + q[1] * tx) * (1.0 - ty) + (q[2] * (1.0 - tx) + q[3] * tx) * ty
             } else {
                 d
             };
-            s_left[(y * w + x) as usize] = v * k as f32;
+            *o = v * k as f32;
         }
     }
 }
@@ -523,8 +531,8 @@ pub struct Refiner {
     signatures: [Vec<u64>; 2],
     bands: [Vec<Band>; 2],
     found: [Vec<f32>; 2],
-    labels: Vec<u32>,
-    stack: Vec<usize>,
+    seen: Vec<bool>,
+    stack: Vec<(usize, usize)>,
     piece: Vec<usize>,
     nearest: [Vec<f32>; 4],
 }
@@ -613,7 +621,7 @@ impl Refiner {
         // Speckles: pieces too small to be a surface a robot would care about, and mostly wrong
         // (a scatter of pixels whose band's best happened to agree), are unknown, to be filled.
         let smallest = ((w as f64 * h as f64) * params.speckle_share).round() as usize;
-        let buffers = (&mut self.labels, &mut self.stack, &mut self.piece);
+        let buffers = (&mut self.seen, &mut self.stack, &mut self.piece);
         remove_speckles(
             &mut values,
             (w as usize, h as usize),
@@ -699,32 +707,35 @@ fn filled_with(map: &DisparityMap, nearest: &mut [Vec<f32>; 4]) -> DisparityMap 
         }
     }
     let mut values = v.clone();
-    for (i, value) in values.iter_mut().enumerate() {
-        if value.is_finite() {
-            continue;
+    for (y, line) in values.chunks_exact_mut(w).enumerate() {
+        for (x, value) in line.iter_mut().enumerate() {
+            if value.is_finite() {
+                continue;
+            }
+            let i = y * w + x;
+            // West of the right image's left edge at the disparity of the surface east of it
+            // (x < d), the right camera cannot see the pixel, and that surface is the only one
+            // beside it: it goes on to the image's edge. (Above and below such a strip lie
+            // other surfaces, whose vote would draw stripes down it.)
+            let east = nearest[1][i]; // [west, east, north, south]
+            if east.is_finite() && (x as f32) < east {
+                *value = east;
+                continue;
+            }
+            let mut found = [f32::INFINITY; 4];
+            let mut n = 0;
+            for d in nearest.iter().map(|m| m[i]).filter(|d| d.is_finite()) {
+                found[n] = d;
+                n += 1;
+            }
+            if n == 0 {
+                continue;
+            }
+            found[..n].sort_by(f32::total_cmp);
+            // The lower median: of two, the farther (the occluded background); of three or
+            // four, a vote that one stray neighbour does not carry.
+            *value = found[(n - 1) / 2];
         }
-        // West of the right image's left edge at the disparity of the surface east of it
-        // (x < d), the right camera cannot see the pixel, and that surface is the only one
-        // beside it: it goes on to the image's edge. (Above and below such a strip lie other
-        // surfaces, whose vote would draw stripes down it.)
-        let east = nearest[1][i]; // [west, east, north, south]
-        if east.is_finite() && ((i % w) as f32) < east {
-            *value = east;
-            continue;
-        }
-        let mut found = [f32::INFINITY; 4];
-        let mut n = 0;
-        for d in nearest.iter().map(|m| m[i]).filter(|d| d.is_finite()) {
-            found[n] = d;
-            n += 1;
-        }
-        if n == 0 {
-            continue;
-        }
-        found[..n].sort_by(f32::total_cmp);
-        // The lower median: of two, the farther (the occluded background); of three or four, a
-        // vote that one stray neighbour does not carry.
-        *value = found[(n - 1) / 2];
     }
     DisparityMap {
         width: map.width,
@@ -740,41 +751,38 @@ fn remove_speckles(
     (w, h): (usize, usize),
     smallest: usize,
     step: f32,
-    (label, stack, piece): (&mut Vec<u32>, &mut Vec<usize>, &mut Vec<usize>),
+    (seen, stack, piece): (&mut Vec<bool>, &mut Vec<(usize, usize)>, &mut Vec<usize>),
 ) {
-    label.clear();
-    label.resize(w * h, u32::MAX);
+    seen.clear();
+    seen.resize(w * h, false);
     stack.clear();
     for start in 0..w * h {
-        if !values[start].is_finite() || label[start] != u32::MAX {
+        if !values[start].is_finite() || seen[start] {
             continue;
         }
         piece.clear();
-        stack.push(start);
-        label[start] = start as u32;
-        while let Some(i) = stack.pop() {
+        // (Each pixel with its column and line, which a division per pixel would cost.)
+        stack.push((start, start % w));
+        seen[start] = true;
+        while let Some((i, x)) = stack.pop() {
             piece.push(i);
-            let (x, y) = (i % w, i / w);
-            let mut visit = |j: usize| {
-                if label[j] == u32::MAX
-                    && values[j].is_finite()
-                    && (values[j] - values[i]).abs() <= step
-                {
-                    label[j] = start as u32;
-                    stack.push(j);
+            let mut visit = |j: usize, x: usize| {
+                if !seen[j] && values[j].is_finite() && (values[j] - values[i]).abs() <= step {
+                    seen[j] = true;
+                    stack.push((j, x));
                 }
             };
             if x > 0 {
-                visit(i - 1);
+                visit(i - 1, x - 1);
             }
             if x + 1 < w {
-                visit(i + 1);
+                visit(i + 1, x + 1);
             }
-            if y > 0 {
-                visit(i - w);
+            if i >= w {
+                visit(i - w, x);
             }
-            if y + 1 < h {
-                visit(i + w);
+            if i + w < w * h {
+                visit(i + w, x);
             }
         }
         if piece.len() < smallest {
