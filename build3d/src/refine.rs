@@ -155,7 +155,6 @@ type Band = (usize, usize);
 struct Scratch {
     distances: Vec<u16>,
     columns: Vec<u16>,
-    costs: Vec<u32>,
 }
 
 /// The best disparity of each pixel of the left and of the right image within its band (a
@@ -202,7 +201,7 @@ fn searches(
             for (t, tile) in tiles.iter_mut().enumerate() {
                 search.score_tile((t * TILE, ty), tile, &mut scratch, out_left);
             }
-            search.right_lines(ty, &tiles, &mut scratch.costs, out_right);
+            search.right_lines(ty, &tiles, out_right);
         }
     };
     let lines = share * TILE * w;
@@ -333,16 +332,15 @@ impl Search<'_> {
                 }
                 // The disparities whose box stays within the other image.
                 let inside = x.saturating_sub(r).min(self.disparities - 1);
-                let costs = &mut scratch.costs;
-                costs.clear();
+                let mut best = Best::new();
                 for d in a..=b {
-                    costs.push(if d <= inside {
+                    best.push(if d <= inside {
                         at[hi - d] as u32
                     } else {
                         NO_COST
                     });
                 }
-                if let Some(d) = best(a as i64, costs) {
+                if let Some(d) = best.disparity(a as i64) {
                     out[(y - ty) * w + x] = d;
                 }
             }
@@ -351,7 +349,7 @@ impl Search<'_> {
 
     /// The right image's pixels of the lines of the tile row at `ty`, whose left `tiles` are
     /// scored, into `out` (those lines).
-    fn right_lines(&self, ty: usize, tiles: &[Tile], costs: &mut Vec<u32>, out: &mut [f32]) {
+    fn right_lines(&self, ty: usize, tiles: &[Tile], out: &mut [f32]) {
         let (left, right) = self.images;
         let (w, h) = (left.w as usize, left.h as usize);
         let r = BOX_RADIUS as usize;
@@ -367,9 +365,24 @@ impl Search<'_> {
                 let inside = (w - 1 - bx1).min(self.disparities - 1);
                 // Not clipped by an edge: the left box at xr + d is the same.
                 let interior = xr >= r && xr + r < w;
-                costs.clear();
+                let mut best = Best::new();
+                // Mostly the band's left boxes lie in one tile that scored them all: along the
+                // band, one pixel east and one disparity more, `lanes − 1` costs on.
+                let (t, x0) = ((xr + a) / TILE, (xr + a) % TILE);
+                let tile = &tiles[t];
+                if interior && b <= inside && x0 + (b - a) < TILE && tile.lo <= a && b <= tile.hi {
+                    let lanes = tile.hi - tile.lo + 1;
+                    let first = ((y - ty) * tile.w + x0) * lanes + tile.hi - a;
+                    for k in 0..=b - a {
+                        best.push(tile.boxes[first + k * (lanes - 1)] as u32);
+                    }
+                    if let Some(d) = best.disparity(a as i64) {
+                        out[(y - ty) * w + xr] = d;
+                    }
+                    continue;
+                }
                 for d in a..=b {
-                    costs.push(if d > inside {
+                    best.push(if d > inside {
                         NO_COST
                     } else {
                         let x = xr + d;
@@ -387,7 +400,7 @@ impl Search<'_> {
                         }
                     });
                 }
-                if let Some(d) = best(a as i64, costs) {
+                if let Some(d) = best.disparity(a as i64) {
                     out[(y - ty) * w + xr] = d;
                 }
             }
@@ -405,41 +418,78 @@ const NO_COST: u32 = u32::MAX;
 
 /// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
 /// leaves the other image), to a fraction of a pixel.
+#[cfg(test)]
 fn best(lo: i64, costs: &[u32]) -> Option<f32> {
-    // The first of the least, and whether any two costs differ.
-    let (mut k, mut c) = (usize::MAX, NO_COST);
-    let (mut first, mut differ) = (NO_COST, false);
-    for (j, &v) in costs.iter().enumerate() {
-        if v == NO_COST {
-            continue;
-        }
-        if first == NO_COST {
-            first = v;
-        }
-        differ |= v != first;
-        if v < c {
-            (k, c) = (j, v);
+    let mut best = Best::new();
+    costs.iter().for_each(|&c| best.push(c));
+    best.disparity(lo)
+}
+
+/// [`best`] made as a band's costs come, in order of disparity, without keeping them: the
+/// first of the least, its neighbours' costs, and whether any two costs differ.
+#[derive(Clone, Copy)]
+struct Best {
+    k: usize,
+    least: u32,
+    before: u32,
+    after: u32,
+    first: u32,
+    differ: bool,
+    n: usize,
+    last: u32,
+}
+
+impl Best {
+    fn new() -> Best {
+        Best {
+            k: usize::MAX,
+            least: NO_COST,
+            before: NO_COST,
+            after: NO_COST,
+            first: NO_COST,
+            differ: false,
+            n: 0,
+            last: NO_COST,
         }
     }
-    // None, or every disparity of the band equally good (a textureless patch): no evidence, no
-    // disparity.
-    if k == usize::MAX || (costs.len() > 1 && !differ) {
-        return None;
+
+    #[inline]
+    fn push(&mut self, c: u32) {
+        if self.n == self.k.wrapping_add(1) {
+            self.after = c;
+        }
+        if c != NO_COST {
+            if self.first == NO_COST {
+                self.first = c;
+            }
+            self.differ |= c != self.first;
+            if c < self.least {
+                (self.k, self.least, self.before, self.after) = (self.n, c, self.last, NO_COST);
+            }
+        }
+        self.last = c;
+        self.n += 1;
     }
-    let cost = |k: usize| costs.get(k).copied().filter(|&c| c != NO_COST);
-    let fraction = match (k.checked_sub(1).and_then(cost), cost(k + 1)) {
-        (Some(a), Some(b)) => {
-            let (a, b, c) = (a as f32, b as f32, c as f32);
+
+    fn disparity(&self, lo: i64) -> Option<f32> {
+        // None, or every disparity of the band equally good (a textureless patch): no
+        // evidence, no disparity.
+        if self.k == usize::MAX || (self.n > 1 && !self.differ) {
+            return None;
+        }
+        let fraction = if self.before != NO_COST && self.after != NO_COST {
+            let (a, b, c) = (self.before as f32, self.after as f32, self.least as f32);
             let curvature = a - 2.0 * c + b;
             if curvature > 0.0 {
                 ((a - b) / (2.0 * curvature)).clamp(-0.5, 0.5)
             } else {
                 0.0
             }
-        }
-        _ => 0.0,
-    };
-    Some((lo + k as i64) as f32 + fraction)
+        } else {
+            0.0
+        };
+        Some((lo + self.k as i64) as f32 + fraction)
+    }
 }
 
 /// The map `surface` of block-`block` images carried to the images' own `w`×`h` (its
