@@ -148,7 +148,7 @@ impl Tile {
 }
 
 /// A pixel's band of disparities, lo..=hi; empty (lo > hi) where it has none.
-type Band = (usize, usize);
+type Band = (u32, u32);
 
 /// What a tile's scoring works in, kept from tile to tile.
 #[derive(Default)]
@@ -256,8 +256,8 @@ impl Search<'_> {
         for y in ty..y1 {
             for &(a, b) in &band[y * w + tx..y * w + x1] {
                 if a <= b {
-                    lo = lo.min(a);
-                    hi = hi.max(b);
+                    lo = lo.min(a as usize);
+                    hi = hi.max(b as usize);
                 }
             }
         }
@@ -326,7 +326,7 @@ impl Search<'_> {
                 add(boxes, &columns[j * nd..][..tw * nd]);
             }
             for (x, at) in (tx..x1).zip(boxes.chunks_exact(nd)) {
-                let (a, b) = band[y * w + x];
+                let (a, b) = (band[y * w + x].0 as usize, band[y * w + x].1 as usize);
                 if a > b {
                     continue;
                 }
@@ -356,7 +356,10 @@ impl Search<'_> {
         for y in ty..(ty + TILE).min(h) {
             let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
             for xr in 0..w {
-                let (a, b) = self.bands.1[y * w + xr];
+                let (a, b) = (
+                    self.bands.1[y * w + xr].0 as usize,
+                    self.bands.1[y * w + xr].1 as usize,
+                );
                 if a > b {
                     continue;
                 }
@@ -632,7 +635,7 @@ impl Refiner {
             let lo = (s - params.band).ceil().max(0.0);
             let hi = (s + params.band).floor().min(max_disparity as f32);
             if s.is_finite() && lo <= hi {
-                (lo as usize, hi as usize)
+                (lo as u32, hi as u32)
             } else {
                 (1, 0)
             }
@@ -772,16 +775,23 @@ fn filled_with(map: &DisparityMap, nearest: &mut [Vec<f32>; 4]) -> DisparityMap 
                 *value = east;
                 continue;
             }
+            // The known ones, kept in order as they come (at most four).
             let mut found = [f32::INFINITY; 4];
             let mut n = 0;
-            for d in nearest.iter().map(|m| m[i]).filter(|d| d.is_finite()) {
-                found[n] = d;
-                n += 1;
+            for d in [nearest[0][i], east, nearest[2][i], nearest[3][i]] {
+                if d.is_finite() {
+                    let mut k = n;
+                    while k > 0 && found[k - 1].total_cmp(&d).is_gt() {
+                        found[k] = found[k - 1];
+                        k -= 1;
+                    }
+                    found[k] = d;
+                    n += 1;
+                }
             }
             if n == 0 {
                 continue;
             }
-            found[..n].sort_by(f32::total_cmp);
             // The lower median: of two, the farther (the occluded background); of three or
             // four, a vote that one stray neighbour does not carry.
             *value = found[(n - 1) / 2];
@@ -1001,8 +1011,8 @@ mod tests {
         let mut bands = || -> Vec<Band> {
             (0..w * h)
                 .map(|_| {
-                    let lo = (next() % 11) as usize;
-                    let hi = lo + (next() % 5) as usize;
+                    let lo = (next() % 11) as u32;
+                    let hi = lo + (next() % 5) as u32;
                     if next() % 5 != 0 {
                         (lo, hi)
                     } else {
@@ -1018,8 +1028,8 @@ mod tests {
         for y in 0..h {
             for x in 0..w {
                 let (a, b) = left_bands[y * w + x];
-                if a <= b && x >= a && next() % 2 == 0 {
-                    right_bands[y * w + x - a] = (a, b);
+                if a <= b && x >= a as usize && next() % 2 == 0 {
+                    right_bands[y * w + x - a as usize] = (a, b);
                 }
             }
         }
