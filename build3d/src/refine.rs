@@ -71,20 +71,21 @@ const BOX_RADIUS: i64 = 2;
 /// an edge-replicated copy, so that the comparisons run as vectors.
 fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
     let (w, h) = (image.width as usize, image.height as usize);
-    out.clear();
+    // (Every signature is written below, its first byte first.)
     out.resize(w * h, 0);
     if w == 0 || h == 0 {
         return;
     }
     let r = CENSUS_RADIUS as usize;
+    const { assert!(((2 * CENSUS_RADIUS + 1) * (2 * CENSUS_RADIUS + 1) - 1) % 8 == 0) };
     let pw = w + 2 * r;
     // (Every byte is written below.)
     padded.resize(pw * (h + 2 * r), 0);
     for (py, line) in padded.chunks_exact_mut(pw).enumerate() {
-        let y = py.saturating_sub(r).min(h - 1);
-        for (px, p) in line.iter_mut().enumerate() {
-            *p = image.pixels[y * w + px.saturating_sub(r).min(w - 1)];
-        }
+        let row = &image.pixels[py.saturating_sub(r).min(h - 1) * w..][..w];
+        line[..r].fill(row[0]);
+        line[r..r + w].copy_from_slice(row);
+        line[r + w..].fill(row[w - 1]);
     }
     // The neighbours in the signature's bit order, eight to a byte of comparisons.
     let offsets: Vec<usize> = (0..=2 * r)
@@ -95,16 +96,22 @@ fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
     let mut byte = vec![0u8; w];
     for (y, bits) in out.chunks_exact_mut(w).enumerate() {
         let centre = &padded[(y + r) * pw + r..][..w];
-        for (g, group) in offsets.chunks(8).enumerate() {
-            byte.fill(0);
+        for (g, group) in offsets.chunks_exact(8).enumerate() {
             for (j, &offset) in group.iter().enumerate() {
                 let neighbour = &padded[y * pw + offset..][..w];
-                for ((b, &n), &c) in byte.iter_mut().zip(neighbour).zip(centre) {
-                    *b |= ((n < c) as u8) << j;
+                let bytes = byte.iter_mut().zip(neighbour).zip(centre);
+                if j == 0 {
+                    bytes.for_each(|((b, &n), &c)| *b = (n < c) as u8);
+                } else {
+                    bytes.for_each(|((b, &n), &c)| *b |= ((n < c) as u8) << j);
                 }
             }
-            for (b, &v) in bits.iter_mut().zip(&byte) {
-                *b |= (v as u64) << (8 * g);
+            if g == 0 {
+                bits.iter_mut().zip(&byte).for_each(|(b, &v)| *b = v as u64);
+            } else {
+                bits.iter_mut()
+                    .zip(&byte)
+                    .for_each(|(b, &v)| *b |= (v as u64) << (8 * g));
             }
         }
     }
