@@ -594,7 +594,8 @@ pub struct Refiner {
     seen: Vec<bool>,
     stack: Vec<(usize, usize)>,
     piece: Vec<usize>,
-    nearest: [Vec<f32>; 4],
+    south: Vec<f32>,
+    lines: Vec<f32>,
 }
 
 impl Refiner {
@@ -702,7 +703,7 @@ impl Refiner {
 
     /// See [`filled`].
     pub fn filled(&mut self, map: &DisparityMap) -> DisparityMap {
-        filled_with(map, &mut self.nearest)
+        filled_with(map, &mut self.south, &mut self.lines)
     }
 }
 
@@ -722,62 +723,49 @@ fn both<A: Send, B: Send>(
     })
 }
 
-/// [`filled`], the nearest known disparities west, east, north and south made in `nearest`.
-fn filled_with(map: &DisparityMap, nearest: &mut [Vec<f32>; 4]) -> DisparityMap {
+/// [`filled`], with the south sweep made in `south` and a line of the east and north ones in
+/// `lines`.
+fn filled_with(map: &DisparityMap, south: &mut Vec<f32>, lines: &mut Vec<f32>) -> DisparityMap {
     let (w, h) = (map.width as usize, map.height as usize);
     let v = &map.values;
-    // The nearest known disparity in each of the four directions, by one sweep each (line by
-    // line, the north and south ones carrying a line of what each column saw last). Every
-    // pixel of each is written.
-    for m in nearest.iter_mut() {
-        m.resize(w * h, f32::INFINITY);
-    }
-    let [west, east, north, south] = nearest;
-    for y in 0..h {
-        let line = y * w..(y + 1) * w;
-        let mut seen = f32::INFINITY;
-        for i in line.clone() {
-            if v[i].is_finite() {
-                seen = v[i];
+    // The nearest known disparity in each of the four directions: south by a sweep up the
+    // image (carrying a line of what each column saw last, every pixel written), then line by
+    // line down it east by a sweep along the line, and west and north as they come.
+    south.resize(w * h, f32::INFINITY);
+    lines.clear();
+    lines.resize(2 * w, f32::INFINITY);
+    let (east, north) = lines.split_at_mut(w);
+    for y in (0..h).rev() {
+        let (line, out) = (&v[y * w..][..w], &mut south[y * w..][..w]);
+        for ((s, &d), o) in north.iter_mut().zip(line).zip(out) {
+            if d.is_finite() {
+                *s = d;
             }
-            west[i] = seen;
-        }
-        seen = f32::INFINITY;
-        for i in line.rev() {
-            if v[i].is_finite() {
-                seen = v[i];
-            }
-            east[i] = seen;
+            *o = *s;
         }
     }
-    let mut seen = vec![f32::INFINITY; w];
-    for (lines, out) in [
-        (&mut (0..h) as &mut dyn Iterator<Item = usize>, north),
-        (&mut (0..h).rev(), south),
-    ] {
-        seen.fill(f32::INFINITY);
-        for y in lines {
-            for (x, s) in seen.iter_mut().enumerate() {
-                let i = y * w + x;
-                if v[i].is_finite() {
-                    *s = v[i];
-                }
-                out[i] = *s;
-            }
-        }
-    }
+    north.fill(f32::INFINITY);
     let mut values = v.clone();
-    for (y, line) in values.chunks_exact_mut(w).enumerate() {
-        for (x, value) in line.iter_mut().enumerate() {
-            if value.is_finite() {
+    for (y, filled) in values.chunks_exact_mut(w).enumerate() {
+        let line = &v[y * w..][..w];
+        let mut seen = f32::INFINITY;
+        for (e, &d) in east.iter_mut().zip(line).rev() {
+            if d.is_finite() {
+                seen = d;
+            }
+            *e = seen;
+        }
+        let mut west = f32::INFINITY;
+        for (x, (value, &d)) in filled.iter_mut().zip(line).enumerate() {
+            if d.is_finite() {
+                (west, north[x]) = (d, d);
                 continue;
             }
-            let i = y * w + x;
             // West of the right image's left edge at the disparity of the surface east of it
             // (x < d), the right camera cannot see the pixel, and that surface is the only one
             // beside it: it goes on to the image's edge. (Above and below such a strip lie
             // other surfaces, whose vote would draw stripes down it.)
-            let east = nearest[1][i]; // [west, east, north, south]
+            let east = east[x];
             if east.is_finite() && (x as f32) < east {
                 *value = east;
                 continue;
@@ -785,7 +773,7 @@ fn filled_with(map: &DisparityMap, nearest: &mut [Vec<f32>; 4]) -> DisparityMap 
             // The known ones, kept in order as they come (at most four).
             let mut found = [f32::INFINITY; 4];
             let mut n = 0;
-            for d in [nearest[0][i], east, nearest[2][i], nearest[3][i]] {
+            for d in [west, east, north[x], south[y * w + x]] {
                 if d.is_finite() {
                     let mut k = n;
                     while k > 0 && found[k - 1].total_cmp(&d).is_gt() {
