@@ -591,9 +591,9 @@ pub struct Refiner {
     signatures: [Vec<u64>; 2],
     bands: [Vec<Band>; 2],
     found: [Vec<f32>; 2],
-    seen: Vec<bool>,
-    stack: Vec<(usize, usize)>,
-    piece: Vec<usize>,
+    runs: Vec<(usize, usize)>,
+    parents: Vec<u32>,
+    above: Vec<u32>,
     south: Vec<f32>,
     lines: Vec<f32>,
 }
@@ -614,20 +614,17 @@ impl Refiner {
         // The right image's surface: each left pixel moved by its disparity, nearer winning.
         s_right.clear();
         s_right.resize((w * h) as usize, f32::INFINITY);
-        for y in 0..h {
-            for x in 0..w {
-                let d = s_left[(y * w + x) as usize];
-                if d.is_finite() {
-                    let xr = (x as f32 - d).round();
-                    if xr >= 0.0 {
-                        let v = &mut s_right[(y * w + xr as u32) as usize];
-                        if !v.is_finite() || d > *v {
-                            *v = d;
-                        }
-                    }
+        let w_ = w as usize;
+        for (from, to) in s_left.chunks_exact(w_).zip(s_right.chunks_exact_mut(w_)) {
+            for (x, &d) in from.iter().enumerate() {
+                let xr = (x as f32 - d).round();
+                // (xr is NaN or −inf where d is unknown.)
+                if xr >= 0.0 {
+                    let v = &mut to[xr as usize];
+                    *v = if v.is_finite() { v.max(d) } else { d };
                 }
             }
-            close_small_gaps(&mut s_right[(y * w) as usize..((y + 1) * w) as usize], 2);
+            close_small_gaps(to, 2);
         }
         let parallel = params.threads > 1;
         let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
@@ -682,7 +679,7 @@ impl Refiner {
         // Speckles: pieces too small to be a surface a robot would care about, and mostly wrong
         // (a scatter of pixels whose band's best happened to agree), are unknown, to be filled.
         let smallest = ((w as f64 * h as f64) * params.speckle_share).round() as usize;
-        let buffers = (&mut self.seen, &mut self.stack, &mut self.piece);
+        let buffers = (&mut self.runs, &mut self.parents, &mut self.above);
         remove_speckles(
             &mut values,
             (w as usize, h as usize),
@@ -801,49 +798,77 @@ fn filled_with(map: &DisparityMap, south: &mut Vec<f32>, lines: &mut Vec<f32>) -
 
 /// Pixels of connected pieces (4-neighbours within `step` of each other) smaller than
 /// `smallest` pixels become unknown.
+///
+/// By runs, in one sweep down the image: a run is a line's stretch of known pixels each within
+/// `step` of the one before; it joins (union-find) each run above it that it touches within
+/// `step`. The pieces are then their runs' sets, and a piece's size the sum of its runs'
+/// lengths: the pieces a flood fill would find, read in order rather than at random.
 fn remove_speckles(
     values: &mut [f32],
     (w, h): (usize, usize),
     smallest: usize,
     step: f32,
-    (seen, stack, piece): (&mut Vec<bool>, &mut Vec<(usize, usize)>, &mut Vec<usize>),
+    (runs, parents, above): (&mut Vec<(usize, usize)>, &mut Vec<u32>, &mut Vec<u32>),
 ) {
-    seen.clear();
-    seen.resize(w * h, false);
-    stack.clear();
-    for start in 0..w * h {
-        if !values[start].is_finite() || seen[start] {
-            continue;
+    fn root(parents: &mut [u32], mut r: u32) -> u32 {
+        while parents[r as usize] != r {
+            let up = parents[parents[r as usize] as usize];
+            parents[r as usize] = up;
+            r = up;
         }
-        piece.clear();
-        // (Each pixel with its column and line, which a division per pixel would cost.)
-        stack.push((start, start % w));
-        seen[start] = true;
-        while let Some((i, x)) = stack.pop() {
-            piece.push(i);
-            let mut visit = |j: usize, x: usize| {
-                if !seen[j] && values[j].is_finite() && (values[j] - values[i]).abs() <= step {
-                    seen[j] = true;
-                    stack.push((j, x));
-                }
+        r
+    }
+    runs.clear();
+    parents.clear();
+    above.clear();
+    above.resize(2 * w, u32::MAX);
+    let (above, here) = above.split_at_mut(w);
+    let near = |a: f32, b: f32| (a - b).abs() <= step;
+    for y in 0..h {
+        let line = &values[y * w..][..w];
+        let previous = y.checked_sub(1).map(|p| &values[p * w..][..w]);
+        let mut joined = (u32::MAX, u32::MAX);
+        for x in 0..w {
+            let d = line[x];
+            if !d.is_finite() {
+                here[x] = u32::MAX;
+                continue;
+            }
+            // The run of the pixel west, or a new one.
+            let run = if x > 0 && here[x - 1] != u32::MAX && near(d, line[x - 1]) {
+                let run = here[x - 1];
+                runs[run as usize].1 += 1;
+                run
+            } else {
+                let run = runs.len() as u32;
+                runs.push((y * w + x, 1));
+                parents.push(run);
+                run
             };
-            if x > 0 {
-                visit(i - 1, x - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1, x + 1);
-            }
-            if i >= w {
-                visit(i - w, x);
-            }
-            if i + w < w * h {
-                visit(i + w, x);
+            here[x] = run;
+            // Joined to the run above where this pixel touches it (once per pair of runs).
+            if let Some(previous) = previous {
+                let up = above[x];
+                if up != u32::MAX && joined != (run, up) && near(d, previous[x]) {
+                    joined = (run, up);
+                    let (a, b) = (root(parents, run), root(parents, up));
+                    if a != b {
+                        parents[a.max(b) as usize] = a.min(b);
+                    }
+                }
             }
         }
-        if piece.len() < smallest {
-            for &i in piece.iter() {
-                values[i] = f32::INFINITY;
-            }
+        above.copy_from_slice(here);
+    }
+    // Each piece's size at its root, then the small pieces' runs made unknown.
+    let mut sizes = vec![0usize; runs.len()];
+    for r in 0..runs.len() {
+        let top = root(parents, r as u32);
+        sizes[top as usize] += runs[r].1;
+    }
+    for (r, &(start, len)) in runs.iter().enumerate() {
+        if sizes[root(parents, r as u32) as usize] < smallest {
+            values[start..start + len].fill(f32::INFINITY);
         }
     }
 }
@@ -1132,6 +1157,63 @@ mod tests {
         remove_speckles(&mut values, (6, 6), 5, 1.0, buffers);
         assert!([14, 15, 20, 21].iter().all(|&i| values[i].is_infinite()));
         assert_eq!(values.iter().filter(|v| v.is_finite()).count(), 32);
+    }
+
+    #[test]
+    fn the_pieces_by_runs_are_the_flooded_ones() {
+        // Random maps of a few levels with holes (U-shapes, spirals and joins from below
+        // among them): the pixels kept are those a flood fill keeps.
+        let (w, h) = (23usize, 19usize);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for smallest in [2, 5, 12, 40] {
+            let values: Vec<f32> = (0..w * h)
+                .map(|_| match next() % 5 {
+                    0 => f32::INFINITY,
+                    k => k as f32 * 0.8,
+                })
+                .collect();
+            let mut fast = values.clone();
+            let buffers = (&mut Vec::new(), &mut Vec::new(), &mut Vec::new());
+            remove_speckles(&mut fast, (w, h), smallest, 1.0, buffers);
+            // The flood fill.
+            let mut flooded = values.clone();
+            let mut seen = vec![false; w * h];
+            for start in 0..w * h {
+                if !values[start].is_finite() || seen[start] {
+                    continue;
+                }
+                let (mut stack, mut piece) = (vec![start], Vec::new());
+                seen[start] = true;
+                while let Some(i) = stack.pop() {
+                    piece.push(i);
+                    let (x, y) = (i % w, i / w);
+                    let neighbours = [
+                        (x > 0).then(|| i - 1),
+                        (x + 1 < w).then_some(i + 1),
+                        (y > 0).then(|| i - w),
+                        (y + 1 < h).then_some(i + w),
+                    ];
+                    for j in neighbours.into_iter().flatten() {
+                        if !seen[j] && values[j].is_finite() && (values[j] - values[i]).abs() <= 1.0
+                        {
+                            seen[j] = true;
+                            stack.push(j);
+                        }
+                    }
+                }
+                if piece.len() < smallest {
+                    piece.iter().for_each(|&i| flooded[i] = f32::INFINITY);
+                }
+            }
+            let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fast), bits(&flooded), "smallest {smallest}");
+        }
     }
 
     #[test]
