@@ -862,9 +862,8 @@ fn remove_speckles(
     }
     // Each piece's size at its root, then the small pieces' runs made unknown.
     let mut sizes = vec![0usize; runs.len()];
-    for r in 0..runs.len() {
-        let top = root(parents, r as u32);
-        sizes[top as usize] += runs[r].1;
+    for (r, &(_, len)) in runs.iter().enumerate() {
+        sizes[root(parents, r as u32) as usize] += len;
     }
     for (r, &(start, len)) in runs.iter().enumerate() {
         if sizes[root(parents, r as u32) as usize] < smallest {
