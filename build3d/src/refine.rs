@@ -636,19 +636,20 @@ impl Refiner {
         };
         let (cl, cr) = (sig(cl), sig(cr));
         // Each pixel's band; empty (lo > hi) where it has none.
-        let band = |s: &f32| -> Band {
-            let lo = (s - params.band).ceil().max(0.0);
-            let hi = (s + params.band).floor().min(max_disparity as f32);
-            if s.is_finite() && lo <= hi {
-                (lo as u32, hi as u32)
-            } else {
-                (1, 0)
-            }
-        };
+        // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
+        let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
         let [left_bands, right_bands] = &mut self.bands;
         for (bands, surface) in [(&mut *left_bands, &*s_left), (&mut *right_bands, &*s_right)] {
-            bands.clear();
-            bands.extend(surface.iter().map(band));
+            bands.resize(surface.len(), (1, 0));
+            for (band, &s) in bands.iter_mut().zip(surface) {
+                let lo = (s - half).ceil().max(0.0);
+                let hi = (s + half).floor().min(most);
+                *band = if s.is_finite() && lo <= hi {
+                    (lo as i32 as u32, hi as i32 as u32)
+                } else {
+                    (1, 0)
+                };
+            }
         }
         let [d_left, d_right] = &mut self.found;
         searches(
