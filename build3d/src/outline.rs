@@ -101,8 +101,13 @@ pub fn rungs_of(
 /// Stacks rungs into ladders: each ladder is a list of rung indices on consecutive lines,
 /// top to bottom. Deterministic: ladders come out ordered by (key, first line, column).
 pub fn ladders(rungs: &[Rung]) -> Vec<Vec<usize>> {
-    let mut order: Vec<usize> = (0..rungs.len()).collect();
-    order.sort_by_key(|&i| (rungs[i].key(), rungs[i].line, rungs[i].west_column));
+    // (The keys made once and the index among them, so that an unstable sort gives the stable
+    // order.)
+    let mut keyed: Vec<_> = (0..rungs.len())
+        .map(|i| (rungs[i].key(), rungs[i].line, rungs[i].west_column, i))
+        .collect();
+    keyed.sort_unstable();
+    let order: Vec<usize> = keyed.into_iter().map(|(.., i)| i).collect();
     let mut ladders: Vec<Vec<usize>> = Vec::new();
     // Ladders open on the previous line of the current key: (ladder, rung).
     let mut open: Vec<(usize, usize)> = Vec::new();

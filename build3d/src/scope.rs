@@ -54,15 +54,16 @@ pub fn surface_scope(
     params: &ScopeParams,
 ) -> (Vec<Rung>, Vec<StereoVertex>, ScopeStats) {
     let mut stats = ScopeStats::default();
-    let mut order: Vec<usize> = (0..rungs.len()).collect();
-    order.sort_by_key(|&i| {
-        (
-            rungs[i].line,
-            rungs[i].west_column,
-            rungs[i].east_column,
-            rungs[i].owner,
-        )
-    });
+    // (The keys made once and the index among them, so that an unstable sort gives the stable
+    // order.)
+    let mut keyed: Vec<_> = (0..rungs.len())
+        .map(|i| {
+            let r = &rungs[i];
+            (r.line, r.west_column, r.east_column, r.owner, i)
+        })
+        .collect();
+    keyed.sort_unstable();
+    let order: Vec<usize> = keyed.into_iter().map(|(.., i)| i).collect();
     let d = |v: u32| vertices[v as usize].disparity;
     let cohesive = |a: u32, b: u32| (d(a) - d(b)).abs() <= params.cohesion_px;
     let gap = |a: &Rung, b: &Rung| b.west_column as i64 - a.east_column as i64 - 1;
