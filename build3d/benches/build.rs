@@ -1,6 +1,7 @@
 //! 3-BUILD on the Cones and Teddy fusions (issue 4: under 10 ms on one core, rendering
 //! excluded): the model alone, the model with its disparity map and file encodings, and
-//! the three views separately; and the per-pixel step at the images' own size (issue 14).
+//! the three views separately; and the per-pixel step at the images' own size (issue 14), and
+//! on windows of Cones for its growth with area.
 
 use build3d::{build, disparity, export, views, BuildParams, Rig};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -75,6 +76,41 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| refiner.refine(&mold, 4, (&left, &right), 4 * f.max_disparity, &params))
             },
         );
+        // Its growth with area: windows of the pair from the top left corner, the mold cut
+        // to the same window (block 4).
+        if name == "cones" {
+            for (cw, ch) in [(112, 92), (224, 188), (336, 280), (448, 372)] {
+                let crop = |image: &protocol::GreyImage| protocol::GreyImage {
+                    width: cw,
+                    height: ch,
+                    pixels: (0..ch)
+                        .flat_map(|y| (0..cw).map(move |x| (x, y)))
+                        .map(|(x, y)| image.pixels[(y * image.width + x) as usize])
+                        .collect(),
+                };
+                let (l, r) = (crop(&left), crop(&right));
+                let (mw, mh) = (cw / 4, ch / 4);
+                let window = protocol::pfm::DisparityMap {
+                    width: mw,
+                    height: mh,
+                    values: (0..mh)
+                        .flat_map(|y| (0..mw).map(move |x| (x, y)))
+                        .map(|(x, y)| mold.get(x, y))
+                        .collect(),
+                };
+                c.bench_function(&format!("build3d/{name}/refine window/{cw}x{ch}"), |b| {
+                    b.iter(|| {
+                        refiner.refine(
+                            &window,
+                            4,
+                            (&l, &r),
+                            4 * f.max_disparity,
+                            &Default::default(),
+                        )
+                    })
+                });
+            }
+        }
         c.bench_function(&format!("build3d/{name}/views"), |b| {
             b.iter(|| {
                 [0.0, 23.0, 90.0].map(|yaw| {
