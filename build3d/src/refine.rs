@@ -302,7 +302,17 @@ impl Search<'_> {
                 }
                 let t = row_this[xx];
                 let partners = &row_other[xx + k0 - hi..][..nd - k0];
-                for (o, &q) in at[k0..].iter_mut().zip(partners) {
+                // (Four at a time: the loop's own work is most of a distance's.)
+                let (at, partners) = (&mut at[k0..], partners);
+                let mut quads = at.chunks_exact_mut(4).zip(partners.chunks_exact(4));
+                for (o, q) in quads.by_ref() {
+                    o[0] = (t ^ q[0]).count_ones() as u16;
+                    o[1] = (t ^ q[1]).count_ones() as u16;
+                    o[2] = (t ^ q[2]).count_ones() as u16;
+                    o[3] = (t ^ q[3]).count_ones() as u16;
+                }
+                let done = at.len() / 4 * 4;
+                for (o, &q) in at[done..].iter_mut().zip(&partners[done..]) {
                     *o = (t ^ q).count_ones() as u16;
                 }
             }
@@ -339,15 +349,15 @@ impl Search<'_> {
                 }
                 // The disparities whose box stays within the other image.
                 let inside = x.saturating_sub(r).min(self.disparities - 1);
-                let mut best = Best::new();
-                for d in a..=b {
-                    best.push(if d <= inside {
+                let cost = |k: usize| {
+                    let d = a + k;
+                    if d <= inside {
                         at[hi - d] as u32
                     } else {
                         NO_COST
-                    });
-                }
-                if let Some(d) = best.disparity(a as i64) {
+                    }
+                };
+                if let Some(d) = best_in(a, b - a + 1, cost) {
                     out[(y - ty) * w + x] = d;
                 }
             }
@@ -375,7 +385,6 @@ impl Search<'_> {
                 let inside = (w - 1 - bx1).min(self.disparities - 1);
                 // Not clipped by an edge: the left box at xr + d is the same.
                 let interior = xr >= r && xr + r < w;
-                let mut best = Best::new();
                 // Mostly the band's left boxes lie in one tile that scored them all: along the
                 // band, one pixel east and one disparity more, `lanes − 1` costs on.
                 let (t, x0) = ((xr + a) / TILE, (xr + a) % TILE);
@@ -383,16 +392,15 @@ impl Search<'_> {
                 if interior && b <= inside && x0 + (b - a) < TILE && tile.lo <= a && b <= tile.hi {
                     let lanes = tile.hi - tile.lo + 1;
                     let first = ((y - ty) * tile.w + x0) * lanes + tile.hi - a;
-                    for k in 0..=b - a {
-                        best.push(tile.boxes[first + k * (lanes - 1)] as u32);
-                    }
-                    if let Some(d) = best.disparity(a as i64) {
+                    let cost = |k: usize| tile.boxes[first + k * (lanes - 1)] as u32;
+                    if let Some(d) = best_in(a, b - a + 1, cost) {
                         out[(y - ty) * w + xr] = d;
                     }
                     continue;
                 }
-                for d in a..=b {
-                    best.push(if d > inside {
+                let cost = |k: usize| {
+                    let d = a + k;
+                    if d > inside {
                         NO_COST
                     } else {
                         let x = xr + d;
@@ -408,9 +416,9 @@ impl Search<'_> {
                                 })
                                 .sum(),
                         }
-                    });
-                }
-                if let Some(d) = best.disparity(a as i64) {
+                    }
+                };
+                if let Some(d) = best_in(a, b - a + 1, cost) {
                     out[(y - ty) * w + xr] = d;
                 }
             }
@@ -426,80 +434,60 @@ fn add(sums: &mut [u16], v: &[u16]) {
 /// A disparity whose box leaves the other image.
 const NO_COST: u32 = u32::MAX;
 
-/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
-/// leaves the other image), to a fraction of a pixel.
-#[cfg(test)]
-fn best(lo: i64, costs: &[u32]) -> Option<f32> {
-    let mut best = Best::new();
-    costs.iter().for_each(|&c| best.push(c));
-    best.disparity(lo)
-}
-
-/// [`best`] made as a band's costs come, in order of disparity, without keeping them: the
-/// first of the least, its neighbours' costs, and whether any two costs differ.
-#[derive(Clone, Copy)]
-struct Best {
-    k: usize,
-    least: u32,
-    before: u32,
-    after: u32,
-    first: u32,
-    differ: bool,
-    n: usize,
-    last: u32,
-}
-
-impl Best {
-    fn new() -> Best {
-        Best {
-            k: usize::MAX,
-            least: NO_COST,
-            before: NO_COST,
-            after: NO_COST,
-            first: NO_COST,
-            differ: false,
-            n: 0,
-            last: NO_COST,
-        }
+/// The best disparity of the band of `n` disparities from `lo`, the k-th's cost being
+/// `cost(k)` ([`NO_COST`] where the box leaves the other image), to a fraction of a pixel (see
+/// [`best`]).
+#[inline]
+fn best_in(lo: usize, n: usize, cost: impl Fn(usize) -> u32) -> Option<f32> {
+    // (A band of the default width, ±2, has at most five.)
+    let (mut small, mut large) = ([NO_COST; 16], Vec::new());
+    let costs: &mut [u32] = if n <= small.len() {
+        &mut small[..n]
+    } else {
+        large.resize(n, NO_COST);
+        &mut large
+    };
+    for (k, c) in costs.iter_mut().enumerate() {
+        *c = cost(k);
     }
+    best(lo as i64, costs)
+}
 
-    #[inline]
-    fn push(&mut self, c: u32) {
-        if self.n == self.k.wrapping_add(1) {
-            self.after = c;
+/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
+/// leaves the other image), to a fraction of a pixel: the first of the least, placed by the
+/// parabola through its neighbours' costs; none where every disparity of the band costs the
+/// same (a textureless patch: no evidence).
+fn best(lo: i64, costs: &[u32]) -> Option<f32> {
+    let (mut k, mut least, mut most) = (usize::MAX, NO_COST, 0);
+    for (j, &c) in costs.iter().enumerate() {
+        if c < least {
+            (k, least) = (j, c);
         }
         if c != NO_COST {
-            if self.first == NO_COST {
-                self.first = c;
-            }
-            self.differ |= c != self.first;
-            if c < self.least {
-                (self.k, self.least, self.before, self.after) = (self.n, c, self.last, NO_COST);
-            }
+            most = most.max(c);
         }
-        self.last = c;
-        self.n += 1;
     }
-
-    fn disparity(&self, lo: i64) -> Option<f32> {
-        // None, or every disparity of the band equally good (a textureless patch): no
-        // evidence, no disparity.
-        if self.k == usize::MAX || (self.n > 1 && !self.differ) {
-            return None;
-        }
-        let fraction = if self.before != NO_COST && self.after != NO_COST {
-            let (a, b, c) = (self.before as f32, self.after as f32, self.least as f32);
+    if k == usize::MAX || (costs.len() > 1 && least == most) {
+        return None;
+    }
+    let cost = |j: Option<usize>| {
+        j.and_then(|j| costs.get(j))
+            .copied()
+            .filter(|&c| c != NO_COST)
+    };
+    let fraction = match (cost(k.checked_sub(1)), cost(Some(k + 1))) {
+        (Some(a), Some(b)) => {
+            let (a, b, c) = (a as f32, b as f32, least as f32);
             let curvature = a - 2.0 * c + b;
             if curvature > 0.0 {
                 ((a - b) / (2.0 * curvature)).clamp(-0.5, 0.5)
             } else {
                 0.0
             }
-        } else {
-            0.0
-        };
-        Some((lo + self.k as i64) as f32 + fraction)
-    }
+        }
+        _ => 0.0,
+    };
+    Some((lo + k as i64) as f32 + fraction)
 }
 
 /// The map `surface` of block-`block` images carried to the images' own `w`×`h` (its
