@@ -97,15 +97,24 @@ fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
     for (y, bits) in out.chunks_exact_mut(w).enumerate() {
         let centre = &padded[(y + r) * pw + r..][..w];
         for (g, group) in offsets.chunks_exact(8).enumerate() {
-            for (j, &offset) in group.iter().enumerate() {
-                let neighbour = &padded[y * pw + offset..][..w];
-                let bytes = byte.iter_mut().zip(neighbour).zip(centre);
-                if j == 0 {
-                    bytes.for_each(|((b, &n), &c)| *b = (n < c) as u8);
-                } else {
-                    bytes.for_each(|((b, &n), &c)| *b |= ((n < c) as u8) << j);
-                }
-            }
+            // The byte's eight neighbours in one pass, so that it is written once.
+            let n = |j: usize| &padded[y * pw + group[j]..][..w];
+            let lines = byte
+                .iter_mut()
+                .zip(centre)
+                .zip(n(0))
+                .zip(n(1))
+                .zip(n(2))
+                .zip(n(3));
+            let lines = lines.zip(n(4)).zip(n(5)).zip(n(6)).zip(n(7));
+            lines.for_each(
+                |(((((((((b, &c), &n0), &n1), &n2), &n3), &n4), &n5), &n6), &n7)| {
+                    *b = [n0, n1, n2, n3, n4, n5, n6, n7]
+                        .iter()
+                        .enumerate()
+                        .fold(0u8, |v, (j, &n)| v | ((n < c) as u8) << j)
+                },
+            );
             if g == 0 {
                 bits.iter_mut().zip(&byte).for_each(|(b, &v)| *b = v as u64);
             } else {
