@@ -67,8 +67,8 @@ const CENSUS_RADIUS: i64 = 3;
 const BOX_RADIUS: i64 = 2;
 
 /// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
-/// (clamped at the edges) is darker than it. Made one neighbour at a time over a whole line of
-/// an edge-replicated copy, so that the comparisons run as vectors.
+/// (clamped at the edges) is darker than it. Made a byte (eight neighbours) at a time over a
+/// whole line of an edge-replicated copy, so that the comparisons run as vectors.
 fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
     let (w, h) = (image.width as usize, image.height as usize);
     // (Every signature is written below, its first byte first.)
