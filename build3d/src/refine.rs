@@ -728,8 +728,9 @@ fn filled_with(map: &DisparityMap, south: &mut Vec<f32>, lines: &mut Vec<f32>) -
     // line down it east by a sweep along the line, and west and north as they come.
     south.resize(w * h, f32::INFINITY);
     lines.clear();
-    lines.resize(2 * w, f32::INFINITY);
-    let (east, north) = lines.split_at_mut(w);
+    lines.resize(3 * w, f32::INFINITY);
+    let (east, rest) = lines.split_at_mut(w);
+    let (north, west) = rest.split_at_mut(w);
     for y in (0..h).rev() {
         let (line, out) = (&v[y * w..][..w], &mut south[y * w..][..w]);
         for ((s, &d), o) in north.iter_mut().zip(line).zip(out) {
@@ -740,51 +741,53 @@ fn filled_with(map: &DisparityMap, south: &mut Vec<f32>, lines: &mut Vec<f32>) -
         }
     }
     north.fill(f32::INFINITY);
+    west.fill(f32::INFINITY);
     let mut values = v.clone();
     for (y, filled) in values.chunks_exact_mut(w).enumerate() {
         let line = &v[y * w..][..w];
         let mut seen = f32::INFINITY;
         for (e, &d) in east.iter_mut().zip(line).rev() {
+            *e = seen;
             if d.is_finite() {
                 seen = d;
             }
-            *e = seen;
         }
-        let mut west = f32::INFINITY;
-        for (x, (value, &d)) in filled.iter_mut().zip(line).enumerate() {
+        seen = f32::INFINITY;
+        for (o, &d) in west.iter_mut().zip(line) {
+            *o = seen;
             if d.is_finite() {
-                (west, north[x]) = (d, d);
-                continue;
+                seen = d;
             }
+        }
+        // (Without a branch per pixel, whether known or not: it runs as vectors.)
+        let south = &south[y * w..][..w];
+        for x in 0..w {
+            let (d, west, east, up, down) = (line[x], west[x], east[x], north[x], south[x]);
             // West of the right image's left edge at the disparity of the surface east of it
             // (x < d), the right camera cannot see the pixel, and that surface is the only one
             // beside it: it goes on to the image's edge. (Above and below such a strip lie
             // other surfaces, whose vote would draw stripes down it.)
-            let east = east[x];
-            if east.is_finite() && (x as f32) < east {
-                *value = east;
-                continue;
-            }
-            // The known ones, kept in order as they come (at most four).
-            let mut found = [f32::INFINITY; 4];
-            let mut n = 0;
-            for d in [west, east, north[x], south[y * w + x]] {
-                if d.is_finite() {
-                    let mut k = n;
-                    while k > 0 && found[k - 1].total_cmp(&d).is_gt() {
-                        found[k] = found[k - 1];
-                        k -= 1;
-                    }
-                    found[k] = d;
-                    n += 1;
-                }
-            }
-            if n == 0 {
-                continue;
-            }
-            // The lower median: of two, the farther (the occluded background); of three or
-            // four, a vote that one stray neighbour does not carry.
-            *value = found[(n - 1) / 2];
+            let strip = east.is_finite() && (x as f32) < east;
+            // The lower median of the known ones among the four (the unknown, +inf, sort
+            // last): of one or two the least, the farther (the occluded background); of three
+            // or four the second, a vote that one stray neighbour does not carry.
+            let (a, b) = (west.min(east), west.max(east));
+            let (c, e) = (up.min(down), up.max(down));
+            let (least, second) = (a.min(c), a.max(c).min(b.min(e)));
+            let known = [west, east, up, down]
+                .iter()
+                .filter(|d| d.is_finite())
+                .count();
+            let fill = if strip {
+                east
+            } else if known >= 3 {
+                second
+            } else {
+                least
+            };
+            let here = d.is_finite();
+            north[x] = if here { d } else { up };
+            filled[x] = if here { d } else { fill };
         }
     }
     DisparityMap {
