@@ -448,27 +448,9 @@ const NO_COST: u32 = u32::MAX;
 /// [`best`]).
 #[inline]
 fn best_in(lo: usize, n: usize, cost: impl Fn(usize) -> u32) -> Option<f32> {
-    // (A band of the default width, ±2, has at most five.)
-    let (mut small, mut large) = ([NO_COST; 16], Vec::new());
-    let costs: &mut [u32] = if n <= small.len() {
-        &mut small[..n]
-    } else {
-        large.resize(n, NO_COST);
-        &mut large
-    };
-    for (k, c) in costs.iter_mut().enumerate() {
-        *c = cost(k);
-    }
-    best(lo as i64, costs)
-}
-
-/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
-/// leaves the other image), to a fraction of a pixel: the first of the least, placed by the
-/// parabola through its neighbours' costs; none where every disparity of the band costs the
-/// same (a textureless patch: no evidence).
-fn best(lo: i64, costs: &[u32]) -> Option<f32> {
     let (mut k, mut least, mut most) = (usize::MAX, NO_COST, 0);
-    for (j, &c) in costs.iter().enumerate() {
+    for j in 0..n {
+        let c = cost(j);
         if c < least {
             (k, least) = (j, c);
         }
@@ -476,15 +458,11 @@ fn best(lo: i64, costs: &[u32]) -> Option<f32> {
             most = most.max(c);
         }
     }
-    if k == usize::MAX || (costs.len() > 1 && least == most) {
+    if k == usize::MAX || (n > 1 && least == most) {
         return None;
     }
-    let cost = |j: Option<usize>| {
-        j.and_then(|j| costs.get(j))
-            .copied()
-            .filter(|&c| c != NO_COST)
-    };
-    let fraction = match (cost(k.checked_sub(1)), cost(Some(k + 1))) {
+    let near = |j: usize| (j < n).then(|| cost(j)).filter(|&c| c != NO_COST);
+    let fraction = match (k.checked_sub(1).and_then(near), near(k + 1)) {
         (Some(a), Some(b)) => {
             let (a, b, c) = (a as f32, b as f32, least as f32);
             let curvature = a - 2.0 * c + b;
@@ -496,7 +474,16 @@ fn best(lo: i64, costs: &[u32]) -> Option<f32> {
         }
         _ => 0.0,
     };
-    Some((lo + k as i64) as f32 + fraction)
+    Some((lo + k) as f32 + fraction)
+}
+
+/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
+/// leaves the other image), to a fraction of a pixel: the first of the least, placed by the
+/// parabola through its neighbours' costs; none where every disparity of the band costs the
+/// same (a textureless patch: no evidence).
+#[cfg(test)]
+fn best(lo: usize, costs: &[u32]) -> Option<f32> {
+    best_in(lo, costs.len(), |k| costs[k])
 }
 
 /// The map `surface` of block-`block` images carried to the images' own `w`×`h` (its
@@ -1089,7 +1076,11 @@ mod tests {
                                 sum
                             })
                             .collect();
-                        let expected = if a <= b { best(a as i64, &costs) } else { None };
+                        let expected = if a <= b {
+                            best(a as usize, &costs)
+                        } else {
+                            None
+                        };
                         let got = found[i];
                         match expected {
                             Some(e) => assert_eq!(got, e, "({x}, {y}) sign {sign}"),
