@@ -596,8 +596,9 @@ impl Refiner {
         let [s_left, s_right] = &mut self.surfaces;
         carried_into(surface, block, (w, h), s_left);
         // The right image's surface: each left pixel moved by its disparity, nearer winning.
+        // (Unknown is −inf while the nearer is taken, so that it is a plain max; +inf after.)
         s_right.clear();
-        s_right.resize((w * h) as usize, f32::INFINITY);
+        s_right.resize((w * h) as usize, f32::NEG_INFINITY);
         let w_ = w as usize;
         for (from, to) in s_left.chunks_exact(w_).zip(s_right.chunks_exact_mut(w_)) {
             for (x, &d) in from.iter().enumerate() {
@@ -605,7 +606,7 @@ impl Refiner {
                 // (xr is NaN or −inf where d is unknown.)
                 if xr >= 0.0 {
                     let v = &mut to[xr as usize];
-                    *v = if v.is_finite() { v.max(d) } else { d };
+                    *v = v.max(d);
                 }
             }
             close_small_gaps(to, 2);
@@ -860,11 +861,13 @@ fn remove_speckles(
     }
 }
 
-/// Gaps of at most `widest` unknown pixels between two known ones take the farther of them.
+/// Gaps of at most `widest` unknown pixels between two known ones take the farther of them;
+/// the unknown ones left are +inf.
 fn close_small_gaps(row: &mut [f32], widest: usize) {
     let mut last: Option<usize> = None;
     for x in 0..row.len() {
         if !row[x].is_finite() {
+            row[x] = f32::INFINITY;
             continue;
         }
         if let Some(a) = last {
