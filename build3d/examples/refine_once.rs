@@ -1,9 +1,9 @@
 //! The per-pixel step (issue 14) on a committed block-4 fusion and its full-size pair, `N`
-//! times, for instruction counts that do not drift with the machine's speed:
-//! `valgrind --tool=callgrind target/release/examples/refine_once cones 3` (the bench,
-//! `cargo bench -p build3d --bench build -- refine`, gives the wall time). Prints a digest of
-//! the refined map, so that a change that must not change the map can be checked, and the mean
-//! and least wall time of a refinement.
+//! times on `THREADS` threads (one unless given), for instruction counts that do not drift
+//! with the machine's speed: `valgrind --tool=callgrind target/release/examples/refine_once
+//! cones 3` (the bench, `cargo bench -p build3d --bench build -- refine`, gives the wall time).
+//! Prints a digest of the refined map, so that a change that must not change the map can be
+//! checked, and the mean and least wall time of a refinement.
 
 use build3d::{build, disparity, BuildParams, Rig};
 
@@ -11,6 +11,9 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scene = args.first().map_or("cones", String::as_str);
     let times: usize = args.get(1).map_or(1, |n| n.parse().expect("N: a number"));
+    let threads: usize = args
+        .get(2)
+        .map_or(1, |n| n.parse().expect("THREADS: a number"));
     let data = format!("{}/../data", env!("CARGO_MANIFEST_DIR"));
     let path = format!("{data}/fusions/{scene}_block4.fusion");
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -40,7 +43,10 @@ fn main() {
             4,
             (&left, &right),
             4 * fusion.max_disparity,
-            &Default::default(),
+            &build3d::refine::RefineParams {
+                threads,
+                ..Default::default()
+            },
         );
         took += start.elapsed();
         least = least.min(start.elapsed());

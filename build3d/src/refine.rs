@@ -492,7 +492,7 @@ fn best(lo: usize, costs: &[u32]) -> Option<f32> {
 /// a jump between surfaces), the fused pixel's own value elsewhere.
 pub fn carried(surface: &DisparityMap, block: u32, w: u32, h: u32) -> DisparityMap {
     let mut values = Vec::new();
-    carried_into(surface, block, (w, h), &mut values);
+    carried_into(surface, block, (w, h), &mut values, 1);
     DisparityMap {
         width: w,
         height: h,
@@ -500,8 +500,14 @@ pub fn carried(surface: &DisparityMap, block: u32, w: u32, h: u32) -> DisparityM
     }
 }
 
-/// [`carried`], into `s_left`.
-fn carried_into(surface: &DisparityMap, block: u32, (w, h): (u32, u32), s_left: &mut Vec<f32>) {
+/// [`carried`], into `s_left`, its lines shared out among `threads`.
+fn carried_into(
+    surface: &DisparityMap,
+    block: u32,
+    (w, h): (u32, u32),
+    s_left: &mut Vec<f32>,
+    threads: usize,
+) {
     let k = block.max(1);
     let (w, h) = (w as usize, h as usize);
     s_left.clear();
@@ -521,28 +527,40 @@ fn carried_into(surface: &DisparityMap, block: u32, (w, h): (u32, u32), s_left: 
     };
     let columns: Vec<_> = (0..w).map(|x| place(x, sw)).collect();
     let values = &surface.values;
-    for (y, out) in s_left.chunks_exact_mut(w).enumerate() {
-        let (sy, y0, y1, ty) = place(y, sh);
-        let (own, above, below) = (
-            &values[sy * sw..][..sw],
-            &values[y0 * sw..][..sw],
-            &values[y1 * sw..][..sw],
-        );
-        for (o, &(sx, x0, x1, tx)) in out.iter_mut().zip(&columns) {
-            let d = own[sx];
-            if !d.is_finite() {
-                continue;
-            }
-            // Between the fused pixels' centres, bilinearly where all four are known.
-            let q = [above[x0], above[x1], below[x0], below[x1]];
-            // (Not across a jump: a neighbour more than a pixel away is another surface.)
-            let v = if q.iter().all(|v| v.is_finite() && (v - d).abs() <= 1.0) {
-                (q[0] * (1.0 - tx) + q[1] * tx) * (1.0 - ty) + (q[2] * (1.0 - tx) + q[3] * tx) * ty
-            } else {
-                d
-            };
-            *o = v * k as f32;
+    by_lines(s_left, w, threads, |first, lines| {
+        for (y, out) in (first..).zip(lines.chunks_exact_mut(w)) {
+            carry_line(out, place(y, sh), &columns, (values, sw), k);
         }
+    });
+}
+
+/// One line of [`carried`]: `out`, given its place among the fused lines and each column's.
+fn carry_line(
+    out: &mut [f32],
+    (sy, y0, y1, ty): (usize, usize, usize, f32),
+    columns: &[(usize, usize, usize, f32)],
+    (values, sw): (&[f32], usize),
+    k: u32,
+) {
+    let (own, above, below) = (
+        &values[sy * sw..][..sw],
+        &values[y0 * sw..][..sw],
+        &values[y1 * sw..][..sw],
+    );
+    for (o, &(sx, x0, x1, tx)) in out.iter_mut().zip(columns) {
+        let d = own[sx];
+        if !d.is_finite() {
+            continue;
+        }
+        // Between the fused pixels' centres, bilinearly where all four are known.
+        let q = [above[x0], above[x1], below[x0], below[x1]];
+        // (Not across a jump: a neighbour more than a pixel away is another surface.)
+        let v = if q.iter().all(|v| v.is_finite() && (v - d).abs() <= 1.0) {
+            (q[0] * (1.0 - tx) + q[1] * tx) * (1.0 - ty) + (q[2] * (1.0 - tx) + q[3] * tx) * ty
+        } else {
+            d
+        };
+        *o = v * k as f32;
     }
 }
 
@@ -594,23 +612,28 @@ impl Refiner {
     ) -> DisparityMap {
         let (w, h) = (left.width, left.height);
         let [s_left, s_right] = &mut self.surfaces;
-        carried_into(surface, block, (w, h), s_left);
+        let threads = params.threads;
+        carried_into(surface, block, (w, h), s_left, threads);
         // The right image's surface: each left pixel moved by its disparity, nearer winning.
         // (Unknown is −inf while the nearer is taken, so that it is a plain max; +inf after.)
         s_right.clear();
         s_right.resize((w * h) as usize, f32::NEG_INFINITY);
         let w_ = w as usize;
-        for (from, to) in s_left.chunks_exact(w_).zip(s_right.chunks_exact_mut(w_)) {
-            for (x, &d) in from.iter().enumerate() {
-                let xr = (x as f32 - d).round();
-                // (xr is NaN or −inf where d is unknown.)
-                if xr >= 0.0 {
-                    let v = &mut to[xr as usize];
-                    *v = v.max(d);
+        let s_left = &*s_left;
+        by_lines(s_right, w_, threads, |first, lines| {
+            let from = s_left[first * w_..].chunks_exact(w_);
+            for (from, to) in from.zip(lines.chunks_exact_mut(w_)) {
+                for (x, &d) in from.iter().enumerate() {
+                    let xr = (x as f32 - d).round();
+                    // (xr is NaN or −inf where d is unknown.)
+                    if xr >= 0.0 {
+                        let v = &mut to[xr as usize];
+                        *v = v.max(d);
+                    }
                 }
+                close_small_gaps(to, 2);
             }
-            close_small_gaps(to, 2);
-        }
+        });
         let parallel = params.threads > 1;
         let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
         both(parallel, || census(left, pl, cl), || census(right, pr, cr));
@@ -626,15 +649,17 @@ impl Refiner {
         let [left_bands, right_bands] = &mut self.bands;
         for (bands, surface) in [(&mut *left_bands, &*s_left), (&mut *right_bands, &*s_right)] {
             bands.resize(surface.len(), (1, 0));
-            for (band, &s) in bands.iter_mut().zip(surface) {
-                let lo = (s - half).ceil().max(0.0);
-                let hi = (s + half).floor().min(most);
-                *band = if s.is_finite() && lo <= hi {
-                    (lo as i32 as u32, hi as i32 as u32)
-                } else {
-                    (1, 0)
-                };
-            }
+            by_lines(bands, w_, threads, |first, lines| {
+                for (band, &s) in lines.iter_mut().zip(&surface[first * w_..]) {
+                    let lo = (s - half).ceil().max(0.0);
+                    let hi = (s + half).floor().min(most);
+                    *band = if s.is_finite() && lo <= hi {
+                        (lo as i32 as u32, hi as i32 as u32)
+                    } else {
+                        (1, 0)
+                    };
+                }
+            });
         }
         let [d_left, d_right] = &mut self.found;
         searches(
@@ -644,24 +669,28 @@ impl Refiner {
             params.threads,
             (d_left, d_right),
         );
+        // The check: each left pixel's disparity kept where the right pixel it lands on
+        // (rounded) found one within `check` of it.
         let mut values = vec![f32::INFINITY; (w * h) as usize];
-        for y in 0..h {
-            for x in 0..w {
-                let i = (y * w + x) as usize;
-                let d = d_left[i];
-                if !d.is_finite() {
-                    continue;
-                }
-                let xr = (x as f32 - d).round();
-                if xr < 0.0 {
-                    continue;
-                }
-                let e = d_right[(y * w + xr as u32) as usize];
-                if e.is_finite() && (d - e).abs() <= params.check {
-                    values[i] = d;
+        let (d_left, d_right) = (&*d_left, &*d_right);
+        by_lines(&mut values, w_, threads, |first, lines| {
+            for (y, line) in (first..).zip(lines.chunks_exact_mut(w_)) {
+                let (from, to) = (&d_left[y * w_..][..w_], &d_right[y * w_..][..w_]);
+                for (x, (value, &d)) in line.iter_mut().zip(from).enumerate() {
+                    if !d.is_finite() {
+                        continue;
+                    }
+                    let xr = (x as f32 - d).round();
+                    if xr < 0.0 {
+                        continue;
+                    }
+                    let e = to[xr as usize];
+                    if e.is_finite() && (d - e).abs() <= params.check {
+                        *value = d;
+                    }
                 }
             }
-        }
+        });
         // Speckles: pieces too small to be a surface a robot would care about, and mostly wrong
         // (a scatter of pixels whose band's best happened to agree), are unknown, to be filled.
         let smallest = ((w as f64 * h as f64) * params.speckle_share).round() as usize;
@@ -688,6 +717,29 @@ impl Refiner {
     pub fn filled(&mut self, map: &DisparityMap) -> DisparityMap {
         filled_with(map, &mut self.south, &mut self.lines)
     }
+}
+
+/// `f(first line, lines)` over the lines (of `w`) of `data`, shared out among `threads` in
+/// bands of whole lines: each line is made by one call, so the result is the same however
+/// many.
+fn by_lines<T: Send>(data: &mut [T], w: usize, threads: usize, f: impl Fn(usize, &mut [T]) + Sync) {
+    let h = data.len() / w.max(1);
+    let threads = threads.clamp(1, h.max(1));
+    if threads == 1 {
+        return f(0, data);
+    }
+    let lines = h.div_ceil(threads);
+    std::thread::scope(|scope| {
+        let f = &f;
+        let mut parts = data.chunks_mut(lines * w).enumerate();
+        let mine = parts.next();
+        for (k, part) in parts {
+            scope.spawn(move || f(k * lines, part));
+        }
+        if let Some((_, part)) = mine {
+            f(0, part);
+        }
+    });
 }
 
 /// `a` and `b`, on two threads when `parallel`.
