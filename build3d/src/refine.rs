@@ -647,7 +647,7 @@ impl Refiner {
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
         let [left_bands, right_bands] = &mut self.bands;
-        for (bands, surface) in [(&mut *left_bands, &*s_left), (&mut *right_bands, &*s_right)] {
+        for (bands, surface) in [(&mut *left_bands, s_left), (&mut *right_bands, &*s_right)] {
             bands.resize(surface.len(), (1, 0));
             by_lines(bands, w_, threads, |first, lines| {
                 for (band, &s) in lines.iter_mut().zip(&surface[first * w_..]) {
