@@ -1,0 +1,561 @@
+//! Issue 14, item 2: the per-pixel step's searches, of both images at once. The cost of a
+//! disparity at a pixel is the Hamming distance of census signatures (7×7, one bit per
+//! neighbour darker than the centre) summed over a 5×5 box; each pixel's band is searched for
+//! its least, placed to a fraction of a pixel by a parabola (see [`super`] for the readings).
+
+use protocol::GreyImage;
+
+const CENSUS_RADIUS: i64 = 3;
+const BOX_RADIUS: i64 = 2;
+
+/// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
+/// (clamped at the edges) is darker than it. Made a byte (eight neighbours) at a time over a
+/// whole line of an edge-replicated copy, so that the comparisons run as vectors.
+pub(super) fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
+    let (w, h) = (image.width as usize, image.height as usize);
+    // (Every signature is written below, its first byte first.)
+    out.resize(w * h, 0);
+    if w == 0 || h == 0 {
+        return;
+    }
+    let r = CENSUS_RADIUS as usize;
+    const { assert!(((2 * CENSUS_RADIUS + 1) * (2 * CENSUS_RADIUS + 1) - 1) % 8 == 0) };
+    let pw = w + 2 * r;
+    // (Every byte is written below.)
+    padded.resize(pw * (h + 2 * r), 0);
+    for (py, line) in padded.chunks_exact_mut(pw).enumerate() {
+        let row = &image.pixels[py.saturating_sub(r).min(h - 1) * w..][..w];
+        line[..r].fill(row[0]);
+        line[r..r + w].copy_from_slice(row);
+        line[r + w..].fill(row[w - 1]);
+    }
+    // The neighbours in the signature's bit order, eight to a byte of comparisons.
+    let offsets: Vec<usize> = (0..=2 * r)
+        .flat_map(|dy| (0..=2 * r).map(move |dx| (dx, dy)))
+        .filter(|&(dx, dy)| dx != r || dy != r)
+        .map(|(dx, dy)| dy * pw + dx)
+        .collect();
+    let mut byte = vec![0u8; w];
+    for (y, bits) in out.chunks_exact_mut(w).enumerate() {
+        let centre = &padded[(y + r) * pw + r..][..w];
+        for (g, group) in offsets.chunks_exact(8).enumerate() {
+            // The byte's eight neighbours in one pass, so that it is written once.
+            let n = |j: usize| &padded[y * pw + group[j]..][..w];
+            let lines = byte
+                .iter_mut()
+                .zip(centre)
+                .zip(n(0))
+                .zip(n(1))
+                .zip(n(2))
+                .zip(n(3));
+            let lines = lines.zip(n(4)).zip(n(5)).zip(n(6)).zip(n(7));
+            lines.for_each(
+                |(((((((((b, &c), &n0), &n1), &n2), &n3), &n4), &n5), &n6), &n7)| {
+                    *b = [n0, n1, n2, n3, n4, n5, n6, n7]
+                        .iter()
+                        .enumerate()
+                        .fold(0u8, |v, (j, &n)| v | ((n < c) as u8) << j)
+                },
+            );
+            if g == 0 {
+                bits.iter_mut().zip(&byte).for_each(|(b, &v)| *b = v as u64);
+            } else {
+                bits.iter_mut()
+                    .zip(&byte)
+                    .for_each(|(b, &v)| *b |= (v as u64) << (8 * g));
+            }
+        }
+    }
+}
+
+/// One image's census and size, for costs against the other.
+pub(super) struct Signatures<'a> {
+    pub(super) bits: &'a [u64],
+    pub(super) w: i64,
+    pub(super) h: i64,
+}
+
+/// The side of the left search's tiles, in pixels. Each tile is scored densely over the union
+/// of its pixels' bands: within a surface that union is a few disparities wider than one band,
+/// and the costs are then sums of whole arrays, which run as vectors.
+const TILE: usize = 16;
+
+/// A scored tile of the left image: the box cost of each of its pixels (line by line, `w`
+/// wide) at each disparity of [`lo`, `hi`], lane `hi − d`; none when `lo > hi`.
+#[derive(Default)]
+struct Tile {
+    lo: usize,
+    hi: usize,
+    w: usize,
+    boxes: Vec<u16>,
+}
+
+impl Tile {
+    /// The box cost of the tile's pixel (`x`, `y`) (within the tile) at `d`, if scored.
+    #[inline]
+    fn cost(&self, x: usize, y: usize, d: usize) -> Option<u16> {
+        if self.lo <= d && d <= self.hi {
+            let lanes = self.hi - self.lo + 1;
+            self.boxes
+                .get((y * self.w + x) * lanes + self.hi - d)
+                .copied()
+        } else {
+            None
+        }
+    }
+}
+
+/// A pixel's band of disparities, lo..=hi; empty (lo > hi) where it has none.
+pub(super) type Band = (u32, u32);
+
+/// What a tile's scoring works in, kept from tile to tile.
+#[derive(Default)]
+struct Scratch {
+    distances: Vec<u16>,
+    columns: Vec<u16>,
+}
+
+/// The best disparity of each pixel of the left and of the right image within its band (a
+/// left pixel x at disparity d pairs with right pixel x − d), to a fraction of a pixel; +inf
+/// where it has none. The bands are given per pixel of each image, empty (lo > hi) where it
+/// has none. With `threads` > 1 the tiles' lines are shared out (the same result).
+///
+/// The left image is scored tile by tile (see [`score_tile`]). A right pixel's box at d is the
+/// left box at x + d, the same five column pairs, wherever neither box is clipped by an
+/// image's edge: it is read from the left tiles where they scored that disparity, and summed
+/// afresh elsewhere (near the edges, and where the two images' bands part, as in occlusions).
+pub(super) fn searches(
+    (left, right): (&Signatures, &Signatures),
+    (left_bands, right_bands): (&[Band], &[Band]),
+    max_disparity: u32,
+    threads: usize,
+    (d_left, d_right): (&mut Vec<f32>, &mut Vec<f32>),
+) {
+    let (w, h) = (left.w as usize, left.h as usize);
+    for found in [&mut *d_left, &mut *d_right] {
+        found.clear();
+        found.resize(w * h, f32::INFINITY);
+    }
+    if w == 0 || h == 0 {
+        return;
+    }
+    let rows = h.div_ceil(TILE);
+    let share = rows.div_ceil(threads.clamp(1, rows));
+    let work = |first: usize, (out_left, out_right): (&mut [f32], &mut [f32])| {
+        let mut scratch = Scratch::default();
+        let mut tiles: Vec<Tile> = (0..w.div_ceil(TILE)).map(|_| Tile::default()).collect();
+        let lines = TILE * w;
+        for (k, (out_left, out_right)) in out_left
+            .chunks_mut(lines)
+            .zip(out_right.chunks_mut(lines))
+            .enumerate()
+        {
+            let ty = (first + k) * TILE;
+            let search = Search {
+                images: (left, right),
+                bands: (left_bands, right_bands),
+                disparities: (max_disparity as usize).min(w - 1) + 1,
+            };
+            for (t, tile) in tiles.iter_mut().enumerate() {
+                search.score_tile((t * TILE, ty), tile, &mut scratch, out_left);
+            }
+            search.right_lines(ty, &tiles, out_right);
+        }
+    };
+    let lines = share * TILE * w;
+    std::thread::scope(|scope| {
+        let mut parts = d_left.chunks_mut(lines).zip(d_right.chunks_mut(lines));
+        let mine = parts.next();
+        let helpers: Vec<_> = parts
+            .enumerate()
+            .map(|(k, part)| scope.spawn(move || work((k + 1) * share, part)))
+            .collect();
+        if let Some(part) = mine {
+            work(0, part);
+        }
+        for helper in helpers {
+            helper
+                .join()
+                .unwrap_or_else(|e| std::panic::resume_unwind(e));
+        }
+    });
+}
+
+/// One pair's searches: the census signatures, the bands, and how many disparities the images
+/// allow (a disparity of the image's width or more leaves the other image everywhere).
+struct Search<'a> {
+    images: (&'a Signatures<'a>, &'a Signatures<'a>),
+    bands: (&'a [Band], &'a [Band]),
+    disparities: usize,
+}
+
+impl Search<'_> {
+    /// Scores the left tile at (`tx`, `ty`) into `tile`, and writes its pixels' best
+    /// disparities into `out` (the lines of the tile's row).
+    ///
+    /// Over the union of the tile's bands: the Hamming distances of every pixel its boxes
+    /// reach (columns beyond the image's edges zeros, so that a box clipped by an edge is the
+    /// sum of what is left); then line by line the sums of each column's box lines (rolled down
+    /// the tile: less the line that leaves the box, plus the line that enters) and the sums of
+    /// five columns. The same integers as summing each box afresh.
+    fn score_tile(
+        &self,
+        (tx, ty): (usize, usize),
+        tile: &mut Tile,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
+        let (this, other) = self.images;
+        let (w, h) = (this.w as usize, this.h as usize);
+        let band = self.bands.0;
+        let r = BOX_RADIUS as usize;
+        let (y1, x1) = ((ty + TILE).min(h), (tx + TILE).min(w));
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for y in ty..y1 {
+            for &(a, b) in &band[y * w + tx..y * w + x1] {
+                if a <= b {
+                    lo = lo.min(a as usize);
+                    hi = hi.max(b as usize);
+                }
+            }
+        }
+        // (A band wholly beyond the largest disparity has no costs, so no disparity.)
+        hi = hi.min(self.disparities - 1);
+        (tile.lo, tile.hi, tile.w) = (lo, hi, x1 - tx);
+        if lo > hi {
+            return;
+        }
+        let nd = hi - lo + 1;
+        // The lines the tile's boxes reach, and its columns with r more either side: padded
+        // column j is the image's column tx + j − r. Lane k is disparity hi − k, so that lane
+        // k's partner is column xx − hi + k: a column's partners are consecutive.
+        let (ly0, ly1) = (ty.saturating_sub(r), (y1 + r).min(h));
+        let tw = x1 - tx;
+        let stride = (tw + 2 * r) * nd;
+        let distances = &mut scratch.distances;
+        distances.resize(distances.len().max((ly1 - ly0) * stride), 0);
+        for (yy, line) in (ly0..ly1).zip(distances.chunks_exact_mut(stride)) {
+            let (row_this, row_other) = (&this.bits[yy * w..][..w], &other.bits[yy * w..][..w]);
+            for (j, at) in line.chunks_exact_mut(nd).enumerate() {
+                let xx = (tx + j).wrapping_sub(r);
+                // Beyond the image's edge, or the lanes whose partner lies west of the other
+                // image (their boxes have no cost, so they are never read): zeros.
+                let k0 = if xx < w {
+                    hi.saturating_sub(xx).min(nd)
+                } else {
+                    nd
+                };
+                if k0 > 0 {
+                    at[..k0].fill(0);
+                }
+                if k0 == nd {
+                    continue;
+                }
+                let t = row_this[xx];
+                let partners = &row_other[xx + k0 - hi..][..nd - k0];
+                // (Four at a time: the loop's own work is most of a distance's.)
+                let (at, partners) = (&mut at[k0..], partners);
+                let mut quads = at.chunks_exact_mut(4).zip(partners.chunks_exact(4));
+                for (o, q) in quads.by_ref() {
+                    o[0] = (t ^ q[0]).count_ones() as u16;
+                    o[1] = (t ^ q[1]).count_ones() as u16;
+                    o[2] = (t ^ q[2]).count_ones() as u16;
+                    o[3] = (t ^ q[3]).count_ones() as u16;
+                }
+                let done = at.len() / 4 * 4;
+                for (o, &q) in at[done..].iter_mut().zip(&partners[done..]) {
+                    *o = (t ^ q).count_ones() as u16;
+                }
+            }
+        }
+        let distances = &scratch.distances;
+        let line = |yy: usize| &distances[(yy - ly0) * stride..][..stride];
+        let columns = &mut scratch.columns;
+        columns.clear();
+        columns.resize(stride, 0);
+        tile.boxes.resize((y1 - ty) * tw * nd, 0);
+        for (y, boxes) in (ty..y1).zip(tile.boxes.chunks_exact_mut(tw * nd)) {
+            if y == ty {
+                for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                    add(columns, line(yy));
+                }
+            } else {
+                if y > r {
+                    let leaving = line(y - r - 1);
+                    columns.iter_mut().zip(leaving).for_each(|(c, &v)| *c -= v);
+                }
+                if y + r < h {
+                    add(columns, line(y + r));
+                }
+            }
+            // The box of the tile's column i is padded columns i..=i + 2r.
+            boxes.copy_from_slice(&columns[..tw * nd]);
+            for j in 1..=2 * r {
+                add(boxes, &columns[j * nd..][..tw * nd]);
+            }
+            for (x, at) in (tx..x1).zip(boxes.chunks_exact(nd)) {
+                let (a, b) = (band[y * w + x].0 as usize, band[y * w + x].1 as usize);
+                if a > b {
+                    continue;
+                }
+                // The disparities whose box stays within the other image.
+                let inside = x.saturating_sub(r).min(self.disparities - 1);
+                let cost = |k: usize| {
+                    let d = a + k;
+                    if d <= inside {
+                        at[hi - d] as u32
+                    } else {
+                        NO_COST
+                    }
+                };
+                if let Some(d) = best_in(a, b - a + 1, cost) {
+                    out[(y - ty) * w + x] = d;
+                }
+            }
+        }
+    }
+
+    /// The right image's pixels of the lines of the tile row at `ty`, whose left `tiles` are
+    /// scored, into `out` (those lines).
+    fn right_lines(&self, ty: usize, tiles: &[Tile], out: &mut [f32]) {
+        let (left, right) = self.images;
+        let (w, h) = (left.w as usize, left.h as usize);
+        let r = BOX_RADIUS as usize;
+        for y in ty..(ty + TILE).min(h) {
+            let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
+            for xr in 0..w {
+                let (a, b) = (
+                    self.bands.1[y * w + xr].0 as usize,
+                    self.bands.1[y * w + xr].1 as usize,
+                );
+                if a > b {
+                    continue;
+                }
+                let (bx0, bx1) = (xr.saturating_sub(r), (xr + r).min(w - 1));
+                // The disparities whose box stays within the left image.
+                let inside = (w - 1 - bx1).min(self.disparities - 1);
+                // Not clipped by an edge: the left box at xr + d is the same.
+                let interior = xr >= r && xr + r < w;
+                // Mostly the band's left boxes lie in one tile that scored them all: along the
+                // band, one pixel east and one disparity more, `lanes − 1` costs on.
+                let (t, x0) = ((xr + a) / TILE, (xr + a) % TILE);
+                let tile = &tiles[t];
+                if interior && b <= inside && x0 + (b - a) < TILE && tile.lo <= a && b <= tile.hi {
+                    let lanes = tile.hi - tile.lo + 1;
+                    let first = ((y - ty) * tile.w + x0) * lanes + tile.hi - a;
+                    let cost = |k: usize| tile.boxes[first + k * (lanes - 1)] as u32;
+                    if let Some(d) = best_in(a, b - a + 1, cost) {
+                        out[(y - ty) * w + xr] = d;
+                    }
+                    continue;
+                }
+                let cost = |k: usize| {
+                    let d = a + k;
+                    if d > inside {
+                        NO_COST
+                    } else {
+                        let x = xr + d;
+                        match tiles[x / TILE].cost(x % TILE, y - ty, d) {
+                            Some(c) if interior => c as u32,
+                            _ => lines
+                                .clone()
+                                .map(|yy| {
+                                    let (rr, ll) = (&right.bits[yy * w..], &left.bits[yy * w..]);
+                                    (bx0..=bx1)
+                                        .map(|xx| (rr[xx] ^ ll[xx + d]).count_ones())
+                                        .sum::<u32>()
+                                })
+                                .sum(),
+                        }
+                    }
+                };
+                if let Some(d) = best_in(a, b - a + 1, cost) {
+                    out[(y - ty) * w + xr] = d;
+                }
+            }
+        }
+    }
+}
+
+/// `sums` plus `v`, element by element.
+fn add(sums: &mut [u16], v: &[u16]) {
+    sums.iter_mut().zip(v).for_each(|(s, &v)| *s += v);
+}
+
+/// A disparity whose box leaves the other image.
+const NO_COST: u32 = u32::MAX;
+
+/// The best disparity of the band of `n` disparities from `lo`, the k-th's cost being
+/// `cost(k)` ([`NO_COST`] where the box leaves the other image), to a fraction of a pixel (see
+/// [`best`]).
+#[inline]
+fn best_in(lo: usize, n: usize, cost: impl Fn(usize) -> u32) -> Option<f32> {
+    let (mut k, mut least, mut most) = (usize::MAX, NO_COST, 0);
+    for j in 0..n {
+        let c = cost(j);
+        if c < least {
+            (k, least) = (j, c);
+        }
+        if c != NO_COST {
+            most = most.max(c);
+        }
+    }
+    if k == usize::MAX || (n > 1 && least == most) {
+        return None;
+    }
+    let near = |j: usize| (j < n).then(|| cost(j)).filter(|&c| c != NO_COST);
+    let fraction = match (k.checked_sub(1).and_then(near), near(k + 1)) {
+        (Some(a), Some(b)) => {
+            let (a, b, c) = (a as f32, b as f32, least as f32);
+            let curvature = a - 2.0 * c + b;
+            if curvature > 0.0 {
+                ((a - b) / (2.0 * curvature)).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        }
+        _ => 0.0,
+    };
+    Some((lo + k) as f32 + fraction)
+}
+
+/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
+/// leaves the other image), to a fraction of a pixel: the first of the least, placed by the
+/// parabola through its neighbours' costs; none where every disparity of the band costs the
+/// same (a textureless patch: no evidence).
+#[cfg(test)]
+fn best(lo: usize, costs: &[u32]) -> Option<f32> {
+    best_in(lo, costs.len(), |k| costs[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_census_is_the_clamped_7x7_comparison() {
+        let (w, h) = (11i64, 9i64);
+        let pixels: Vec<u8> = (0..w * h).map(|i| ((i * 97 + 13) % 251) as u8).collect();
+        let image = GreyImage {
+            width: w as u32,
+            height: h as u32,
+            pixels: pixels.clone(),
+        };
+        let at = |x: i64, y: i64| pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
+        let mut fast = Vec::new();
+        census(&image, &mut Vec::new(), &mut fast);
+        for y in 0..h {
+            for x in 0..w {
+                let mut bits = 0u64;
+                let mut k = 0;
+                for dy in -3..=3 {
+                    for dx in -3..=3 {
+                        if dx != 0 || dy != 0 {
+                            bits |= ((at(x + dx, y + dy) < at(x, y)) as u64) << k;
+                            k += 1;
+                        }
+                    }
+                }
+                assert_eq!(fast[(y * w + x) as usize], bits, "({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn the_tiled_and_shared_sums_are_the_box_sums() {
+        // Random-looking signatures and bands: every pixel's result as summing each box afresh,
+        // on one thread and on three.
+        let (w, h) = (37usize, 39usize);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let (left_bits, right_bits): (Vec<u64>, Vec<u64>) =
+            (0..w * h).map(|_| (next(), next())).unzip();
+        let (left, right) = [&left_bits, &right_bits]
+            .map(|bits| Signatures {
+                bits,
+                w: w as i64,
+                h: h as i64,
+            })
+            .into();
+        let mut bands = || -> Vec<Band> {
+            (0..w * h)
+                .map(|_| {
+                    let lo = (next() % 11) as u32;
+                    let hi = lo + (next() % 5) as u32;
+                    if next() % 5 != 0 {
+                        (lo, hi)
+                    } else {
+                        (1, 0)
+                    }
+                })
+                .collect()
+        };
+        let left_bands = bands();
+        // The right bands: half the left ones moved by their disparity (so that the left
+        // tiles' boxes serve them), half random.
+        let mut right_bands = bands();
+        for y in 0..h {
+            for x in 0..w {
+                let (a, b) = left_bands[y * w + x];
+                if a <= b && x >= a as usize && next() % 2 == 0 {
+                    right_bands[y * w + x - a as usize] = (a, b);
+                }
+            }
+        }
+        for threads in [1, 3] {
+            let (mut d_left, mut d_right) = (Vec::new(), Vec::new());
+            let found = (&mut d_left, &mut d_right);
+            searches(
+                (&left, &right),
+                (&left_bands, &right_bands),
+                14,
+                threads,
+                found,
+            );
+            for (this, other, sign, bands, found) in [
+                (&left, &right, -1i64, &left_bands, &d_left),
+                (&right, &left, 1, &right_bands, &d_right),
+            ] {
+                for y in 0..h as i64 {
+                    for x in 0..w as i64 {
+                        let i = y as usize * w + x as usize;
+                        let (a, b) = bands[i];
+                        let costs: Vec<u32> = (a..=b)
+                            .map(|d| {
+                                let mut sum = 0;
+                                for xx in (x - 2).max(0)..=(x + 2).min(w as i64 - 1) {
+                                    let xo = xx + sign * d as i64;
+                                    if xo < 0 || xo >= w as i64 {
+                                        return NO_COST;
+                                    }
+                                    for yy in (y - 2).max(0)..=(y + 2).min(h as i64 - 1) {
+                                        let k = yy as usize * w;
+                                        sum += (this.bits[k + xx as usize]
+                                            ^ other.bits[k + xo as usize])
+                                            .count_ones();
+                                    }
+                                }
+                                sum
+                            })
+                            .collect();
+                        let expected = if a <= b {
+                            best(a as usize, &costs)
+                        } else {
+                            None
+                        };
+                        let got = found[i];
+                        match expected {
+                            Some(e) => assert_eq!(got, e, "({x}, {y}) sign {sign}"),
+                            None => assert!(got.is_infinite(), "({x}, {y}) sign {sign}"),
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
