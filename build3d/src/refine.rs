@@ -413,11 +413,13 @@ pub fn surface_model(
     }
 }
 
+/// What the tests of the per-pixel step share.
 #[cfg(test)]
-mod tests {
-    use super::*;
+mod testing {
+    use protocol::pfm::DisparityMap;
 
-    fn map(width: u32, height: u32, d: impl Fn(u32, u32) -> f32) -> DisparityMap {
+    /// A `width`×`height` map, pixel (x, y) `d(x, y)`.
+    pub fn map(width: u32, height: u32, d: impl Fn(u32, u32) -> f32) -> DisparityMap {
         let values = (0..height)
             .flat_map(|y| (0..width).map(move |x| (x, y)))
             .map(|(x, y)| d(x, y))
@@ -428,6 +430,22 @@ mod tests {
             values,
         }
     }
+
+    /// A seeded xorshift generator of random-looking numbers.
+    pub fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::map;
+    use super::*;
 
     #[test]
     fn surfaces_are_covered_and_jumps_are_not() {

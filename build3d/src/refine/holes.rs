@@ -184,19 +184,8 @@ pub(super) fn close_small_gaps(row: &mut [f32], widest: usize) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::testing::map;
     use super::*;
-
-    fn map(width: u32, height: u32, d: impl Fn(u32, u32) -> f32) -> DisparityMap {
-        let values = (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .map(|(x, y)| d(x, y))
-            .collect();
-        DisparityMap {
-            width,
-            height,
-            values,
-        }
-    }
 
     fn filled(map: &DisparityMap) -> DisparityMap {
         filled_with(map, &mut Vec::new(), &mut Vec::new())
@@ -265,13 +254,7 @@ mod tests {
         // Random maps of a few levels with holes (U-shapes, spirals and joins from below
         // among them): the pixels kept are those a flood fill keeps.
         let (w, h) = (23usize, 19usize);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = super::super::testing::xorshift(0x2545_f491_4f6c_dd1d);
         for smallest in [2, 5, 12, 40] {
             let values: Vec<f32> = (0..w * h)
                 .map(|_| match next() % 5 {

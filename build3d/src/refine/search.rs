@@ -466,13 +466,7 @@ mod tests {
         // Random-looking signatures and bands: every pixel's result as summing each box afresh,
         // on one thread and on three.
         let (w, h) = (37usize, 39usize);
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = super::super::testing::xorshift(0x9e37_79b9_7f4a_7c15);
         let (left_bits, right_bits): (Vec<u64>, Vec<u64>) =
             (0..w * h).map(|_| (next(), next())).unzip();
         let (left, right) = [&left_bits, &right_bits]
@@ -487,7 +481,7 @@ mod tests {
                 .map(|_| {
                     let lo = (next() % 11) as u32;
                     let hi = lo + (next() % 5) as u32;
-                    if next() % 5 != 0 {
+                    if !next().is_multiple_of(5) {
                         (lo, hi)
                     } else {
                         (1, 0)
@@ -502,7 +496,7 @@ mod tests {
         for y in 0..h {
             for x in 0..w {
                 let (a, b) = left_bands[y * w + x];
-                if a <= b && x >= a as usize && next() % 2 == 0 {
+                if a <= b && x >= a as usize && next().is_multiple_of(2) {
                     right_bands[y * w + x - a as usize] = (a, b);
                 }
             }
