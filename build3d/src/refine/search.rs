@@ -120,10 +120,11 @@ struct Scratch {
 /// where it has none. The bands are given per pixel of each image, empty (lo > hi) where it
 /// has none. With `threads` > 1 the tiles' lines are shared out (the same result).
 ///
-/// The left image is scored tile by tile (see [`score_tile`]). A right pixel's box at d is the
-/// left box at x + d, the same five column pairs, wherever neither box is clipped by an
-/// image's edge: it is read from the left tiles where they scored that disparity, and summed
-/// afresh elsewhere (near the edges, and where the two images' bands part, as in occlusions).
+/// The left image is scored tile by tile (see [`Search::score_tile`]). A right pixel's box at
+/// d is the left box at x + d, the same five column pairs, wherever neither box is clipped by
+/// an image's edge: it is read from the left tiles where they scored that disparity, and
+/// summed afresh elsewhere (near the edges, and where the two images' bands part, as in
+/// occlusions).
 pub(super) fn searches(
     (left, right): (&Signatures, &Signatures),
     (left_bands, right_bands): (&[Band], &[Band]),
@@ -386,8 +387,9 @@ fn add(sums: &mut [u16], v: &[u16]) {
 const NO_COST: u32 = u32::MAX;
 
 /// The best disparity of the band of `n` disparities from `lo`, the k-th's cost being
-/// `cost(k)` ([`NO_COST`] where the box leaves the other image), to a fraction of a pixel (see
-/// [`best`]).
+/// `cost(k)` ([`NO_COST`] where the box leaves the other image), to a fraction of a pixel: the
+/// first of the least, placed by the parabola through its neighbours' costs; none where every
+/// disparity of the band costs the same (a textureless patch: no evidence).
 #[inline]
 fn best_in(lo: usize, n: usize, cost: impl Fn(usize) -> u32) -> Option<f32> {
     let (mut k, mut least, mut most) = (usize::MAX, NO_COST, 0);
@@ -419,10 +421,7 @@ fn best_in(lo: usize, n: usize, cost: impl Fn(usize) -> u32) -> Option<f32> {
     Some((lo + k) as f32 + fraction)
 }
 
-/// The best disparity of a band starting at `lo`, given its `costs` ([`NO_COST`] where the box
-/// leaves the other image), to a fraction of a pixel: the first of the least, placed by the
-/// parabola through its neighbours' costs; none where every disparity of the band costs the
-/// same (a textureless patch: no evidence).
+/// [`best_in`] of a band starting at `lo`, given its `costs`.
 #[cfg(test)]
 fn best(lo: usize, costs: &[u32]) -> Option<f32> {
     best_in(lo, costs.len(), |k| costs[k])
