@@ -36,7 +36,8 @@ pub enum Fill {
     /// found, so that of a west and an east one the farther (smaller-disparity) one, the surface
     /// an occluder hides being the background; with more, a vote that does not streak along
     /// the line. A pixel the right camera cannot see, west of its image's edge at the
-    /// disparity of the surface east of it, takes that surface.
+    /// disparity of the surface east of it, or so near it that the signatures of the search's
+    /// box are clipped by that edge, takes that surface.
     #[default]
     Background,
 }

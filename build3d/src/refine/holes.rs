@@ -2,7 +2,11 @@
 //! made unknown, the right surface's gaps of a pixel or two closed, and the unknown pixels
 //! filled from the background (see [`super::Fill`]).
 
+use super::search::{BOX_RADIUS, CENSUS_RADIUS};
 use protocol::pfm::DisparityMap;
+
+/// How far from the right image's edge a partner's box is clipped, census and all.
+const EDGE_MARGIN: i64 = BOX_RADIUS + CENSUS_RADIUS;
 
 /// [`super::filled`], with the south sweep made in `south` and a line of the east and north ones in
 /// `lines`.
@@ -53,11 +57,13 @@ pub(super) fn filled_with(
         let south = &south[y * w..][..w];
         for x in 0..w {
             let (d, west, east, up, down) = (line[x], west[x], east[x], north[x], south[x]);
-            // West of the right image's left edge at the disparity of the surface east of it
-            // (x < d), the right camera cannot see the pixel, and that surface is the only one
-            // beside it: it goes on to the image's edge. (Above and below such a strip lie
-            // other surfaces, whose vote would draw stripes down it.)
-            let strip = east.is_finite() && (x as f32) < east;
+            // West of the right image's left edge at the disparity of the surface east of it,
+            // or so near it that the signatures of the box about the partner are clipped by
+            // the edge (x < d + the box's and the census's radii), the search cannot find the
+            // pixel at that disparity, and that surface is the only one beside it: it goes on
+            // to the image's edge. (Above and below such a strip lie other surfaces, whose vote
+            // would draw stripes down it.)
+            let strip = east.is_finite() && (x as f32) < east + EDGE_MARGIN as f32;
             // The lower median of the known ones among the four (the unknown, +inf, sort
             // last): of one or two the least, the farther (the occluded background); of three
             // or four the second, a vote that one stray neighbour does not carry.
@@ -218,17 +224,37 @@ mod tests {
     }
 
     #[test]
-    fn a_hole_takes_the_lower_median_of_its_four_neighbours() {
-        // A hole at (9, 1) of a 12×3 map (the right camera sees it): west 2, east 8, north 5,
-        // south 6.
+    fn the_pixels_whose_box_is_clipped_by_the_right_image_take_the_surface_east_of_them() {
+        // As above, with the near surface (4 px) from column 10 on, and a hole at 9: columns 4
+        // to 8 are in the right image at 4 px, but the signatures of a box about their
+        // partners (columns 0 to 4) are clipped by its edge; column 9's are not, and it takes
+        // the lower median (the far surface above it).
         let m = map(12, 3, |x, y| match (x, y) {
-            (8, 1) => 2.0,
-            (10, 1) => 8.0,
-            (9, 0) => 5.0,
-            (9, 2) => 6.0,
+            (_, 0) => 1.0,
+            (0..=9, _) => f32::INFINITY,
+            _ => 4.0,
+        });
+        let f = filled(&m);
+        for y in 1..3 {
+            for x in 0..9 {
+                assert_eq!(f.get(x, y), 4.0, "({x}, {y})");
+            }
+            assert_eq!(f.get(9, y), 1.0, "(9, {y})");
+        }
+    }
+
+    #[test]
+    fn a_hole_takes_the_lower_median_of_its_four_neighbours() {
+        // A hole at (15, 1) of an 18×3 map (the right camera sees it, and its box unclipped):
+        // west 2, east 8, north 5, south 6.
+        let m = map(18, 3, |x, y| match (x, y) {
+            (14, 1) => 2.0,
+            (16, 1) => 8.0,
+            (15, 0) => 5.0,
+            (15, 2) => 6.0,
             _ => f32::INFINITY,
         });
-        assert_eq!(filled(&m).get(9, 1), 5.0);
+        assert_eq!(filled(&m).get(15, 1), 5.0);
     }
 
     #[test]

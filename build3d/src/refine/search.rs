@@ -5,8 +5,10 @@
 
 use protocol::GreyImage;
 
-const CENSUS_RADIUS: i64 = 3;
-const BOX_RADIUS: i64 = 2;
+/// The radius of the census window (7×7).
+pub(super) const CENSUS_RADIUS: i64 = 3;
+/// The radius of the box a cost sums over (5×5).
+pub(super) const BOX_RADIUS: i64 = 2;
 
 /// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
 /// (clamped at the edges) is darker than it. Made a byte (eight neighbours) at a time over a
