@@ -195,6 +195,13 @@ impl Refiner {
         params: &RefineParams,
     ) -> DisparityMap {
         let (w, h) = (left.width, left.height);
+        if w == 0 || h == 0 {
+            return DisparityMap {
+                width: w,
+                height: h,
+                values: Vec::new(),
+            };
+        }
         let [s_left, s_right] = &mut self.surfaces;
         let threads = params.threads;
         carried_into(surface, block, (w, h), s_left, threads);
@@ -447,6 +454,25 @@ mod testing {
 mod tests {
     use super::testing::map;
     use super::*;
+
+    #[test]
+    fn an_empty_pair_refines_to_an_empty_map() {
+        let empty = GreyImage {
+            width: 0,
+            height: 0,
+            pixels: Vec::new(),
+        };
+        let surface = map(0, 0, |_, _| 0.0);
+        for threads in [1, 2] {
+            let params = RefineParams {
+                threads,
+                ..RefineParams::default()
+            };
+            let refined = refine(&surface, 4, (&empty, &empty), 16, &params);
+            assert!(refined.values.is_empty());
+            assert!(filled(&refined).values.is_empty());
+        }
+    }
 
     #[test]
     fn surfaces_are_covered_and_jumps_are_not() {

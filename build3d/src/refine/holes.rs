@@ -16,6 +16,9 @@ pub(super) fn filled_with(
     lines: &mut Vec<f32>,
 ) -> DisparityMap {
     let (w, h) = (map.width as usize, map.height as usize);
+    if w == 0 || h == 0 {
+        return map.clone();
+    }
     let v = &map.values;
     // The nearest known disparity in each of the four directions: south by a sweep up the
     // image (carrying a line of what each column saw last, every pixel written), then line by
