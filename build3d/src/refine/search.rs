@@ -144,6 +144,11 @@ pub(super) fn searches(
     }
     let rows = h.div_ceil(TILE);
     let share = rows.div_ceil(threads.clamp(1, rows));
+    let search = Search {
+        images: (left, right),
+        bands: (left_bands, right_bands),
+        disparities: (max_disparity as usize).min(w - 1) + 1,
+    };
     let work = |first: usize, (out_left, out_right): (&mut [f32], &mut [f32])| {
         let mut scratch = Scratch::default();
         let mut tiles: Vec<Tile> = (0..w.div_ceil(TILE)).map(|_| Tile::default()).collect();
@@ -154,11 +159,6 @@ pub(super) fn searches(
             .enumerate()
         {
             let ty = (first + k) * TILE;
-            let search = Search {
-                images: (left, right),
-                bands: (left_bands, right_bands),
-                disparities: (max_disparity as usize).min(w - 1) + 1,
-            };
             for (t, tile) in tiles.iter_mut().enumerate() {
                 search.score_tile((t * TILE, ty), tile, &mut scratch, out_left);
             }
