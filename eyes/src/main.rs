@@ -217,6 +217,15 @@ fn run(args: &Args) -> Result<()> {
                             reason,
                         } => tracing::warn!(frame, ?side, reason, "network dropped"),
                         Pairing::Paired { frame, left, right } => {
+                            // A restarted EYES resumes where 3-BUILD is: a frame it has
+                            // built (from the fusion of the EYES before) is not fused again.
+                            if let Some(progress) = &mut progress {
+                                let done = progress.newest()?;
+                                if done.is_some_and(|done| frame <= done) {
+                                    tracing::info!(frame, "already built: skipped");
+                                    continue;
+                                }
+                            }
                             let timestamp = captured.get(&frame).copied().unwrap_or(0);
                             captured.retain(|&f, _| f > frame);
                             // (Frames of one chain are fused one after the other.)

@@ -204,6 +204,15 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
     };
     for (k, path) in args.images.iter().enumerate() {
         let frame = args.first_frame + k as u64;
+        // A restarted eye resumes where the fusion is: a frame EYES has fused is neither
+        // extracted nor sent again (sent, it would only take room in EYES's buffer).
+        if let Some(progress) = &mut progress {
+            let done = progress.newest().context("following EYES")?;
+            if done.is_some_and(|done| frame <= done) {
+                tracing::info!(frame, "already fused: skipped");
+                continue;
+            }
+        }
         let captured = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map_or(0, |d| d.as_nanos() as u64);

@@ -19,8 +19,14 @@ use iceoryx2::waitset::WaitSetRunResult;
 
 /// Frames a publisher keeps for subscribers that start (or restart) late.
 pub const HISTORY: usize = 8;
-/// Frames a subscriber can hold unread.
-pub const BUFFER: usize = HISTORY;
+/// Frames a subscriber can hold unread: room for two pacing windows ([`WINDOW`]). A stage
+/// that restarts publishes up to a window of frames before it has heard how far downstream
+/// has come (they may all be frames downstream already has), then a window beyond that. Its
+/// new connection to a subscriber holds them until the subscriber's end connects (at the
+/// subscriber's next receive, which may be a whole fusion away); iceoryx2 cannot hold a
+/// publisher back for a subscriber not yet connected, so a sample sent while that queue is
+/// full is lost, silently (`NoConnectedReceiverAndBufferIsFull`).
+pub const BUFFER: usize = 2 * HISTORY;
 /// Publishers per service: the running stage plus a swapped-in replacement.
 pub const MAX_PUBLISHERS: usize = 2;
 /// Subscribers per service: the consumer, a recorder, a replacement, a monitor, and the
