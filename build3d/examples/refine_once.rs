@@ -3,7 +3,8 @@
 //! with the machine's speed: `valgrind --tool=callgrind target/release/examples/refine_once
 //! cones 3` (the bench, `cargo bench -p build3d --bench build -- refine`, gives the wall time).
 //! Prints a digest of the refined map, so that a change that must not change the map can be
-//! checked, and the mean and least wall time of a refinement.
+//! checked, and the mean and least wall time of a refinement. `REACH=R` sets the reach of a
+//! pixel's band (`RefineParams::reach`).
 
 use build3d::{build, disparity, BuildParams, Rig};
 
@@ -14,6 +15,10 @@ fn main() {
     let threads: usize = args
         .get(2)
         .map_or(1, |n| n.parse().expect("THREADS: a number"));
+    let reach = std::env::var("REACH")
+        .map_or(build3d::refine::RefineParams::default().reach, |r| {
+            r.parse().expect("REACH: a number of pixels")
+        });
     let data = format!("{}/../data", env!("CARGO_MANIFEST_DIR"));
     let path = format!("{data}/fusions/{scene}_block4.fusion");
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -45,6 +50,7 @@ fn main() {
             4 * fusion.max_disparity,
             &build3d::refine::RefineParams {
                 threads,
+                reach,
                 ..Default::default()
             },
         );

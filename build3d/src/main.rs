@@ -55,6 +55,10 @@ struct Args {
     /// fusion (the eyes send them unless told not to).
     #[arg(long, value_enum, default_value_t = Switch::On)]
     refine: Switch,
+    /// How far from a pixel, in pixels of the input images, the surfaces its band may reach
+    /// (half the side of a square; 0: its own surface alone, as before session 17).
+    #[arg(long, default_value_t = build3d::refine::RefineParams::default().reach)]
+    band_reach: u32,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
     /// (the lower median of the nearest checked pixels west, east, north and south: of a west
     /// and an east one, the farther).
@@ -237,6 +241,7 @@ fn run(args: &Args) -> Result<()> {
                     let full = max_disparity * fusion.block;
                     let params = build3d::refine::RefineParams {
                         fill: build3d::refine::Fill::None,
+                        reach: args.band_reach,
                         threads,
                         ..Default::default()
                     };

@@ -22,6 +22,7 @@ use protocol::pfm::DisparityMap;
 use protocol::GreyImage;
 
 mod holes;
+mod nearby;
 mod search;
 
 use holes::{close_small_gaps, filled_with, remove_speckles};
@@ -46,6 +47,9 @@ pub enum Fill {
 pub struct RefineParams {
     /// Half the width of the band around the surface, in pixels of the input images.
     pub band: f32,
+    /// How far from a pixel the surfaces its band spans may be, in pixels of the input images
+    /// (half the side of a square; 0: the pixel's own surface alone; see `refine::nearby`).
+    pub reach: u32,
     /// The largest disagreement of the left and right maps a pixel keeps.
     pub check: f32,
     /// Connected pieces of checked pixels (4-neighbours whose disparities differ by at most
@@ -62,6 +66,7 @@ impl Default for RefineParams {
     fn default() -> Self {
         RefineParams {
             band: 2.0,
+            reach: 16,
             check: 1.0,
             speckle_share: 0.001,
             fill: Fill::Background,
@@ -176,6 +181,8 @@ pub struct Refiner {
     padded: [Vec<u8>; 2],
     signatures: [Vec<u64>; 2],
     bands: [Vec<Band>; 2],
+    spans: [Vec<f32>; 2],
+    nearby: nearby::Scratch,
     found: [Vec<f32>; 2],
     runs: Vec<(usize, usize)>,
     parents: Vec<u32>,
@@ -234,16 +241,24 @@ impl Refiner {
             h: h as i64,
         };
         let (cl, cr) = (sig(cl), sig(cr));
-        // Each pixel's band; empty (lo > hi) where it has none.
+        // Each pixel's band: from the nearest to the farthest surface within `reach` of it
+        // (`nearby`), `band` beyond; empty (lo > hi) where the pixel has no surface.
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
         let [left_bands, right_bands] = &mut self.bands;
         for (bands, surface) in [(&mut *left_bands, s_left), (&mut *right_bands, &*s_right)] {
+            let [least, greatest] = &mut self.spans;
+            let reach = params.reach as usize;
+            nearby::spans(surface, w_, reach, (least, greatest), &mut self.nearby);
+            let (least, greatest) = (&*least, &*greatest);
             bands.resize(surface.len(), (1, 0));
             by_lines(bands, w_, threads, |first, lines| {
-                for (band, &s) in lines.iter_mut().zip(&surface[first * w_..]) {
-                    let lo = (s - half).ceil().max(0.0);
-                    let hi = (s + half).floor().min(most);
+                let nearby = least[first * w_..].iter().zip(&greatest[first * w_..]);
+                for ((band, &s), (&a, &b)) in
+                    lines.iter_mut().zip(&surface[first * w_..]).zip(nearby)
+                {
+                    let lo = (a - half).ceil().max(0.0);
+                    let hi = (b + half).floor().min(most);
                     *band = if s.is_finite() && lo <= hi {
                         (lo as i32 as u32, hi as i32 as u32)
                     } else {

@@ -34,9 +34,9 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let thesis = eval(&dir.join("thesis"), &["--thesis"]);
     let mold = eval(&dir.join("mold"), &["--refine", "off"]);
     // (scene, most bad-1 with missing pixels counted as bad, the same without the per-pixel
-    // step): measured 16.0 / 35.4 % and 12.5 / 32.1 % (session 15, the points located by the
-    // census, downhill beyond the search).
-    let scenes = [("cones", 0.17, 0.37), ("teddy", 0.14, 0.34)];
+    // step): measured 11.7 / 35.4 % and 9.6 / 32.1 % (session 17, the band reaching the
+    // surfaces near a pixel; the mold's figures are session 15's).
+    let scenes = [("cones", 0.13, 0.37), ("teddy", 0.11, 0.34)];
     for (k, (scene, most, most_mold)) in scenes.into_iter().enumerate() {
         let (d, t, m) = (&default[k], &thesis[k], &mold[k]);
         assert_eq!(d["scene"], scene);

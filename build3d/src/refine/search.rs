@@ -324,6 +324,7 @@ impl Search<'_> {
         let (left, right) = self.images;
         let (w, h) = (left.w as usize, left.h as usize);
         let r = BOX_RADIUS as usize;
+        let mut costs = Vec::new();
         for y in ty..(ty + TILE).min(h) {
             let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
             for xr in 0..w {
@@ -352,26 +353,45 @@ impl Search<'_> {
                     }
                     continue;
                 }
-                let cost = |k: usize| {
-                    let d = a + k;
-                    if d > inside {
-                        NO_COST
-                    } else {
-                        let x = xr + d;
-                        match tiles[x / TILE].cost(x % TILE, y - ty, d) {
-                            Some(c) if interior => c as u32,
-                            _ => lines
-                                .clone()
-                                .map(|yy| {
-                                    let (rr, ll) = (&right.bits[yy * w..], &left.bits[yy * w..]);
-                                    (bx0..=bx1)
-                                        .map(|xx| (rr[xx] ^ ll[xx + d]).count_ones())
-                                        .sum::<u32>()
-                                })
-                                .sum(),
-                        }
-                    }
+                // Else the band, cut where its left boxes pass from one tile to the next,
+                // read run by run from the tiles that scored them, the rest summed afresh.
+                costs.clear();
+                let fresh = |d: usize| -> u32 {
+                    lines
+                        .clone()
+                        .map(|yy| {
+                            let (rr, ll) = (&right.bits[yy * w..], &left.bits[yy * w..]);
+                            (bx0..=bx1)
+                                .map(|xx| (rr[xx] ^ ll[xx + d]).count_ones())
+                                .sum::<u32>()
+                        })
+                        .sum()
                 };
+                let last = b.min(inside);
+                let mut d = a;
+                while d <= last {
+                    let (t, x0) = ((xr + d) / TILE, (xr + d) % TILE);
+                    let end = last.min(d + TILE - 1 - x0);
+                    let tile = &tiles[t];
+                    if interior && tile.lo <= d && end <= tile.hi {
+                        let lanes = tile.hi - tile.lo + 1;
+                        let first = ((y - ty) * tile.w + x0) * lanes + tile.hi - d;
+                        let run = (0..=end - d).map(|k| tile.boxes[first + k * (lanes - 1)]);
+                        costs.extend(run.map(u32::from));
+                    } else {
+                        costs.extend((d..=end).map(|d| {
+                            let x = xr + d;
+                            match tiles[x / TILE].cost(x % TILE, y - ty, d) {
+                                Some(c) if interior => c as u32,
+                                _ => fresh(d),
+                            }
+                        }));
+                    }
+                    d = end + 1;
+                }
+                // (Beyond `inside`, the box leaves the left image.)
+                costs.resize(b - a + 1, NO_COST);
+                let cost = |k: usize| costs[k];
                 if let Some(d) = best_in(a, b - a + 1, cost) {
                     out[(y - ty) * w + xr] = d;
                 }
