@@ -181,8 +181,9 @@ pub struct Refiner {
     padded: [Vec<u8>; 2],
     signatures: [Vec<u64>; 2],
     bands: [Vec<Band>; 2],
-    spans: [Vec<f32>; 2],
-    nearby: nearby::Scratch,
+    /// Each image's least and greatest surface near each pixel.
+    spans: [[Vec<f32>; 2]; 2],
+    nearby: [nearby::Scratch; 2],
     found: [Vec<f32>; 2],
     runs: Vec<(usize, usize)>,
     parents: Vec<u32>,
@@ -245,12 +246,20 @@ impl Refiner {
         // (`nearby`), `band` beyond; empty (lo > hi) where the pixel has no surface.
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
+        let reach = params.reach as usize;
+        let ([[ll, lg], [rl, rg]], [left_scratch, right_scratch]) =
+            (&mut self.spans, &mut self.nearby);
+        both(
+            parallel,
+            || nearby::spans(s_left, w_, reach, (ll, lg), left_scratch),
+            || nearby::spans(s_right, w_, reach, (rl, rg), right_scratch),
+        );
         let [left_bands, right_bands] = &mut self.bands;
-        for (bands, surface) in [(&mut *left_bands, s_left), (&mut *right_bands, &*s_right)] {
-            let [least, greatest] = &mut self.spans;
-            let reach = params.reach as usize;
-            nearby::spans(surface, w_, reach, (least, greatest), &mut self.nearby);
-            let (least, greatest) = (&*least, &*greatest);
+        let images = [
+            (&mut *left_bands, s_left, &self.spans[0]),
+            (&mut *right_bands, &*s_right, &self.spans[1]),
+        ];
+        for (bands, surface, [least, greatest]) in images {
             bands.resize(surface.len(), (1, 0));
             by_lines(bands, w_, threads, |first, lines| {
                 let nearby = least[first * w_..].iter().zip(&greatest[first * w_..]);
