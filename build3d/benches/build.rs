@@ -66,6 +66,17 @@ fn bench(c: &mut Criterion) {
                 )
             })
         });
+        // The band about each pixel's own surface alone (session 16's step).
+        c.bench_function(
+            &format!("build3d/{name}/refine (full size, reach 0)"),
+            |b| {
+                let params = build3d::refine::RefineParams {
+                    reach: 0,
+                    ..Default::default()
+                };
+                b.iter(|| refiner.refine(&mold, 4, (&left, &right), 4 * f.max_disparity, &params))
+            },
+        );
         c.bench_function(
             &format!("build3d/{name}/refine (full size, 2 threads)"),
             |b| {
