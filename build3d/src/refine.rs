@@ -1,10 +1,11 @@
 //! Issue 14, items 2–3: the per-pixel step, bounded by the steregions. The mold's disparity
 //! (the steregions' surfaces rasterised, at the fused images' size) is carried to the input
 //! images' own size, and each pixel's disparity is searched again on those images, only within
-//! a band around its surface: the fusion stays the decision-maker, the pixels only place its
-//! surfaces. A pixel is kept where the right-referenced map, made the same way, agrees (the
-//! left-right check); where it does not, or no steregion covers it, it is unknown, or filled
-//! from its checked neighbours, the background first (see [`Fill`]).
+//! a band spanning the surfaces near it (`nearby`; a pixel no steregion covers is searched
+//! among the surfaces around it): the fusion stays the decision-maker, the pixels only place
+//! its surfaces. A pixel is kept where the right-referenced map, made the same way, agrees (the
+//! left-right check); where it does not, or no surface is near, it is unknown, or filled from
+//! its checked neighbours, the background first (see [`Fill`]).
 //!
 //! Connected pieces of checked pixels smaller than a thousandth of the image are speckles and
 //! unknown too.
@@ -243,7 +244,8 @@ impl Refiner {
         };
         let (cl, cr) = (sig(cl), sig(cr));
         // Each pixel's band: from the nearest to the farthest surface within `reach` of it
-        // (`nearby`), `band` beyond; empty (lo > hi) where the pixel has no surface.
+        // (`nearby`), `band` beyond, whether or not a steregion covers the pixel itself;
+        // empty (lo > hi) where no surface is that near.
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
         let reach = params.reach as usize;
@@ -263,12 +265,10 @@ impl Refiner {
             bands.resize(surface.len(), (1, 0));
             by_lines(bands, w_, threads, |first, lines| {
                 let nearby = least[first * w_..].iter().zip(&greatest[first * w_..]);
-                for ((band, &s), (&a, &b)) in
-                    lines.iter_mut().zip(&surface[first * w_..]).zip(nearby)
-                {
+                for (band, (&a, &b)) in lines.iter_mut().zip(nearby) {
                     let lo = (a - half).ceil().max(0.0);
                     let hi = (b + half).floor().min(most);
-                    *band = if s.is_finite() && lo <= hi {
+                    *band = if lo <= hi {
                         (lo as i32 as u32, hi as i32 as u32)
                     } else {
                         (1, 0)
@@ -512,6 +512,43 @@ mod tests {
         // 7 × 3 grid squares, of which the column across the step is not covered.
         assert_eq!(model.polygons.len(), 6 * 3);
         assert!(model.polygons.iter().all(|p| p.triangles.len() == 2));
+    }
+
+    #[test]
+    fn a_band_reaches_the_surfaces_near_a_pixel_covered_or_not() {
+        // A textured pair shifted by 5 px. The surface is 5 but for a wrong strip (12) and a
+        // hole no steregion covers: within 16 px of the right surface, both are found at 5;
+        // with the band about the pixel's own surface alone, neither is.
+        let (w, h) = (64u32, 32u32);
+        let texture = |x: i64, y: i64| ((x * 37 + y * 11) % 23 * 11) as u8;
+        let image = |shift: i64| GreyImage {
+            width: w,
+            height: h,
+            pixels: (0..h as i64)
+                .flat_map(|y| (0..w as i64).map(move |x| texture(x + shift, y)))
+                .collect(),
+        };
+        let (left, right) = (image(0), image(5));
+        let surface = map(w, h, |x, y| match (x, y) {
+            (20..=27, 8..=23) => 12.0,
+            (40..=47, 8..=23) => f32::NAN,
+            _ => 5.0,
+        });
+        let params = |reach| RefineParams {
+            fill: Fill::None,
+            reach,
+            ..RefineParams::default()
+        };
+        let near = refine(&surface, 1, (&left, &right), 20, &params(16));
+        let own = refine(&surface, 1, (&left, &right), 20, &params(0));
+        for (x, y) in [(23, 15), (24, 16), (43, 15), (44, 16)] {
+            let found = near.get(x, y);
+            assert!((found - 5.0).abs() < 0.25, "({x}, {y}): {found}");
+            assert!(
+                !((own.get(x, y) - 5.0).abs() < 0.25),
+                "({x}, {y}) found at 5 by its own band"
+            );
+        }
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! it, and a band about the pixel's own surface alone cannot reach it. So a pixel's band spans
 //! the least to the greatest surface within a square about it (`RefineParams::reach`): the
 //! fusion's surfaces still bound the search, and the pixel's evidence says which of them it
-//! is on. Measured in ARCHITECTURE.md (session 17).
+//! is on. So does a pixel that no steregion covers (a hole in the mold), which was left to the
+//! fill before. Measured in ARCHITECTURE.md (session 17).
 
 /// Each pixel's least and greatest known value of `surface` (a `w`-wide map; a non-finite
 /// value is unknown) within the square of side 2 · `reach` + 1 about it, clipped by the map's

@@ -338,6 +338,10 @@ impl Search<'_> {
                 let (bx0, bx1) = (xr.saturating_sub(r), (xr + r).min(w - 1));
                 // The disparities whose box stays within the left image.
                 let inside = (w - 1 - bx1).min(self.disparities - 1);
+                if a > inside {
+                    // Every box of the band leaves the left image: no evidence.
+                    continue;
+                }
                 // Not clipped by an edge: the left box at xr + d is the same.
                 let interior = xr >= r && xr + r < w;
                 // Mostly the band's left boxes lie in one tile that scored them all: along the
