@@ -544,10 +544,9 @@ mod tests {
         for (x, y) in [(23, 15), (24, 16), (43, 15), (44, 16)] {
             let found = near.get(x, y);
             assert!((found - 5.0).abs() < 0.25, "({x}, {y}): {found}");
-            assert!(
-                !((own.get(x, y) - 5.0).abs() < 0.25),
-                "({x}, {y}) found at 5 by its own band"
-            );
+            let alone = own.get(x, y);
+            let at_five = (alone - 5.0).abs() < 0.25;
+            assert!(!at_five, "({x}, {y}) found at 5 by its own band: {alone}");
         }
     }
 
