@@ -514,12 +514,9 @@ mod tests {
         assert!(model.polygons.iter().all(|p| p.triangles.len() == 2));
     }
 
-    #[test]
-    fn a_band_reaches_the_surfaces_near_a_pixel_covered_or_not() {
-        // A textured pair shifted by 5 px. The surface is 5 but for a wrong strip (12) and a
-        // hole no steregion covers: within 16 px of the right surface, both are found at 5;
-        // with the band about the pixel's own surface alone, neither is.
-        let (w, h) = (64u32, 32u32);
+    /// A textured `w`×`h` pair whose right image is the left one shifted by `shift` px: the
+    /// left pixels' disparity is `shift`.
+    fn shifted_pair(w: u32, h: u32, shift: i64) -> (GreyImage, GreyImage) {
         let texture = |x: i64, y: i64| ((x * 37 + y * 11) % 23 * 11) as u8;
         let image = |shift: i64| GreyImage {
             width: w,
@@ -528,7 +525,16 @@ mod tests {
                 .flat_map(|y| (0..w as i64).map(move |x| texture(x + shift, y)))
                 .collect(),
         };
-        let (left, right) = (image(0), image(5));
+        (image(0), image(shift))
+    }
+
+    #[test]
+    fn a_band_reaches_the_surfaces_near_a_pixel_covered_or_not() {
+        // A textured pair shifted by 5 px. The surface is 5 but for a wrong strip (12) and a
+        // hole no steregion covers: within 16 px of the right surface, both are found at 5;
+        // with the band about the pixel's own surface alone, neither is.
+        let (w, h) = (64u32, 32u32);
+        let (left, right) = shifted_pair(w, h, 5);
         let surface = map(w, h, |x, y| match (x, y) {
             (20..=27, 8..=23) => 12.0,
             (40..=47, 8..=23) => f32::NAN,
@@ -554,15 +560,7 @@ mod tests {
     fn a_pixel_is_found_within_its_band_and_checked() {
         // A textured pair shifted by 5 px; a surface of 4 px: the band (±2) holds 5.
         let (w, h) = (48u32, 24u32);
-        let texture = |x: i64, y: i64| ((x * 37 + y * 11) % 23 * 11) as u8;
-        let image = |shift: i64| GreyImage {
-            width: w,
-            height: h,
-            pixels: (0..h as i64)
-                .flat_map(|y| (0..w as i64).map(move |x| texture(x + shift, y)))
-                .collect(),
-        };
-        let (left, right) = (image(0), image(5));
+        let (left, right) = shifted_pair(w, h, 5);
         let surface = map(w, h, |_, _| 4.0);
         let params = RefineParams {
             fill: Fill::None,
