@@ -181,7 +181,10 @@ fn render(
         };
         let toward = (Point3::origin() - v[0]).normalize();
         let shade = 0.35 + 0.65 * normal.dot(&toward).abs();
-        let screen = v.map(|p| [cx + focal * p.x / -p.z, cy - focal * p.y / -p.z]);
+        // The robot frame (x right, y up, z forward) is left-handed and the view right-handed:
+        // the view's x runs to the robot's left, so the screen's column runs against it (else
+        // every view is the scene mirrored).
+        let screen = v.map(|p| [cx - focal * p.x / -p.z, cy - focal * p.y / -p.z]);
         let inverse = v.map(|p| 1.0 / -p.z);
         let colour = Rgb(face
             .colour
@@ -196,4 +199,47 @@ fn render(
         });
     }
     image
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The columns and lines a view covers with something other than the background.
+    fn drawn(image: &RgbImage) -> (Vec<u32>, Vec<u32>) {
+        let white = Rgb([255, 255, 255]);
+        let (mut columns, mut lines) = (Vec::new(), Vec::new());
+        for (x, y, p) in image.enumerate_pixels() {
+            if *p != white {
+                columns.push(x);
+                lines.push(y);
+            }
+        }
+        (columns, lines)
+    }
+
+    #[test]
+    fn a_view_from_the_robot_is_not_mirrored() {
+        // A triangle up and to the right of the rig, ahead of it, seen from the rig's origin:
+        // it is drawn in the view's upper right quarter, as the cameras saw it.
+        let face = Face {
+            corners: [
+                Point3::new(1.0, 1.0, 5.0),
+                Point3::new(1.5, 1.0, 5.0),
+                Point3::new(1.0, 1.5, 5.0),
+            ],
+            colour: [0.5, 0.5, 0.5],
+        };
+        let world_to_view = Isometry3::look_at_rh(
+            &Point3::origin(),
+            &Point3::new(0.0, 0.0, 1.0),
+            &Vector3::y(),
+        );
+        let params = ViewParams::default();
+        let image = render(&[face], &world_to_view, 0.4, &params);
+        let (columns, lines) = drawn(&image);
+        assert!(!columns.is_empty());
+        assert!(columns.iter().all(|&x| x > params.width / 2), "{columns:?}");
+        assert!(lines.iter().all(|&y| y < params.height / 2), "{lines:?}");
+    }
 }
