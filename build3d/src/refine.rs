@@ -258,11 +258,11 @@ impl Refiner {
         );
         let [left_bands, right_bands] = &mut self.bands;
         let images = [
-            (&mut *left_bands, s_left, &self.spans[0]),
-            (&mut *right_bands, &*s_right, &self.spans[1]),
+            (&mut *left_bands, &self.spans[0]),
+            (&mut *right_bands, &self.spans[1]),
         ];
-        for (bands, surface, [least, greatest]) in images {
-            bands.resize(surface.len(), (1, 0));
+        for (bands, [least, greatest]) in images {
+            bands.resize(least.len(), (1, 0));
             by_lines(bands, w_, threads, |first, lines| {
                 let nearby = least[first * w_..].iter().zip(&greatest[first * w_..]);
                 for (band, (&a, &b)) in lines.iter_mut().zip(nearby) {

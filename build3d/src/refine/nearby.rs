@@ -39,7 +39,9 @@ pub(super) fn spans(
     }
 }
 
-/// [`sliding`] of the values of one line (items of one value), value by value.
+/// [`sliding`] of the values of one line (items of one value), value by value: written apart
+/// because `sliding`'s per-item slices are slow at a width of one (a Cones map's spans took
+/// 2.7 ms with it along the lines, 1.1 ms with this).
 fn along(
     line: &mut [f32],
     reach: usize,

@@ -344,21 +344,10 @@ impl Search<'_> {
                 }
                 // Not clipped by an edge: the left box at xr + d is the same.
                 let interior = xr >= r && xr + r < w;
-                // Mostly the band's left boxes lie in one tile that scored them all: along the
-                // band, one pixel east and one disparity more, `lanes − 1` costs on.
-                let (t, x0) = ((xr + a) / TILE, (xr + a) % TILE);
-                let tile = &tiles[t];
-                if interior && b <= inside && x0 + (b - a) < TILE && tile.lo <= a && b <= tile.hi {
-                    let lanes = tile.hi - tile.lo + 1;
-                    let first = ((y - ty) * tile.w + x0) * lanes + tile.hi - a;
-                    let cost = |k: usize| tile.boxes[first + k * (lanes - 1)] as u32;
-                    if let Some(d) = best_in(a, b - a + 1, cost) {
-                        out[(y - ty) * w + xr] = d;
-                    }
-                    continue;
-                }
-                // Else the band, cut where its left boxes pass from one tile to the next,
-                // read run by run from the tiles that scored them, the rest summed afresh.
+                // The band, cut where its left boxes pass from one tile to the next, read run
+                // by run from the tiles that scored them (mostly one run: along the band, one
+                // pixel east and one disparity more, `lanes − 1` costs on), the rest summed
+                // afresh.
                 costs.clear();
                 let fresh = |d: usize| -> u32 {
                     lines
