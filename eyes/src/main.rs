@@ -220,8 +220,7 @@ fn run(args: &Args) -> Result<()> {
                             // A restarted EYES resumes where 3-BUILD is: a frame it has
                             // built (from the fusion of the EYES before) is not fused again.
                             if let Some(progress) = &mut progress {
-                                let done = progress.newest()?;
-                                if done.is_some_and(|done| frame <= done) {
+                                if progress.passed(frame)? {
                                     tracing::info!(frame, "already built: skipped");
                                     continue;
                                 }

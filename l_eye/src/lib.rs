@@ -207,8 +207,7 @@ pub fn run(side: Side, args: &Args) -> Result<()> {
         // A restarted eye resumes where the fusion is: a frame EYES has fused is neither
         // extracted nor sent again (sent, it would only take room in EYES's buffer).
         if let Some(progress) = &mut progress {
-            let done = progress.newest().context("following EYES")?;
-            if done.is_some_and(|done| frame <= done) {
+            if progress.passed(frame).context("following EYES")? {
                 tracing::info!(frame, "already fused: skipped");
                 continue;
             }

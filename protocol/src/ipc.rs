@@ -214,6 +214,12 @@ impl Progress {
         Ok(self.newest)
     }
 
+    /// Whether downstream has already published frame `frame` (or a later one): a stage that
+    /// restarted resumes there, since downstream needs nothing of it before.
+    pub fn passed(&mut self, frame: u64) -> Result<bool, IpcError> {
+        Ok(self.newest()?.is_some_and(|done| frame <= done))
+    }
+
     /// Waits until frame `frame` may be published by `publisher`; false when the process was
     /// asked to stop. Meanwhile `publisher` serves its history to subscribers that connect (a
     /// restarted downstream stage, which is what the wait is for).
