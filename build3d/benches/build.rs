@@ -71,7 +71,7 @@ fn bench(c: &mut Criterion) {
             &format!("build3d/{name}/refine (full size, reach 0)"),
             |b| {
                 let params = build3d::refine::RefineParams {
-                    reach: 0,
+                    reach: Some(0),
                     ..Default::default()
                 };
                 b.iter(|| refiner.refine(&mold, 4, (&left, &right), 4 * f.max_disparity, &params))

@@ -16,9 +16,8 @@ fn main() {
         .get(2)
         .map_or(1, |n| n.parse().expect("THREADS: a number"));
     let reach = std::env::var("REACH")
-        .map_or(build3d::refine::RefineParams::default().reach, |r| {
-            r.parse().expect("REACH: a number of pixels")
-        });
+        .ok()
+        .map(|r| r.parse().expect("REACH: a number of pixels"));
     let data = format!("{}/../data", env!("CARGO_MANIFEST_DIR"));
     let path = format!("{data}/fusions/{scene}_block4.fusion");
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));

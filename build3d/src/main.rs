@@ -56,9 +56,10 @@ struct Args {
     #[arg(long, value_enum, default_value_t = Switch::On)]
     refine: Switch,
     /// How far from a pixel, in pixels of the input images, the surfaces its band may reach
-    /// (half the side of a square; 0: its own surface alone, as before session 17).
-    #[arg(long, default_value_t = build3d::refine::RefineParams::default().reach)]
-    band_reach: u32,
+    /// (half the side of a square; 0: its own surface alone, as before session 17) [default: a
+    /// 28th of the images' width, 16 at 450]
+    #[arg(long)]
+    band_reach: Option<u32>,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
     /// (the lower median of the nearest checked pixels west, east, north and south: of a west
     /// and an east one, the farther).

@@ -49,8 +49,9 @@ pub struct RefineParams {
     /// Half the width of the band around the surface, in pixels of the input images.
     pub band: f32,
     /// How far from a pixel the surfaces its band spans may be, in pixels of the input images
-    /// (half the side of a square; 0: the pixel's own surface alone; see `refine::nearby`).
-    pub reach: u32,
+    /// (half the side of a square; 0: the pixel's own surface alone; see `refine::nearby`);
+    /// `None`: [`default_reach`] of the images' width.
+    pub reach: Option<u32>,
     /// The largest disagreement of the left and right maps a pixel keeps.
     pub check: f32,
     /// Connected pieces of checked pixels (4-neighbours whose disparities differ by at most
@@ -63,11 +64,20 @@ pub struct RefineParams {
     pub threads: usize,
 }
 
+/// The reach of a pixel's band unless asked otherwise: a 28th of the images' width, 16 pixels
+/// at Middlebury's 450. A share of the image, not a count of pixels, because what it must
+/// reach across (a gap the polygons cover, a strip along a depth edge) is a part of the scene:
+/// measured best near 8 at half that size, 16 at that size and 32 or more at twice it
+/// (ARCHITECTURE.md, "Session 18").
+pub fn default_reach(width: u32) -> u32 {
+    (width as f32 / 28.0).round() as u32
+}
+
 impl Default for RefineParams {
     fn default() -> Self {
         RefineParams {
             band: 2.0,
-            reach: 16,
+            reach: None,
             check: 1.0,
             speckle_share: 0.001,
             fill: Fill::Background,
@@ -248,7 +258,7 @@ impl Refiner {
         // empty (lo > hi) where no surface is that near.
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
-        let reach = params.reach as usize;
+        let reach = params.reach.unwrap_or_else(|| default_reach(w as u32)) as usize;
         let ([[ll, lg], [rl, rg]], [left_scratch, right_scratch]) =
             (&mut self.spans, &mut self.nearby);
         both(
@@ -545,8 +555,8 @@ mod tests {
             reach,
             ..RefineParams::default()
         };
-        let near = refine(&surface, 1, (&left, &right), 20, &params(16));
-        let own = refine(&surface, 1, (&left, &right), 20, &params(0));
+        let near = refine(&surface, 1, (&left, &right), 20, &params(Some(16)));
+        let own = refine(&surface, 1, (&left, &right), 20, &params(Some(0)));
         for (x, y) in [(23, 15), (24, 16), (43, 15), (44, 16)] {
             let found = near.get(x, y);
             assert!((found - 5.0).abs() < 0.25, "({x}, {y}): {found}");
