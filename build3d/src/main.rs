@@ -60,6 +60,14 @@ struct Args {
     /// 28th of the images' width, 16 at 450]
     #[arg(long)]
     band_reach: Option<u32>,
+    /// The radius of the box a disparity's cost sums over, in pixels of the input images
+    /// [default: a 225th of the images' width, at least 1: 2 (5×5) at 450]
+    #[arg(long)]
+    box_radius: Option<u32>,
+    /// The spacing of the census window's 7×7 samples, in pixels of the input images
+    /// [default: the images' width over 450, at least 1]
+    #[arg(long)]
+    census_stride: Option<u32>,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
     /// (the lower median of the nearest checked pixels west, east, north and south: of a west
     /// and an east one, the farther).
@@ -243,6 +251,8 @@ fn run(args: &Args) -> Result<()> {
                     let params = build3d::refine::RefineParams {
                         fill: build3d::refine::Fill::None,
                         reach: args.band_reach,
+                        box_radius: args.box_radius,
+                        census_stride: args.census_stride,
                         threads,
                         ..Default::default()
                     };

@@ -28,6 +28,7 @@ mod search;
 
 use holes::{close_small_gaps, filled_with, remove_speckles};
 use search::{census, searches, Band, Signatures};
+pub use search::{default_box_radius, default_census_stride};
 
 /// How the pixels without a checked disparity are given one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -52,6 +53,12 @@ pub struct RefineParams {
     /// (half the side of a square; 0: the pixel's own surface alone; see `refine::nearby`);
     /// `None`: [`default_reach`] of the images' width.
     pub reach: Option<u32>,
+    /// The radius of the box a disparity's cost sums over, in pixels of the input images;
+    /// `None`: [`default_box_radius`] of the images' width.
+    pub box_radius: Option<u32>,
+    /// The spacing of the census window's samples, in pixels of the input images; `None`:
+    /// [`default_census_stride`] of the images' width.
+    pub census_stride: Option<u32>,
     /// The largest disagreement of the left and right maps a pixel keeps.
     pub check: f32,
     /// Connected pieces of checked pixels (4-neighbours whose disparities differ by at most
@@ -64,13 +71,14 @@ pub struct RefineParams {
     pub threads: usize,
 }
 
-/// The reach of a pixel's band unless asked otherwise: a 28th of the images' width, 16 pixels
-/// at Middlebury's 450. A share of the image, not a count of pixels, because what it must
-/// reach across (a gap the polygons cover, a strip along a depth edge) is a part of the scene:
-/// measured best near 8 at half that size, 16 at that size and 32 or more at twice it
-/// (ARCHITECTURE.md, "Session 18").
+/// The reach of a pixel's band unless asked otherwise: 16 pixels, or a 28th of the images'
+/// width where that is more (from 462 pixels wide). What it must reach across (a gap the
+/// polygons cover, a strip along a depth edge) is a part of the scene, so on larger images it
+/// grows with them: on Cones upsampled to 900 wide, 16 scored bad-1 9.6 %, 32 8.1 %. It does
+/// not shrink below the 16 measured at 450: at half that size 8 and 16 score alike, and on the
+/// 64-pixel synthetic scenes a reach of 2 lost seven points (ARCHITECTURE.md, "Session 18").
 pub fn default_reach(width: u32) -> u32 {
-    (width as f32 / 28.0).round() as u32
+    ((width as f32 / 28.0).round() as u32).max(16)
 }
 
 impl Default for RefineParams {
@@ -78,6 +86,8 @@ impl Default for RefineParams {
         RefineParams {
             band: 2.0,
             reach: None,
+            box_radius: None,
+            census_stride: None,
             check: 1.0,
             speckle_share: 0.001,
             fill: Fill::Background,
@@ -246,7 +256,14 @@ impl Refiner {
         });
         let parallel = params.threads > 1;
         let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
-        both(parallel, || census(left, pl, cl), || census(right, pr, cr));
+        let stride = params
+            .census_stride
+            .unwrap_or_else(|| default_census_stride(w as u32));
+        both(
+            parallel,
+            || census(left, stride, pl, cl),
+            || census(right, stride, pr, cr),
+        );
         let sig = |bits| Signatures {
             bits,
             w: w as i64,
@@ -291,7 +308,12 @@ impl Refiner {
             (&cl, &cr),
             (left_bands, right_bands),
             max_disparity,
-            params.threads,
+            (
+                params
+                    .box_radius
+                    .unwrap_or_else(|| default_box_radius(w as u32)),
+                params.threads,
+            ),
             (d_left, d_right),
         );
         // The check: each left pixel's disparity kept where the right pixel it lands on

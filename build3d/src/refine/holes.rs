@@ -2,11 +2,10 @@
 //! made unknown, the right surface's gaps of a pixel or two closed, and the unknown pixels
 //! filled from the background (see [`super::Fill`]).
 
-use super::search::{BOX_RADIUS, CENSUS_RADIUS};
+use super::search::{default_box_radius, default_census_stride, CENSUS_RADIUS};
 use protocol::pfm::DisparityMap;
 
 /// How far from the right image's edge a partner's box is clipped, census and all.
-const EDGE_MARGIN: i64 = BOX_RADIUS + CENSUS_RADIUS;
 
 /// [`super::filled`], with the south sweep made in `south` and a line of the east and north ones in
 /// `lines`.
@@ -20,6 +19,9 @@ pub(super) fn filled_with(
         return map.clone();
     }
     let v = &map.values;
+    // (The margin of the default box: the fill knows the map alone.)
+    let edge_margin = (default_box_radius(map.width)
+        + CENSUS_RADIUS as u32 * default_census_stride(map.width)) as i64;
     // The nearest known disparity in each of the four directions: south by a sweep up the
     // image (carrying a line of what each column saw last, every pixel written), then line by
     // line down it east by a sweep along the line, and west and north as they come.
@@ -66,7 +68,7 @@ pub(super) fn filled_with(
             // pixel at that disparity, and that surface is the only one beside it: it goes on
             // to the image's edge. (Above and below such a strip lie other surfaces, whose vote
             // would draw stripes down it.)
-            let strip = east.is_finite() && (x as f32) < east + EDGE_MARGIN as f32;
+            let strip = east.is_finite() && (x as f32) < east + edge_margin as f32;
             // The lower median of the known ones among the four (the unknown, +inf, sort
             // last): of one or two the least, the farther (the occluded background); of three
             // or four the second, a vote that one stray neighbour does not carry.
@@ -231,8 +233,9 @@ mod tests {
         // As above, with the near surface (4 px) from column 10 on, and a hole at 9: columns 4
         // to 8 are in the right image at 4 px, but the signatures of a box about their
         // partners (columns 0 to 4) are clipped by its edge; column 9's are not, and it takes
-        // the lower median (the far surface above it).
-        let m = map(12, 3, |x, y| match (x, y) {
+        // the lower median (the far surface above it). (450 wide: the default box's radius
+        // is 2, its margin with the census's 5.)
+        let m = map(450, 3, |x, y| match (x, y) {
             (_, 0) => 1.0,
             (0..=9, _) => f32::INFINITY,
             _ => 4.0,

@@ -1,27 +1,44 @@
 //! Issue 14, item 2: the per-pixel step's searches, of both images at once. The cost of a
 //! disparity at a pixel is the Hamming distance of census signatures (7×7, one bit per
-//! neighbour darker than the centre) summed over a 5×5 box; each pixel's band is searched for
+//! neighbour darker than the centre) summed over a box (5×5 at 450 pixels wide); each pixel's band is searched for
 //! its least, placed to a fraction of a pixel by a parabola (see [`super`] for the readings).
 
 use protocol::GreyImage;
 
 /// The radius of the census window (7×7).
 pub(super) const CENSUS_RADIUS: i64 = 3;
-/// The radius of the box a cost sums over (5×5).
-pub(super) const BOX_RADIUS: i64 = 2;
+/// The radius of the box a cost sums over unless asked otherwise: 2 (5×5), or a 225th of the
+/// images' width where that is more (from 563 pixels wide), so that on larger images the box
+/// holds as much of the scene's texture: on Cones upsampled to 900 wide, radius 2 scored bad-1
+/// 8.1 %, 4 6.6 % (ARCHITECTURE.md, "Session 18"); as the reach (see
+/// [`super::default_reach`]), it does not shrink below what was measured best at 450.
+pub fn default_box_radius(width: u32) -> u32 {
+    ((width as f32 / 225.0).round() as u32).max(2)
+}
+
+/// The spacing of the census window's samples unless asked otherwise: 1 (7×7 neighbours), or
+/// the images' width over 450 where that is more (from 675 pixels wide), so that the
+/// signature's 48 neighbours span as much of the scene on larger images as on Middlebury's
+/// 450: 13×13 at 900 (ARCHITECTURE.md, "Session 18").
+pub fn default_census_stride(width: u32) -> u32 {
+    ((width as f32 / 450.0).round() as u32).max(1)
+}
 
 /// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
-/// (clamped at the edges) is darker than it. Made a byte (eight neighbours) at a time over a
-/// whole line of an edge-replicated copy, so that the comparisons run as vectors.
-pub(super) fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
+/// (clamped at the edges), its samples `stride` pixels apart, is darker than it. Made a byte
+/// (eight neighbours) at a time over a whole line of an edge-replicated copy, so that the
+/// comparisons run as vectors.
+pub(super) fn census(image: &GreyImage, stride: u32, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
     let (w, h) = (image.width as usize, image.height as usize);
     // (Every signature is written below, its first byte first.)
     out.resize(w * h, 0);
     if w == 0 || h == 0 {
         return;
     }
-    let r = CENSUS_RADIUS as usize;
     const { assert!(((2 * CENSUS_RADIUS + 1) * (2 * CENSUS_RADIUS + 1) - 1) % 8 == 0) };
+    let (s, n) = (stride.max(1) as usize, CENSUS_RADIUS as usize);
+    // The padding: the window's reach.
+    let r = n * s;
     let pw = w + 2 * r;
     // (Every byte is written below.)
     padded.resize(pw * (h + 2 * r), 0);
@@ -32,10 +49,10 @@ pub(super) fn census(image: &GreyImage, padded: &mut Vec<u8>, out: &mut Vec<u64>
         line[r + w..].fill(row[w - 1]);
     }
     // The neighbours in the signature's bit order, eight to a byte of comparisons.
-    let offsets: Vec<usize> = (0..=2 * r)
-        .flat_map(|dy| (0..=2 * r).map(move |dx| (dx, dy)))
-        .filter(|&(dx, dy)| dx != r || dy != r)
-        .map(|(dx, dy)| dy * pw + dx)
+    let offsets: Vec<usize> = (0..=2 * n)
+        .flat_map(|dy| (0..=2 * n).map(move |dx| (dx, dy)))
+        .filter(|&(dx, dy)| dx != n || dy != n)
+        .map(|(dx, dy)| dy * s * pw + dx * s)
         .collect();
     let mut byte = vec![0u8; w];
     for (y, bits) in out.chunks_exact_mut(w).enumerate() {
@@ -123,7 +140,7 @@ struct Scratch {
 /// has none. With `threads` > 1 the tiles' lines are shared out (the same result).
 ///
 /// The left image is scored tile by tile (see [`Search::score_tile`]). A right pixel's box at
-/// d is the left box at x + d, the same five column pairs, wherever neither box is clipped by
+/// d is the left box at x + d, the same column pairs, wherever neither box is clipped by
 /// an image's edge: it is read from the left tiles where they scored that disparity, and
 /// summed afresh elsewhere (near the edges, and where the two images' bands part, as in
 /// occlusions).
@@ -131,7 +148,7 @@ pub(super) fn searches(
     (left, right): (&Signatures, &Signatures),
     (left_bands, right_bands): (&[Band], &[Band]),
     max_disparity: u32,
-    threads: usize,
+    (box_radius, threads): (u32, usize),
     (d_left, d_right): (&mut Vec<f32>, &mut Vec<f32>),
 ) {
     let (w, h) = (left.w as usize, left.h as usize);
@@ -148,6 +165,7 @@ pub(super) fn searches(
         images: (left, right),
         bands: (left_bands, right_bands),
         disparities: (max_disparity as usize).min(w - 1) + 1,
+        r: box_radius as usize,
     };
     let work = |first: usize, (out_left, out_right): (&mut [f32], &mut [f32])| {
         let mut scratch = Scratch::default();
@@ -190,6 +208,8 @@ struct Search<'a> {
     images: (&'a Signatures<'a>, &'a Signatures<'a>),
     bands: (&'a [Band], &'a [Band]),
     disparities: usize,
+    /// The box's radius.
+    r: usize,
 }
 
 impl Search<'_> {
@@ -200,7 +220,7 @@ impl Search<'_> {
     /// reach (columns beyond the image's edges zeros, so that a box clipped by an edge is the
     /// sum of what is left); then line by line the sums of each column's box lines (rolled down
     /// the tile: less the line that leaves the box, plus the line that enters) and the sums of
-    /// five columns. The same integers as summing each box afresh.
+    /// box's columns. The same integers as summing each box afresh.
     fn score_tile(
         &self,
         (tx, ty): (usize, usize),
@@ -211,7 +231,7 @@ impl Search<'_> {
         let (this, other) = self.images;
         let (w, h) = (this.w as usize, this.h as usize);
         let band = self.bands.0;
-        let r = BOX_RADIUS as usize;
+        let r = self.r;
         let (y1, x1) = ((ty + TILE).min(h), (tx + TILE).min(w));
         let (mut lo, mut hi) = (usize::MAX, 0);
         for y in ty..y1 {
@@ -323,7 +343,7 @@ impl Search<'_> {
     fn right_lines(&self, ty: usize, tiles: &[Tile], out: &mut [f32]) {
         let (left, right) = self.images;
         let (w, h) = (left.w as usize, left.h as usize);
-        let r = BOX_RADIUS as usize;
+        let r = self.r;
         let mut costs = Vec::new();
         for y in ty..(ty + TILE).min(h) {
             let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
@@ -447,7 +467,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_census_is_the_clamped_7x7_comparison() {
+    fn the_census_is_the_clamped_7x7_comparison_at_any_stride() {
         let (w, h) = (11i64, 9i64);
         let pixels: Vec<u8> = (0..w * h).map(|i| ((i * 97 + 13) % 251) as u8).collect();
         let image = GreyImage {
@@ -456,21 +476,28 @@ mod tests {
             pixels: pixels.clone(),
         };
         let at = |x: i64, y: i64| pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
-        let mut fast = Vec::new();
-        census(&image, &mut Vec::new(), &mut fast);
-        for y in 0..h {
-            for x in 0..w {
-                let mut bits = 0u64;
-                let mut k = 0;
-                for dy in -3..=3 {
-                    for dx in -3..=3 {
-                        if dx != 0 || dy != 0 {
-                            bits |= ((at(x + dx, y + dy) < at(x, y)) as u64) << k;
-                            k += 1;
+        for stride in [1, 2, 3] {
+            let mut fast = Vec::new();
+            census(&image, stride as u32, &mut Vec::new(), &mut fast);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut bits = 0u64;
+                    let mut k = 0;
+                    for dy in -3..=3 {
+                        for dx in -3..=3 {
+                            if dx != 0 || dy != 0 {
+                                let n = at(x + stride * dx, y + stride * dy);
+                                bits |= ((n < at(x, y)) as u64) << k;
+                                k += 1;
+                            }
                         }
                     }
+                    assert_eq!(
+                        fast[(y * w + x) as usize],
+                        bits,
+                        "stride {stride}: ({x}, {y})"
+                    );
                 }
-                assert_eq!(fast[(y * w + x) as usize], bits, "({x}, {y})");
             }
         }
     }
@@ -515,16 +542,17 @@ mod tests {
                 }
             }
         }
-        for threads in [1, 3] {
+        for (radius, threads) in [(2, 1), (2, 3), (1, 1), (3, 3)] {
             let (mut d_left, mut d_right) = (Vec::new(), Vec::new());
             let found = (&mut d_left, &mut d_right);
             searches(
                 (&left, &right),
                 (&left_bands, &right_bands),
                 14,
-                threads,
+                (radius, threads),
                 found,
             );
+            let r = radius as i64;
             for (this, other, sign, bands, found) in [
                 (&left, &right, -1i64, &left_bands, &d_left),
                 (&right, &left, 1, &right_bands, &d_right),
@@ -536,12 +564,12 @@ mod tests {
                         let costs: Vec<u32> = (a..=b)
                             .map(|d| {
                                 let mut sum = 0;
-                                for xx in (x - 2).max(0)..=(x + 2).min(w as i64 - 1) {
+                                for xx in (x - r).max(0)..=(x + r).min(w as i64 - 1) {
                                     let xo = xx + sign * d as i64;
                                     if xo < 0 || xo >= w as i64 {
                                         return NO_COST;
                                     }
-                                    for yy in (y - 2).max(0)..=(y + 2).min(h as i64 - 1) {
+                                    for yy in (y - r).max(0)..=(y + r).min(h as i64 - 1) {
                                         let k = yy as usize * w;
                                         sum += (this.bits[k + xx as usize]
                                             ^ other.bits[k + xo as usize])
