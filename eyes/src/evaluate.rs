@@ -841,14 +841,13 @@ impl AloneEvaluation {
         if bounds.local < self.least_local_bound() || e.local_doubt > bounds.total {
             return None;
         }
-        let contextual = contextual_doubt_unless(
+        let contextual = contextual_doubt(
             &e.neighbor_pairs,
             &e.occlusion_excuses,
             &e.facings,
             e.minimum_disparity,
             context,
-            |d| e.local_doubt + d > bounds.total,
-        )?;
+        );
         let total_doubt = e.local_doubt + contextual;
         if total_doubt > bounds.total {
             return None;
@@ -1411,25 +1410,6 @@ pub fn contextual_doubt(
     minimum_disparity: u32,
     context: &impl Context,
 ) -> f64 {
-    contextual_doubt_unless(pairs, excuses, facings, minimum_disparity, context, |_| {
-        false
-    })
-    .expect("never cut off")
-}
-
-/// [`contextual_doubt`], or `None` as soon as `past(d)` holds for a lower bound `d` of it (the
-/// sum so far, capped as the doubt is): every term is non-negative and each sum is taken in
-/// the same order, so the doubt it returns is the same to the bit, and it is cut off only
-/// when the whole doubt would be past too (`past` must be monotone). Most hypotheses the
-/// control structure weighs in context lose to a bound long before their last neighbour.
-pub fn contextual_doubt_unless(
-    pairs: &[NeighborPair],
-    excuses: &[OcclusionExcuse],
-    facings: &[Facing],
-    minimum_disparity: u32,
-    context: &impl Context,
-    past: impl Fn(f64) -> bool,
-) -> Option<f64> {
     let cohesive = |pair: &NeighborPair| match (pair.left, pair.right) {
         (Some(l), Some(r)) => match (
             context.match_of(Side::Left, l),
@@ -1440,45 +1420,42 @@ pub fn contextual_doubt_unless(
         },
         _ => None,
     };
-    // Sums start from −0.0, as `Iterator::sum` does, so that no doubt changes its bits.
-    let mut cohesion = -0.0;
-    if facings.is_empty() {
-        for pair in pairs {
-            let bound = cohesive(pair).map(|m| context.local_doubt(m));
-            cohesion += pair.doubt_factor * bound.unwrap_or(MAX_DOUBT);
-            if past(cohesion.min(MAX_DOUBT)) {
-                return None;
-            }
-        }
-    } else {
-        for f in facings {
-            let doubt = cohesive(&pairs[f.pair as usize]).map(|m| {
-                let trend = roughness(f, context.points_on(m, f.line));
-                (context.local_doubt(m) + MAX_DOUBT * trend).min(MAX_DOUBT)
-            });
-            cohesion += f.weight * doubt.unwrap_or(MAX_DOUBT);
-            if past(cohesion.min(MAX_DOUBT)) {
-                return None;
-            }
-        }
-    }
-    let mut occlusion = -0.0;
-    for excuse in excuses {
-        let best = excuse
-            .occluders
+    let cohesion: f64 = if facings.is_empty() {
+        pairs
             .iter()
-            .filter_map(|&q| context.match_of(excuse.side, q))
-            .filter(|&m| context.minimum_disparity(m) >= minimum_disparity)
-            .map(|m| context.local_doubt(m))
-            .fold(None, |best: Option<f64>, l| {
-                Some(best.map_or(l, |b| b.min(l)))
-            });
-        occlusion += excuse.doubt_factor * best.unwrap_or(MAX_DOUBT);
-        if past((cohesion + occlusion).min(MAX_DOUBT)) {
-            return None;
-        }
-    }
-    Some((cohesion + occlusion).min(MAX_DOUBT))
+            .map(|pair| {
+                let bound = cohesive(pair).map(|m| context.local_doubt(m));
+                pair.doubt_factor * bound.unwrap_or(MAX_DOUBT)
+            })
+            .sum()
+    } else {
+        facings
+            .iter()
+            .map(|f| {
+                let doubt = cohesive(&pairs[f.pair as usize]).map(|m| {
+                    let trend = roughness(f, context.points_on(m, f.line));
+                    (context.local_doubt(m) + MAX_DOUBT * trend).min(MAX_DOUBT)
+                });
+                f.weight * doubt.unwrap_or(MAX_DOUBT)
+            })
+            .sum()
+    };
+    let occlusion: f64 = excuses
+        .iter()
+        .map(|excuse| {
+            let best = excuse
+                .occluders
+                .iter()
+                .filter_map(|&q| context.match_of(excuse.side, q))
+                .filter(|&m| context.minimum_disparity(m) >= minimum_disparity)
+                .map(|m| context.local_doubt(m))
+                .fold(None, |best: Option<f64>, l| {
+                    Some(best.map_or(l, |b| b.min(l)))
+                });
+            excuse.doubt_factor * best.unwrap_or(MAX_DOUBT)
+        })
+        .sum();
+    (cohesion + occlusion).min(MAX_DOUBT)
 }
 
 /// The roughness of the disparity trend across one facing, in [0, 1]: the trend runs along the
