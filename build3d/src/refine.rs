@@ -561,6 +561,22 @@ mod tests {
     }
 
     #[test]
+    fn the_search_grows_with_images_wider_than_450_and_never_shrinks() {
+        let at = |w| (default_reach(w), default_box_radius(w), default_census_stride(w));
+        // What was measured at Middlebury's 450, and kept on smaller images.
+        for w in [1, 64, 225, 450] {
+            assert_eq!(at(w), (16, 2, 1), "{w} wide");
+        }
+        // Twice as wide: twice the reach, box and window.
+        assert_eq!(at(900), (32, 4, 2));
+        // Never smaller on a larger image.
+        for w in 450..3000 {
+            let (a, b) = (at(w), at(w + 1));
+            assert!(b.0 >= a.0 && b.1 >= a.1 && b.2 >= a.2, "{w} wide: {a:?} then {b:?}");
+        }
+    }
+
+    #[test]
     fn a_band_reaches_the_surfaces_near_a_pixel_covered_or_not() {
         // A textured pair shifted by 5 px. The surface is 5 but for a wrong strip (12) and a
         // hole no steregion covers: within 16 px of the right surface, both are found at 5;
