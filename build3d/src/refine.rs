@@ -258,7 +258,7 @@ impl Refiner {
         let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
         let stride = params
             .census_stride
-            .unwrap_or_else(|| default_census_stride(w as u32));
+            .unwrap_or_else(|| default_census_stride(w));
         both(
             parallel,
             || census(left, stride, pl, cl),
@@ -275,7 +275,7 @@ impl Refiner {
         // empty (lo > hi) where no surface is that near.
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
-        let reach = params.reach.unwrap_or_else(|| default_reach(w as u32)) as usize;
+        let reach = params.reach.unwrap_or_else(|| default_reach(w)) as usize;
         let ([[ll, lg], [rl, rg]], [left_scratch, right_scratch]) =
             (&mut self.spans, &mut self.nearby);
         both(
@@ -309,9 +309,7 @@ impl Refiner {
             (left_bands, right_bands),
             max_disparity,
             (
-                params
-                    .box_radius
-                    .unwrap_or_else(|| default_box_radius(w as u32)),
+                params.box_radius.unwrap_or_else(|| default_box_radius(w)),
                 params.threads,
             ),
             (d_left, d_right),
@@ -562,7 +560,13 @@ mod tests {
 
     #[test]
     fn the_search_grows_with_images_wider_than_450_and_never_shrinks() {
-        let at = |w| (default_reach(w), default_box_radius(w), default_census_stride(w));
+        let at = |w| {
+            (
+                default_reach(w),
+                default_box_radius(w),
+                default_census_stride(w),
+            )
+        };
         // What was measured at Middlebury's 450, and kept on smaller images.
         for w in [1, 64, 225, 450] {
             assert_eq!(at(w), (16, 2, 1), "{w} wide");
@@ -572,7 +576,10 @@ mod tests {
         // Never smaller on a larger image.
         for w in 450..3000 {
             let (a, b) = (at(w), at(w + 1));
-            assert!(b.0 >= a.0 && b.1 >= a.1 && b.2 >= a.2, "{w} wide: {a:?} then {b:?}");
+            assert!(
+                b.0 >= a.0 && b.1 >= a.1 && b.2 >= a.2,
+                "{w} wide: {a:?} then {b:?}"
+            );
         }
     }
 

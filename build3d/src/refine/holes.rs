@@ -5,8 +5,6 @@
 use super::search::{default_box_radius, default_census_stride, CENSUS_RADIUS};
 use protocol::pfm::DisparityMap;
 
-/// How far from the right image's edge a partner's box is clipped, census and all.
-
 /// [`super::filled`], with the south sweep made in `south` and a line of the east and north ones in
 /// `lines`.
 pub(super) fn filled_with(
@@ -19,7 +17,8 @@ pub(super) fn filled_with(
         return map.clone();
     }
     let v = &map.values;
-    // (The margin of the default box: the fill knows the map alone.)
+    // How far from the right image's edge a partner's box is clipped, census and all: the
+    // default box's and window's (the fill knows the map alone).
     let edge_margin = (default_box_radius(map.width)
         + CENSUS_RADIUS as u32 * default_census_stride(map.width)) as i64;
     // The nearest known disparity in each of the four directions: south by a sweep up the
