@@ -273,7 +273,7 @@ fn run(args: &Args) -> Result<()> {
                     ));
                     let refined = match args.fill {
                         FillArg::None => checked,
-                        FillArg::Background => refiner.filled(&checked),
+                        FillArg::Background => refiner.filled_as(&checked, &params),
                     };
                     (refined, full)
                 }

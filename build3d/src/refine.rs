@@ -81,6 +81,18 @@ pub fn default_reach(width: u32) -> u32 {
     ((width as f32 / 28.0).round() as u32).max(16)
 }
 
+impl RefineParams {
+    /// How far from the right image's edge a partner's box is clipped, its census and all,
+    /// searching images `width` pixels wide.
+    pub fn edge_margin(&self, width: u32) -> i64 {
+        let radius = self.box_radius.unwrap_or_else(|| default_box_radius(width));
+        let stride = self
+            .census_stride
+            .unwrap_or_else(|| default_census_stride(width));
+        (radius + search::CENSUS_RADIUS as u32 * stride) as i64
+    }
+}
+
 impl Default for RefineParams {
     fn default() -> Self {
         RefineParams {
@@ -354,13 +366,20 @@ impl Refiner {
         };
         match params.fill {
             Fill::None => checked,
-            Fill::Background => self.filled(&checked),
+            Fill::Background => self.filled_as(&checked, params),
         }
     }
 
     /// See [`filled`].
     pub fn filled(&mut self, map: &DisparityMap) -> DisparityMap {
-        filled_with(map, &mut self.south, &mut self.lines)
+        self.filled_as(map, &RefineParams::default())
+    }
+
+    /// [`Refiner::filled`] of a map searched with `params` (whose box and census window say
+    /// how near the right image's edge a partner is clipped).
+    pub fn filled_as(&mut self, map: &DisparityMap, params: &RefineParams) -> DisparityMap {
+        let margin = params.edge_margin(map.width);
+        filled_with(map, margin, &mut self.south, &mut self.lines)
     }
 }
 

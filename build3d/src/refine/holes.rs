@@ -2,13 +2,13 @@
 //! made unknown, the right surface's gaps of a pixel or two closed, and the unknown pixels
 //! filled from the background (see [`super::Fill`]).
 
-use super::search::{default_box_radius, default_census_stride, CENSUS_RADIUS};
 use protocol::pfm::DisparityMap;
 
-/// [`super::filled`], with the south sweep made in `south` and a line of the east and north ones in
+/// [`super::filled`], with the strip of `edge_margin` pixels (see [`super::RefineParams::edge_margin`]) and the south sweep made in `south` and a line of the east and north ones in
 /// `lines`.
 pub(super) fn filled_with(
     map: &DisparityMap,
+    edge_margin: i64,
     south: &mut Vec<f32>,
     lines: &mut Vec<f32>,
 ) -> DisparityMap {
@@ -17,10 +17,6 @@ pub(super) fn filled_with(
         return map.clone();
     }
     let v = &map.values;
-    // How far from the right image's edge a partner's box is clipped, census and all: the
-    // default box's and window's (the fill knows the map alone).
-    let edge_margin = (default_box_radius(map.width)
-        + CENSUS_RADIUS as u32 * default_census_stride(map.width)) as i64;
     // The nearest known disparity in each of the four directions: south by a sweep up the
     // image (carrying a line of what each column saw last, every pixel written), then line by
     // line down it east by a sweep along the line, and west and north as they come.
@@ -198,7 +194,8 @@ mod tests {
     use super::*;
 
     fn filled(map: &DisparityMap) -> DisparityMap {
-        filled_with(map, &mut Vec::new(), &mut Vec::new())
+        let margin = super::super::RefineParams::default().edge_margin(map.width);
+        filled_with(map, margin, &mut Vec::new(), &mut Vec::new())
     }
 
     #[test]
