@@ -56,17 +56,17 @@ struct Args {
     #[arg(long, value_enum, default_value_t = Switch::On)]
     refine: Switch,
     /// How far from a pixel, in pixels of the input images, the surfaces its band may reach
-    /// (half the side of a square; 0: its own surface alone, as before session 17) [default: a
-    /// 28th of the images' width, 16 at 450]
-    #[arg(long)]
+    /// (half the side of a square; 0: its own surface alone, as before session 17), at most
+    /// 1024 [default: 16, or a 28th of the images' width where that is more]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
     band_reach: Option<u32>,
-    /// The radius of the box a disparity's cost sums over, in pixels of the input images
-    /// [default: a 225th of the images' width, at least 1: 2 (5×5) at 450]
-    #[arg(long)]
+    /// The radius of the box a disparity's cost sums over, in pixels of the input images, at
+    /// most 64 [default: 2 (5×5), or a 225th of the images' width where that is more]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
     box_radius: Option<u32>,
-    /// The spacing of the census window's 7×7 samples, in pixels of the input images
-    /// [default: the images' width over 450, at least 1]
-    #[arg(long)]
+    /// The spacing of the census window's 7×7 samples, in pixels of the input images, 1 to 32
+    /// [default: 1, or the images' width over 450 where that is more]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=32))]
     census_stride: Option<u32>,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
     /// (the lower median of the nearest checked pixels west, east, north and south: of a west

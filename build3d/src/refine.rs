@@ -11,8 +11,9 @@
 //! unknown too.
 //!
 //! Readings: the cost of a disparity at a pixel is the Hamming distance of census signatures
-//! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box, the family of
-//! EYES's photometric evidence; the best integer disparity of the band is placed to a fraction
+//! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box (both grow on
+//! images wider than Middlebury's 450: [`default_box_radius`], [`default_census_stride`]), the
+//! family of EYES's photometric evidence; the best integer disparity of the band is placed to a fraction
 //! of a pixel by a parabola through its neighbours' costs. The right image's surface is the
 //! left one's, each pixel moved by its disparity (the nearer surface wins where two land on one
 //! pixel; gaps of a pixel or two left by rounding take the farther side's). Where every
@@ -74,7 +75,7 @@ pub struct RefineParams {
 /// The reach of a pixel's band unless asked otherwise: 16 pixels, or a 28th of the images'
 /// width where that is more (from 462 pixels wide). What it must reach across (a gap the
 /// polygons cover, a strip along a depth edge) is a part of the scene, so on larger images it
-/// grows with them: on Cones upsampled to 900 wide, 16 scored bad-1 9.6 %, 32 8.1 %. It does
+/// grows with them: on Cones upsampled to 900 wide, 16 scored bad-1 10.1 %, 32 8.1 %. It does
 /// not shrink below the 16 measured at 450: at half that size 8 and 16 score alike, and on the
 /// 64-pixel synthetic scenes a reach of 2 lost seven points (ARCHITECTURE.md, "Session 18").
 pub fn default_reach(width: u32) -> u32 {

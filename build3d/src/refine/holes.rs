@@ -4,8 +4,9 @@
 
 use protocol::pfm::DisparityMap;
 
-/// [`super::filled`], with the strip of `edge_margin` pixels (see [`super::RefineParams::edge_margin`]) and the south sweep made in `south` and a line of the east and north ones in
-/// `lines`.
+/// [`super::filled`], the strip along the right image's edge `edge_margin` pixels wide (see
+/// [`super::RefineParams::edge_margin`]), with the south sweep made in `south` and a line of
+/// the east and north ones in `lines`.
 pub(super) fn filled_with(
     map: &DisparityMap,
     edge_margin: i64,

@@ -1,7 +1,8 @@
 //! Issue 14, item 2: the per-pixel step's searches, of both images at once. The cost of a
 //! disparity at a pixel is the Hamming distance of census signatures (7×7, one bit per
-//! neighbour darker than the centre) summed over a box (5×5 at 450 pixels wide); each pixel's band is searched for
-//! its least, placed to a fraction of a pixel by a parabola (see [`super`] for the readings).
+//! neighbour darker than the centre) summed over a box (5×5 up to 562 pixels wide); each
+//! pixel's band is searched for its least, placed to a fraction of a pixel by a parabola (see
+//! [`super`] for the readings).
 
 use protocol::GreyImage;
 
@@ -220,7 +221,7 @@ impl Search<'_> {
     /// reach (columns beyond the image's edges zeros, so that a box clipped by an edge is the
     /// sum of what is left); then line by line the sums of each column's box lines (rolled down
     /// the tile: less the line that leaves the box, plus the line that enters) and the sums of
-    /// box's columns. The same integers as summing each box afresh.
+    /// the box's columns. The same integers as summing each box afresh.
     fn score_tile(
         &self,
         (tx, ty): (usize, usize),
