@@ -13,8 +13,8 @@
 //! Readings: the cost of a disparity at a pixel is the Hamming distance of census signatures
 //! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box (both grow on
 //! images wider than Middlebury's 450: [`default_box_radius`], [`default_census_stride`]), the
-//! family of EYES's photometric evidence; the best integer disparity of the band is placed to a fraction
-//! of a pixel by a parabola through its neighbours' costs. The right image's surface is the
+//! family of EYES's photometric evidence; the best integer disparity of the band is placed to a
+//! fraction of a pixel by a parabola through its neighbours' costs. The right image's surface is the
 //! left one's, each pixel moved by its disparity (the nearer surface wins where two land on one
 //! pixel; gaps of a pixel or two left by rounding take the farther side's). Where every
 //! disparity of the band costs the same (a patch without texture), the pixel has no evidence
@@ -83,13 +83,28 @@ pub fn default_reach(width: u32) -> u32 {
 }
 
 impl RefineParams {
+    /// The reach searching images `width` pixels wide: as given, else [`default_reach`].
+    pub fn reach_for(&self, width: u32) -> u32 {
+        self.reach.unwrap_or_else(|| default_reach(width))
+    }
+
+    /// The box's radius searching images `width` pixels wide: as given, else
+    /// [`default_box_radius`].
+    pub fn box_radius_for(&self, width: u32) -> u32 {
+        self.box_radius.unwrap_or_else(|| default_box_radius(width))
+    }
+
+    /// The census window's spacing searching images `width` pixels wide: as given, else
+    /// [`default_census_stride`].
+    pub fn census_stride_for(&self, width: u32) -> u32 {
+        self.census_stride
+            .unwrap_or_else(|| default_census_stride(width))
+    }
+
     /// How far from the right image's edge a partner's box is clipped, its census and all,
     /// searching images `width` pixels wide.
     pub fn edge_margin(&self, width: u32) -> i64 {
-        let radius = self.box_radius.unwrap_or_else(|| default_box_radius(width));
-        let stride = self
-            .census_stride
-            .unwrap_or_else(|| default_census_stride(width));
+        let (radius, stride) = (self.box_radius_for(width), self.census_stride_for(width));
         (radius + search::CENSUS_RADIUS as u32 * stride) as i64
     }
 }
@@ -269,9 +284,7 @@ impl Refiner {
         });
         let parallel = params.threads > 1;
         let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
-        let stride = params
-            .census_stride
-            .unwrap_or_else(|| default_census_stride(w));
+        let stride = params.census_stride_for(w);
         both(
             parallel,
             || census(left, stride, pl, cl),
@@ -288,7 +301,7 @@ impl Refiner {
         // empty (lo > hi) where no surface is that near.
         // (Through i32, which runs as vectors: a band lies within 0..=max_disparity.)
         let (half, most) = (params.band, max_disparity.min(i32::MAX as u32) as f32);
-        let reach = params.reach.unwrap_or_else(|| default_reach(w)) as usize;
+        let reach = params.reach_for(w) as usize;
         let ([[ll, lg], [rl, rg]], [left_scratch, right_scratch]) =
             (&mut self.spans, &mut self.nearby);
         both(
@@ -321,10 +334,7 @@ impl Refiner {
             (&cl, &cr),
             (left_bands, right_bands),
             max_disparity,
-            (
-                params.box_radius.unwrap_or_else(|| default_box_radius(w)),
-                params.threads,
-            ),
+            (params.box_radius_for(w), params.threads),
             (d_left, d_right),
         );
         // The check: each left pixel's disparity kept where the right pixel it lands on
