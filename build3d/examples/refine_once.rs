@@ -4,7 +4,8 @@
 //! cones 3` (the bench, `cargo bench -p build3d --bench build -- refine`, gives the wall time).
 //! Prints a digest of the refined map, so that a change that must not change the map can be
 //! checked, and the mean and least wall time of a refinement. `REACH=R` sets the reach of a
-//! pixel's band (`RefineParams::reach`).
+//! pixel's band (`RefineParams::reach`), `SLANT=S` the steepest slant of its boxes
+//! (`RefineParams::slant`).
 
 use build3d::{build, disparity, BuildParams, Rig};
 
@@ -18,6 +19,9 @@ fn main() {
     let reach = std::env::var("REACH")
         .ok()
         .map(|r| r.parse().expect("REACH: a number of pixels"));
+    let slant = std::env::var("SLANT").map_or(build3d::refine::DEFAULT_SLANT, |s| {
+        s.parse().expect("SLANT: pixels of disparity a line")
+    });
     let data = format!("{}/../data", env!("CARGO_MANIFEST_DIR"));
     let path = format!("{data}/fusions/{scene}_block4.fusion");
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -50,6 +54,7 @@ fn main() {
             &build3d::refine::RefineParams {
                 threads,
                 reach,
+                slant,
                 ..Default::default()
             },
         );

@@ -61,9 +61,17 @@ struct Args {
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
     band_reach: Option<u32>,
     /// The radius of the box a disparity's cost sums over, in pixels of the input images, at
-    /// most 64 [default: 2 (5×5), or a 225th of the images' width where that is more]
-    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
+    /// most 16 [default: 2 (5×5), or a 225th of the images' width where that is more, at most
+    /// 16]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=16))]
     box_radius: Option<u32>,
+    /// The steepest slant of the boxes searched, in pixels of disparity a line, at most 4: each
+    /// disparity costs the least of its boxes of slants 0 (square) to this, so that the ground
+    /// and floors, whose disparity grows line by line towards the camera, have boxes lying on
+    /// them (0: the square box alone)
+    #[arg(long, default_value_t = build3d::refine::DEFAULT_SLANT,
+          value_parser = clap::value_parser!(u32).range(0..=4))]
+    slant: u32,
     /// The spacing of the census window's 7×7 samples, in pixels of the input images, 1 to 32
     /// [default: 1, or the images' width over 450 where that is more]
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=32))]
@@ -253,6 +261,7 @@ fn run(args: &Args) -> Result<()> {
                         reach: args.band_reach,
                         box_radius: args.box_radius,
                         census_stride: args.census_stride,
+                        slant: args.slant,
                         threads,
                         ..Default::default()
                     };

@@ -29,7 +29,7 @@ mod search;
 
 use holes::{close_small_gaps, filled_with, remove_speckles};
 use search::{census, searches, Band, Signatures};
-pub use search::{default_box_radius, default_census_stride};
+pub use search::{default_box_radius, default_census_stride, MAX_BOX_RADIUS};
 
 /// How the pixels without a checked disparity are given one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -54,12 +54,17 @@ pub struct RefineParams {
     /// (half the side of a square; 0: the pixel's own surface alone; see `refine::nearby`);
     /// `None`: [`default_reach`] of the images' width.
     pub reach: Option<u32>,
-    /// The radius of the box a disparity's cost sums over, in pixels of the input images;
-    /// `None`: [`default_box_radius`] of the images' width.
+    /// The radius of the box a disparity's cost sums over, in pixels of the input images, at
+    /// most [`MAX_BOX_RADIUS`]; `None`: [`default_box_radius`] of the images' width.
     pub box_radius: Option<u32>,
     /// The spacing of the census window's samples, in pixels of the input images; `None`:
     /// [`default_census_stride`] of the images' width.
     pub census_stride: Option<u32>,
+    /// The steepest slant of the boxes searched, in pixels of disparity a line: each disparity
+    /// costs the least of its boxes of slant 0 (square), 1, …, this (see `search::Search`), so
+    /// that a surface descending towards the camera (the ground, a floor) has boxes that lie
+    /// on it. 0: the square box alone.
+    pub slant: u32,
     /// The largest disagreement of the left and right maps a pixel keeps.
     pub check: f32,
     /// Connected pieces of checked pixels (4-neighbours whose disparities differ by at most
@@ -71,6 +76,14 @@ pub struct RefineParams {
     /// searches share out the tiles' lines (the same result; issue 15).
     pub threads: usize,
 }
+
+/// The steepest slant searched unless asked otherwise: 1 pixel of disparity a line. On
+/// Teddy's floor (0.8 a line) square boxes missed 44 % of the pixels of the lines they
+/// covered; measured in ARCHITECTURE.md, "Session 19".
+pub const DEFAULT_SLANT: u32 = 1;
+
+/// The steepest slant accepted.
+pub const MAX_SLANT: u32 = 4;
 
 /// The reach of a pixel's band unless asked otherwise: 16 pixels, or a 28th of the images'
 /// width where that is more (from 462 pixels wide). What it must reach across (a gap the
@@ -89,9 +102,11 @@ impl RefineParams {
     }
 
     /// The box's radius searching images `width` pixels wide: as given, else
-    /// [`default_box_radius`].
+    /// [`default_box_radius`]; at most [`MAX_BOX_RADIUS`].
     pub fn box_radius_for(&self, width: u32) -> u32 {
-        self.box_radius.unwrap_or_else(|| default_box_radius(width))
+        self.box_radius
+            .unwrap_or_else(|| default_box_radius(width))
+            .min(MAX_BOX_RADIUS)
     }
 
     /// The census window's spacing searching images `width` pixels wide: as given, else
@@ -116,6 +131,7 @@ impl Default for RefineParams {
             reach: None,
             box_radius: None,
             census_stride: None,
+            slant: DEFAULT_SLANT,
             check: 1.0,
             speckle_share: 0.001,
             fill: Fill::Background,
@@ -227,8 +243,9 @@ pub fn filled(map: &DisparityMap) -> DisparityMap {
 #[derive(Default)]
 pub struct Refiner {
     surfaces: [Vec<f32>; 2],
-    padded: [Vec<u8>; 2],
-    signatures: [Vec<u64>; 2],
+    /// The left image's census, then the right image's of each slant.
+    padded: Vec<Vec<u8>>,
+    signatures: Vec<Vec<u64>>,
     bands: [Vec<Band>; 2],
     /// Each image's least and greatest surface near each pixel.
     spans: [[Vec<f32>; 2]; 2],
@@ -283,19 +300,37 @@ impl Refiner {
             }
         });
         let parallel = params.threads > 1;
-        let ([pl, pr], [cl, cr]) = (&mut self.padded, &mut self.signatures);
         let stride = params.census_stride_for(w);
-        both(
-            parallel,
-            || census(left, stride, pl, cl),
-            || census(right, stride, pr, cr),
-        );
+        let slants = params.slant.min(MAX_SLANT) as usize + 1;
+        self.padded.resize_with(1 + slants, Vec::new);
+        self.signatures.resize_with(1 + slants, Vec::new);
+        // (Image and slant of each census: the left's square, then the right's.)
+        let jobs: Vec<_> = self
+            .padded
+            .iter_mut()
+            .zip(self.signatures.iter_mut())
+            .enumerate()
+            .map(|(k, (padded, bits))| {
+                let (image, slant) = if k == 0 { (left, 0) } else { (right, k - 1) };
+                move || census(image, (stride, slant as u32), padded, bits)
+            })
+            .collect();
+        if parallel {
+            std::thread::scope(|scope| {
+                for job in jobs {
+                    scope.spawn(job);
+                }
+            });
+        } else {
+            jobs.into_iter().for_each(|mut job| job());
+        }
         let sig = |bits| Signatures {
             bits,
             w: w as i64,
             h: h as i64,
         };
-        let (cl, cr) = (sig(cl), sig(cr));
+        let cl = sig(&self.signatures[0][..]);
+        let rights: Vec<Signatures> = self.signatures[1..].iter().map(|b| sig(&b[..])).collect();
         // Each pixel's band: from the nearest to the farthest surface within `reach` of it
         // (`nearby`), `band` beyond, whether or not a steregion covers the pixel itself;
         // empty (lo > hi) where no surface is that near.
@@ -331,7 +366,7 @@ impl Refiner {
         }
         let [d_left, d_right] = &mut self.found;
         searches(
-            (&cl, &cr),
+            (&cl, &rights),
             (left_bands, right_bands),
             max_disparity,
             (params.box_radius_for(w), params.threads),

@@ -12,9 +12,10 @@ pub(super) const CENSUS_RADIUS: i64 = 3;
 /// images' width where that is more (from 563 pixels wide), so that on larger images the box
 /// holds as much of the scene's texture: on Cones upsampled to 900 wide, radius 2 scored bad-1
 /// 8.1 %, 4 6.6 % (ARCHITECTURE.md, "Session 18"); as the reach (see
-/// [`super::default_reach`]), it does not shrink below what was measured best at 450.
+/// [`super::default_reach`]), it does not shrink below what was measured best at 450, nor grow
+/// beyond [`MAX_BOX_RADIUS`] (from 3600 pixels wide).
 pub fn default_box_radius(width: u32) -> u32 {
-    ((width as f32 / 225.0).round() as u32).max(2)
+    ((width as f32 / 225.0).round() as u32).clamp(2, MAX_BOX_RADIUS)
 }
 
 /// The spacing of the census window's samples unless asked otherwise: 1 (7×7 neighbours), or
@@ -26,10 +27,17 @@ pub fn default_census_stride(width: u32) -> u32 {
 }
 
 /// The census signature of each pixel: bit k set when the k-th neighbour of its 7×7 window
-/// (clamped at the edges), its samples `stride` pixels apart, is darker than it. Made a byte
-/// (eight neighbours) at a time over a whole line of an edge-replicated copy, so that the
-/// comparisons run as vectors.
-pub(super) fn census(image: &GreyImage, stride: u32, padded: &mut Vec<u8>, out: &mut Vec<u64>) {
+/// (clamped at the edges), its samples `stride` pixels apart, is darker than it. With a
+/// `slant` of s, the window's line dy is moved s · dy pixels west: the window a surface
+/// slanting down towards the camera by s pixels of disparity a line shows in the right image
+/// when its left window is square (see [`Search`]). Made a byte (eight neighbours) at a time
+/// over a whole line of an edge-replicated copy, so that the comparisons run as vectors.
+pub(super) fn census(
+    image: &GreyImage,
+    (stride, slant): (u32, u32),
+    padded: &mut Vec<u8>,
+    out: &mut Vec<u64>,
+) {
     let (w, h) = (image.width as usize, image.height as usize);
     // (Every signature is written below, its first byte first.)
     out.resize(w * h, 0);
@@ -37,27 +45,28 @@ pub(super) fn census(image: &GreyImage, stride: u32, padded: &mut Vec<u8>, out: 
         return;
     }
     const { assert!(((2 * CENSUS_RADIUS + 1) * (2 * CENSUS_RADIUS + 1) - 1) % 8 == 0) };
-    let (s, n) = (stride.max(1) as usize, CENSUS_RADIUS as usize);
-    // The padding: the window's reach.
-    let r = n * s;
-    let pw = w + 2 * r;
+    let (s, n, k) = (stride.max(1) as usize, CENSUS_RADIUS as usize, slant as usize);
+    // The padding: the window's reach, down and across (where the slant moves its lines).
+    let (r, rx) = (n * s, n * s * (1 + k));
+    let pw = w + 2 * rx;
     // (Every byte is written below.)
     padded.resize(pw * (h + 2 * r), 0);
     for (py, line) in padded.chunks_exact_mut(pw).enumerate() {
         let row = &image.pixels[py.saturating_sub(r).min(h - 1) * w..][..w];
-        line[..r].fill(row[0]);
-        line[r..r + w].copy_from_slice(row);
-        line[r + w..].fill(row[w - 1]);
+        line[..rx].fill(row[0]);
+        line[rx..rx + w].copy_from_slice(row);
+        line[rx + w..].fill(row[w - 1]);
     }
-    // The neighbours in the signature's bit order, eight to a byte of comparisons.
+    // The neighbours in the signature's bit order, eight to a byte of comparisons, as offsets
+    // from the window's north-west reach (line dy − n moved (dy − n) · slant west).
     let offsets: Vec<usize> = (0..=2 * n)
         .flat_map(|dy| (0..=2 * n).map(move |dx| (dx, dy)))
         .filter(|&(dx, dy)| dx != n || dy != n)
-        .map(|(dx, dy)| dy * s * pw + dx * s)
+        .map(|(dx, dy)| dy * s * pw + rx - n * s + dx * s + n * k * s - dy * k * s)
         .collect();
     let mut byte = vec![0u8; w];
     for (y, bits) in out.chunks_exact_mut(w).enumerate() {
-        let centre = &padded[(y + r) * pw + r..][..w];
+        let centre = &padded[(y + r) * pw + rx..][..w];
         for (g, group) in offsets.chunks_exact(8).enumerate() {
             // The byte's eight neighbours in one pass, so that it is written once.
             let n = |j: usize| &padded[y * pw + group[j]..][..w];
@@ -133,12 +142,26 @@ pub(super) type Band = (u32, u32);
 struct Scratch {
     distances: Vec<u16>,
     columns: Vec<u16>,
+    /// A slanted box's line sums, line by line.
+    rows: Vec<u16>,
+    slanted: Vec<u16>,
 }
+
+/// A box whose pairs leave the other image (or a slant's box that cannot be scored there), in
+/// a tile: every real box costs less (48 bits over at most [`MAX_BOX_RADIUS`]'s 33 × 33).
+const UNSCORED: u16 = u16::MAX;
+
+/// The largest box radius: its sums of 48-bit distances must fit a tile's 16-bit costs.
+pub const MAX_BOX_RADIUS: u32 = 16;
+const _: () = assert!(48 * (2 * MAX_BOX_RADIUS + 1) * (2 * MAX_BOX_RADIUS + 1) < UNSCORED as u32);
 
 /// The best disparity of each pixel of the left and of the right image within its band (a
 /// left pixel x at disparity d pairs with right pixel x − d), to a fraction of a pixel; +inf
 /// where it has none. The bands are given per pixel of each image, empty (lo > hi) where it
 /// has none. With `threads` > 1 the tiles' lines are shared out (the same result).
+///
+/// `rights` holds the right image's signatures for each slant 0, 1, …: a disparity's cost is
+/// the least over the slants of its box's (see [`Search`]).
 ///
 /// The left image is scored tile by tile (see [`Search::score_tile`]). A right pixel's box at
 /// d is the left box at x + d, the same column pairs, wherever neither box is clipped by
@@ -146,12 +169,13 @@ struct Scratch {
 /// summed afresh elsewhere (near the edges, and where the two images' bands part, as in
 /// occlusions).
 pub(super) fn searches(
-    (left, right): (&Signatures, &Signatures),
+    (left, rights): (&Signatures, &[Signatures]),
     (left_bands, right_bands): (&[Band], &[Band]),
     max_disparity: u32,
     (box_radius, threads): (u32, usize),
     (d_left, d_right): (&mut Vec<f32>, &mut Vec<f32>),
 ) {
+    assert!(box_radius <= MAX_BOX_RADIUS, "a box's costs must fit 16 bits");
     let (w, h) = (left.w as usize, left.h as usize);
     for found in [&mut *d_left, &mut *d_right] {
         found.clear();
@@ -163,7 +187,8 @@ pub(super) fn searches(
     let rows = h.div_ceil(TILE);
     let share = rows.div_ceil(threads.clamp(1, rows));
     let search = Search {
-        images: (left, right),
+        left,
+        rights,
         bands: (left_bands, right_bands),
         disparities: (max_disparity as usize).min(w - 1) + 1,
         r: box_radius as usize,
@@ -205,15 +230,43 @@ pub(super) fn searches(
 
 /// One pair's searches: the census signatures, the bands, and how many disparities the images
 /// allow (a disparity of the image's width or more leaves the other image everywhere).
+///
+/// The box of slant s at a left pixel (x, y) and disparity d pairs each left pixel
+/// (x + dx, y + dy) of the square box with the right pixel (x + dx − d − s · dy, y + dy): the
+/// box of a surface whose disparity grows by s pixels a line downwards (the ground before the
+/// camera, a floor, a table top), on which a square box's lines below its centre lie nearer
+/// than its centre and those above farther. Its right pixels' signatures are those of slant s
+/// (see [`census`]), so that they sample the same points of that surface as the left's. Slant
+/// 0 is the square box of both images. A slanted box is scored only where all its pairs lie
+/// within both images and at disparities of at least s · r (so that no line's is negative):
+/// near the edges a pixel has the square box alone.
 struct Search<'a> {
-    images: (&'a Signatures<'a>, &'a Signatures<'a>),
+    left: &'a Signatures<'a>,
+    /// The right image's signatures of each slant.
+    rights: &'a [Signatures<'a>],
     bands: (&'a [Band], &'a [Band]),
     disparities: usize,
-    /// The box's radius.
+    /// The box's radius (at most [`MAX_BOX_RADIUS`]).
     r: usize,
 }
 
 impl Search<'_> {
+    /// The disparities at which the left pixel `x`'s box of slant `s` can be scored (lo..=hi,
+    /// empty when lo > hi): its pairs within the right image (those of the box's west
+    /// column, unclipped by the left image's edge, as the square box's) and at most the
+    /// largest disparity; for a slant beyond 0, no line's disparity negative.
+    fn slanted_range(&self, x: usize, s: usize) -> (usize, usize) {
+        let last = self.disparities - 1;
+        if s == 0 {
+            return (0, x.saturating_sub(self.r).min(last));
+        }
+        let spread = s * self.r;
+        match x.checked_sub(self.r + spread) {
+            Some(top) if top >= spread => (spread, top.min(last)),
+            _ => (1, 0),
+        }
+    }
+
     /// Scores the left tile at (`tx`, `ty`) into `tile`, and writes its pixels' best
     /// disparities into `out` (the lines of the tile's row).
     ///
@@ -221,7 +274,8 @@ impl Search<'_> {
     /// reach (columns beyond the image's edges zeros, so that a box clipped by an edge is the
     /// sum of what is left); then line by line the sums of each column's box lines (rolled down
     /// the tile: less the line that leaves the box, plus the line that enters) and the sums of
-    /// the box's columns. The same integers as summing each box afresh.
+    /// the box's columns. The same integers as summing each box afresh. Each slant beyond 0
+    /// (see [`Search`]) is then scored over the same disparities and kept where it is less.
     fn score_tile(
         &self,
         (tx, ty): (usize, usize),
@@ -229,8 +283,7 @@ impl Search<'_> {
         scratch: &mut Scratch,
         out: &mut [f32],
     ) {
-        let (this, other) = self.images;
-        let (w, h) = (this.w as usize, this.h as usize);
+        let (w, h) = (self.left.w as usize, self.left.h as usize);
         let band = self.bands.0;
         let r = self.r;
         let (y1, x1) = ((ty + TILE).min(h), (tx + TILE).min(w));
@@ -250,48 +303,12 @@ impl Search<'_> {
             return;
         }
         let nd = hi - lo + 1;
-        // The lines the tile's boxes reach, and its columns with r more either side: padded
-        // column j is the image's column tx + j − r. Lane k is disparity hi − k, so that lane
-        // k's partner is column xx − hi + k: a column's partners are consecutive.
-        let (ly0, ly1) = (ty.saturating_sub(r), (y1 + r).min(h));
         let tw = x1 - tx;
+        // The lines the tile's boxes reach.
+        let (ly0, ly1) = (ty.saturating_sub(r), (y1 + r).min(h));
+        // Slant 0: padded column j is the image's column tx + j − r.
+        self.distances(0, (tx, tw), (ly0, ly1), (hi, nd), &mut scratch.distances);
         let stride = (tw + 2 * r) * nd;
-        let distances = &mut scratch.distances;
-        distances.resize(distances.len().max((ly1 - ly0) * stride), 0);
-        for (yy, line) in (ly0..ly1).zip(distances.chunks_exact_mut(stride)) {
-            let (row_this, row_other) = (&this.bits[yy * w..][..w], &other.bits[yy * w..][..w]);
-            for (j, at) in line.chunks_exact_mut(nd).enumerate() {
-                let xx = (tx + j).wrapping_sub(r);
-                // Beyond the image's edge, or the lanes whose partner lies west of the other
-                // image (their boxes have no cost, so they are never read): zeros.
-                let k0 = if xx < w {
-                    hi.saturating_sub(xx).min(nd)
-                } else {
-                    nd
-                };
-                if k0 > 0 {
-                    at[..k0].fill(0);
-                }
-                if k0 == nd {
-                    continue;
-                }
-                let t = row_this[xx];
-                let partners = &row_other[xx + k0 - hi..][..nd - k0];
-                // (Four at a time: the loop's own work is most of a distance's.)
-                let (at, partners) = (&mut at[k0..], partners);
-                let mut quads = at.chunks_exact_mut(4).zip(partners.chunks_exact(4));
-                for (o, q) in quads.by_ref() {
-                    o[0] = (t ^ q[0]).count_ones() as u16;
-                    o[1] = (t ^ q[1]).count_ones() as u16;
-                    o[2] = (t ^ q[2]).count_ones() as u16;
-                    o[3] = (t ^ q[3]).count_ones() as u16;
-                }
-                let done = at.len() / 4 * 4;
-                for (o, &q) in at[done..].iter_mut().zip(&partners[done..]) {
-                    *o = (t ^ q).count_ones() as u16;
-                }
-            }
-        }
         let distances = &scratch.distances;
         let line = |yy: usize| &distances[(yy - ly0) * stride..][..stride];
         let columns = &mut scratch.columns;
@@ -317,19 +334,28 @@ impl Search<'_> {
             for j in 1..=2 * r {
                 add(boxes, &columns[j * nd..][..tw * nd]);
             }
+            // (The disparities whose box leaves the other image.)
+            for (x, at) in (tx..x1).zip(boxes.chunks_exact_mut(nd)) {
+                let (_, top) = self.slanted_range(x, 0);
+                if top < hi {
+                    at[..(hi - top).min(nd)].fill(UNSCORED);
+                }
+            }
+        }
+        for s in 1..self.rights.len() {
+            self.score_slant(s, (tx, ty), tile, scratch);
+        }
+        for (y, boxes) in (ty..y1).zip(tile.boxes.chunks_exact(tw * nd)) {
             for (x, at) in (tx..x1).zip(boxes.chunks_exact(nd)) {
                 let (a, b) = (band[y * w + x].0 as usize, band[y * w + x].1 as usize);
                 if a > b {
                     continue;
                 }
-                // The disparities whose box stays within the other image.
-                let inside = x.saturating_sub(r).min(self.disparities - 1);
                 let cost = |k: usize| {
                     let d = a + k;
-                    if d <= inside {
-                        at[hi - d] as u32
-                    } else {
-                        NO_COST
+                    match at.get(hi.wrapping_sub(d)) {
+                        Some(&c) if d <= hi && c != UNSCORED => c as u32,
+                        _ => NO_COST,
                     }
                 };
                 if let Some(d) = best_in(a, b - a + 1, cost) {
@@ -339,10 +365,148 @@ impl Search<'_> {
         }
     }
 
+    /// The Hamming distances of slant `s` of the lines `ly0..ly1` over the columns of the
+    /// tile at `tx`, `tw` wide, with r more either side, into `out`: line by line,
+    /// column by column, lane k the distance to the right pixel at the column less `top` − k
+    /// (the `lanes` disparities from `top` down); zeros beyond the image's edges and where
+    /// the partner lies west of the right image.
+    fn distances(
+        &self,
+        s: usize,
+        (tx, tw): (usize, usize),
+        (ly0, ly1): (usize, usize),
+        (top, lanes): (usize, usize),
+        out: &mut Vec<u16>,
+    ) {
+        let (this, other) = (self.left, &self.rights[s]);
+        let (w, r) = (this.w as usize, self.r);
+        let stride = (tw + 2 * r) * lanes;
+        out.resize(out.len().max((ly1 - ly0) * stride), 0);
+        for (yy, line) in (ly0..ly1).zip(out.chunks_exact_mut(stride)) {
+            let (row_this, row_other) = (&this.bits[yy * w..][..w], &other.bits[yy * w..][..w]);
+            for (j, at) in line.chunks_exact_mut(lanes).enumerate() {
+                let xx = (tx + j).wrapping_sub(r);
+                // Beyond the image's edge, or the lanes whose partner lies west of the other
+                // image (their boxes have no cost, so they are never read): zeros.
+                let k0 = if xx < w {
+                    top.saturating_sub(xx).min(lanes)
+                } else {
+                    lanes
+                };
+                if k0 > 0 {
+                    at[..k0].fill(0);
+                }
+                if k0 == lanes {
+                    continue;
+                }
+                let t = row_this[xx];
+                let partners = &row_other[xx + k0 - top..][..lanes - k0];
+                // (Four at a time: the loop's own work is most of a distance's.)
+                let (at, partners) = (&mut at[k0..], partners);
+                let mut quads = at.chunks_exact_mut(4).zip(partners.chunks_exact(4));
+                for (o, q) in quads.by_ref() {
+                    o[0] = (t ^ q[0]).count_ones() as u16;
+                    o[1] = (t ^ q[1]).count_ones() as u16;
+                    o[2] = (t ^ q[2]).count_ones() as u16;
+                    o[3] = (t ^ q[3]).count_ones() as u16;
+                }
+                let done = at.len() / 4 * 4;
+                for (o, &q) in at[done..].iter_mut().zip(&partners[done..]) {
+                    *o = (t ^ q).count_ones() as u16;
+                }
+            }
+        }
+    }
+
+    /// Scores the boxes of slant `s` of the scored tile at (`tx`, `ty`) and keeps them in
+    /// `tile` where they cost less. Line dy of a box at disparity d is that line's sum along
+    /// it at d + s · dy: the distances are made over s · r more disparities either side, and
+    /// each line's box sums are added across the box's lines, lane-shifted.
+    fn score_slant(
+        &self,
+        s: usize,
+        (tx, ty): (usize, usize),
+        tile: &mut Tile,
+        scratch: &mut Scratch,
+    ) {
+        let h = self.left.h as usize;
+        let r = self.r;
+        let (lo, hi, tw) = (tile.lo, tile.hi, tile.w);
+        let nd = hi - lo + 1;
+        let spread = s * r;
+        // Disparities below s · r are never scored with this slant (see `slanted_range`).
+        let least = lo.max(spread);
+        if least > hi {
+            return;
+        }
+        // Tile lanes 0..n (disparities hi down to least); lane k of a line d + s · dy is
+        // k + spread − s · dy of the distances' lanes, from hi + spread down.
+        let n = hi - least + 1;
+        let (top, lanes) = (hi + spread, n + 2 * spread);
+        let y1 = (ty + TILE).min(h);
+        let (ly0, ly1) = (ty.saturating_sub(r), (y1 + r).min(h));
+        self.distances(s, (tx, tw), (ly0, ly1), (top, lanes), &mut scratch.distances);
+        // Each line's box sums along it: the tile's column i is padded columns i..=i + 2r.
+        let stride = (tw + 2 * r) * lanes;
+        let row_len = tw * lanes;
+        let rows = &mut scratch.rows;
+        rows.clear();
+        rows.resize((ly1 - ly0) * row_len, 0);
+        for (line, sums) in scratch
+            .distances
+            .chunks_exact(stride)
+            .zip(rows.chunks_exact_mut(row_len))
+        {
+            sums.copy_from_slice(&line[..row_len]);
+            for j in 1..=2 * r {
+                add(sums, &line[j * lanes..][..row_len]);
+            }
+        }
+        let slanted = &mut scratch.slanted;
+        slanted.resize(tw * n, 0);
+        for (y, boxes) in (ty..y1).zip(tile.boxes.chunks_exact_mut(tw * nd)) {
+            slanted.fill(0);
+            for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                let shift = spread + s * y - s * yy;
+                let sums = &rows[(yy - ly0) * row_len..][..row_len];
+                for (o, i) in slanted.chunks_exact_mut(n).zip(sums.chunks_exact(lanes)) {
+                    add(o, &i[shift..][..n]);
+                }
+            }
+            for (x, (at, new)) in (tx..tx + tw).zip(boxes.chunks_exact_mut(nd).zip(slanted.chunks_exact(n))) {
+                let (a, b) = self.slanted_range(x, s);
+                let (a, b) = (a.max(least), b.min(hi));
+                if a > b {
+                    continue;
+                }
+                for k in hi - b..=hi - a {
+                    at[k] = at[k].min(new[k]);
+                }
+            }
+        }
+    }
+
+    /// The box of slant `s` (beyond 0) of the left pixel (`x`, `y`) at `d`, summed afresh.
+    fn slanted_box(&self, s: usize, (x, y): (usize, usize), d: usize) -> u32 {
+        let (w, h) = (self.left.w as usize, self.left.h as usize);
+        let (left, right) = (self.left.bits, self.rights[s].bits);
+        let r = self.r;
+        (y.saturating_sub(r)..=(y + r).min(h - 1))
+            .map(|yy| {
+                // (A scored slanted box keeps every line's disparity within 0..=x − r.)
+                let dd = d + s * yy - s * y;
+                let (ll, rr) = (&left[yy * w..][..w], &right[yy * w..][..w]);
+                (x.saturating_sub(r)..=(x + r).min(w - 1))
+                    .map(|xx| (ll[xx] ^ rr[xx - dd]).count_ones())
+                    .sum::<u32>()
+            })
+            .sum()
+    }
+
     /// The right image's pixels of the lines of the tile row at `ty`, whose left `tiles` are
     /// scored, into `out` (those lines).
     fn right_lines(&self, ty: usize, tiles: &[Tile], out: &mut [f32]) {
-        let (left, right) = self.images;
+        let (left, right) = (self.left, &self.rights[0]);
         let (w, h) = (left.w as usize, left.h as usize);
         let r = self.r;
         let mut costs = Vec::new();
@@ -363,15 +527,16 @@ impl Search<'_> {
                     // Every box of the band leaves the left image: no evidence.
                     continue;
                 }
-                // Not clipped by an edge: the left box at xr + d is the same.
+                // Not clipped by an edge: the left box at xr + d is the same, of every slant.
                 let interior = xr >= r && xr + r < w;
                 // The band, cut where its left boxes pass from one tile to the next, read run
                 // by run from the tiles that scored them (mostly one run: along the band, one
                 // pixel east and one disparity more, `lanes − 1` costs on), the rest summed
-                // afresh.
+                // afresh: the square box about the right pixel, and each slant's left box at
+                // xr + d where it can be scored.
                 costs.clear();
                 let fresh = |d: usize| -> u32 {
-                    lines
+                    let square = lines
                         .clone()
                         .map(|yy| {
                             let (rr, ll) = (&right.bits[yy * w..], &left.bits[yy * w..]);
@@ -379,7 +544,14 @@ impl Search<'_> {
                                 .map(|xx| (rr[xx] ^ ll[xx + d]).count_ones())
                                 .sum::<u32>()
                         })
-                        .sum()
+                        .sum();
+                    (1..self.rights.len())
+                        .filter(|&s| {
+                            let (lo, hi) = self.slanted_range(xr + d, s);
+                            lo <= d && d <= hi
+                        })
+                        .map(|s| self.slanted_box(s, (xr + d, y), d))
+                        .fold(square, u32::min)
                 };
                 let last = b.min(inside);
                 let mut d = a;
