@@ -677,6 +677,51 @@ mod tests {
     }
 
     #[test]
+    fn a_floor_descending_a_pixel_a_line_is_found_with_slanted_boxes_and_not_without() {
+        // Random texture on a surface whose disparity is 6 + y (the ground before the camera),
+        // the mold exact: square boxes see a sheared window, slanted ones the same points.
+        let (w, h) = (128u32, 32u32);
+        let mut next = testing::xorshift(0x2545_f491_4f6c_dd1d);
+        let texture: Vec<u8> = (0..w * h).map(|_| next() as u8).collect();
+        let truth = |y: u32| 6.0 + y as f32;
+        let left = GreyImage {
+            width: w,
+            height: h,
+            pixels: texture.clone(),
+        };
+        // Right pixel (x, y) is left pixel (x + d(y), y), edge-clamped.
+        let right = GreyImage {
+            width: w,
+            height: h,
+            pixels: (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| texture[(y * w + (x + truth(y) as u32).min(w - 1)) as usize])
+                .collect(),
+        };
+        let surface = map(w, h, |_, y| truth(y));
+        let found = |slant| {
+            let params = RefineParams {
+                fill: Fill::None,
+                slant,
+                ..RefineParams::default()
+            };
+            let refined = refine(&surface, 1, (&left, &right), 64, &params);
+            // The pixels whose boxes and windows lie inside both images.
+            let inner: Vec<(u32, u32)> = (5..h - 5)
+                .flat_map(|y| (48..w - 8).map(move |x| (x, y)))
+                .collect();
+            let right_ones = inner
+                .iter()
+                .filter(|&&(x, y)| (refined.get(x, y) - truth(y)).abs() <= 0.5)
+                .count();
+            right_ones as f64 / inner.len() as f64
+        };
+        let (square, slanted) = (found(0), found(1));
+        assert!(slanted > 0.95, "slanted boxes found {slanted}");
+        assert!(square < 0.5, "square boxes found {square}");
+    }
+
+    #[test]
     fn a_pixel_is_found_within_its_band_and_checked() {
         // A textured pair shifted by 5 px; a surface of 4 px: the band (±2) holds 5.
         let (w, h) = (48u32, 24u32);

@@ -640,7 +640,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_census_is_the_clamped_7x7_comparison_at_any_stride() {
+    fn the_census_is_the_clamped_7x7_comparison_at_any_stride_and_slant() {
         let (w, h) = (11i64, 9i64);
         let pixels: Vec<u8> = (0..w * h).map(|i| ((i * 97 + 13) % 251) as u8).collect();
         let image = GreyImage {
@@ -649,9 +649,14 @@ mod tests {
             pixels: pixels.clone(),
         };
         let at = |x: i64, y: i64| pixels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
-        for stride in [1, 2, 3] {
+        for (stride, slant) in [(1, 0), (2, 0), (3, 0), (1, 1), (2, 1), (1, 2)] {
             let mut fast = Vec::new();
-            census(&image, stride as u32, &mut Vec::new(), &mut fast);
+            census(
+                &image,
+                (stride as u32, slant as u32),
+                &mut Vec::new(),
+                &mut fast,
+            );
             for y in 0..h {
                 for x in 0..w {
                     let mut bits = 0u64;
@@ -659,7 +664,10 @@ mod tests {
                     for dy in -3..=3 {
                         for dx in -3..=3 {
                             if dx != 0 || dy != 0 {
-                                let n = at(x + stride * dx, y + stride * dy);
+                                let n = at(
+                                    x + stride * dx - slant * stride * dy,
+                                    y + stride * dy,
+                                );
                                 bits |= ((n < at(x, y)) as u64) << k;
                                 k += 1;
                             }
@@ -668,7 +676,7 @@ mod tests {
                     assert_eq!(
                         fast[(y * w + x) as usize],
                         bits,
-                        "stride {stride}: ({x}, {y})"
+                        "stride {stride}, slant {slant}: ({x}, {y})"
                     );
                 }
             }
@@ -676,20 +684,20 @@ mod tests {
     }
 
     #[test]
-    fn the_tiled_and_shared_sums_are_the_box_sums() {
-        // Random-looking signatures and bands: every pixel's result as summing each box afresh,
-        // on one thread and on three.
+    fn the_tiled_and_shared_sums_are_the_least_of_the_slanted_box_sums() {
+        // Random-looking signatures and bands: every pixel's result as summing each box of
+        // each slant afresh, on one thread and on three.
         let (w, h) = (37usize, 39usize);
         let mut next = super::super::testing::xorshift(0x9e37_79b9_7f4a_7c15);
-        let (left_bits, right_bits): (Vec<u64>, Vec<u64>) =
-            (0..w * h).map(|_| (next(), next())).unzip();
-        let (left, right) = [&left_bits, &right_bits]
-            .map(|bits| Signatures {
-                bits,
-                w: w as i64,
-                h: h as i64,
-            })
-            .into();
+        let mut bits = || -> Vec<u64> { (0..w * h).map(|_| next()).collect() };
+        let (left_bits, right_bits) = (bits(), [bits(), bits(), bits()]);
+        let sig = |bits| Signatures {
+            bits,
+            w: w as i64,
+            h: h as i64,
+        };
+        let left = sig(&left_bits[..]);
+        let rights: Vec<Signatures> = right_bits.iter().map(|b| sig(&b[..])).collect();
         let mut bands = || -> Vec<Band> {
             (0..w * h)
                 .map(|_| {
@@ -715,41 +723,67 @@ mod tests {
                 }
             }
         }
-        for (radius, threads) in [(2, 1), (2, 3), (1, 1), (3, 3)] {
+        let (wi, hi) = (w as i64, h as i64);
+        let bit = |s: &Signatures, x: i64, y: i64| s.bits[y as usize * w + x as usize];
+        for (radius, threads, slant) in [(2, 1, 1), (2, 3, 1), (1, 1, 0), (3, 3, 2), (2, 1, 0)] {
             let (mut d_left, mut d_right) = (Vec::new(), Vec::new());
             let found = (&mut d_left, &mut d_right);
+            let rights = &rights[..=slant];
             searches(
-                (&left, &right),
+                (&left, rights),
                 (&left_bands, &right_bands),
                 14,
                 (radius, threads),
                 found,
             );
             let r = radius as i64;
-            for (this, other, sign, bands, found) in [
-                (&left, &right, -1i64, &left_bands, &d_left),
-                (&right, &left, 1, &right_bands, &d_right),
-            ] {
-                for y in 0..h as i64 {
-                    for x in 0..w as i64 {
+            // The square box about (x, y) of `this` at d, its partners `sign` · d away.
+            let square = |(this, other): (&Signatures, &Signatures), sign: i64, x: i64, y: i64, d: i64| {
+                let mut sum = 0;
+                for xx in (x - r).max(0)..=(x + r).min(wi - 1) {
+                    let xo = xx + sign * d;
+                    if xo < 0 || xo >= wi {
+                        return NO_COST;
+                    }
+                    for yy in (y - r).max(0)..=(y + r).min(hi - 1) {
+                        sum += (bit(this, xx, yy) ^ bit(other, xo, yy)).count_ones();
+                    }
+                }
+                sum
+            };
+            // The left box of slant s about (x, y) at d, where it can be scored: all its pairs
+            // within the right image, no line's disparity negative.
+            let slanted = |s: usize, x: i64, y: i64, d: i64| {
+                let k = s as i64;
+                if d < k * r || d > x - r - k * r {
+                    return NO_COST;
+                }
+                let mut sum = 0;
+                for yy in (y - r).max(0)..=(y + r).min(hi - 1) {
+                    for xx in (x - r).max(0)..=(x + r).min(wi - 1) {
+                        let xo = xx - d - k * (yy - y);
+                        sum += (bit(&left, xx, yy) ^ bit(&rights[s], xo, yy)).count_ones();
+                    }
+                }
+                sum
+            };
+            for (sign, bands, found) in [(-1i64, &left_bands, &d_left), (1, &right_bands, &d_right)]
+            {
+                for y in 0..hi {
+                    for x in 0..wi {
                         let i = y as usize * w + x as usize;
                         let (a, b) = bands[i];
-                        let costs: Vec<u32> = (a..=b)
+                        let costs: Vec<u32> = (a as i64..=b as i64)
                             .map(|d| {
-                                let mut sum = 0;
-                                for xx in (x - r).max(0)..=(x + r).min(w as i64 - 1) {
-                                    let xo = xx + sign * d as i64;
-                                    if xo < 0 || xo >= w as i64 {
-                                        return NO_COST;
-                                    }
-                                    for yy in (y - r).max(0)..=(y + r).min(h as i64 - 1) {
-                                        let k = yy as usize * w;
-                                        sum += (this.bits[k + xx as usize]
-                                            ^ other.bits[k + xo as usize])
-                                            .count_ones();
-                                    }
+                                let (images, at) = if sign < 0 {
+                                    ((&left, &rights[0]), x)
+                                } else {
+                                    ((&rights[0], &left), x + d)
+                                };
+                                match square(images, sign, x, y, d) {
+                                    NO_COST => NO_COST,
+                                    c => (1..=slant).map(|s| slanted(s, at, y, d)).fold(c, u32::min),
                                 }
-                                sum
                             })
                             .collect();
                         let expected = if a <= b {
@@ -758,9 +792,10 @@ mod tests {
                             None
                         };
                         let got = found[i];
+                        let case = format!("radius {radius}, slant {slant}: ({x}, {y}) sign {sign}");
                         match expected {
-                            Some(e) => assert_eq!(got, e, "({x}, {y}) sign {sign}"),
-                            None => assert!(got.is_infinite(), "({x}, {y}) sign {sign}"),
+                            Some(e) => assert_eq!(got, e, "{case}"),
+                            None => assert!(got.is_infinite(), "{case}"),
                         }
                     }
                 }
