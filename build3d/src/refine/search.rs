@@ -45,7 +45,11 @@ pub(super) fn census(
         return;
     }
     const { assert!(((2 * CENSUS_RADIUS + 1) * (2 * CENSUS_RADIUS + 1) - 1) % 8 == 0) };
-    let (s, n, k) = (stride.max(1) as usize, CENSUS_RADIUS as usize, slant as usize);
+    let (s, n, k) = (
+        stride.max(1) as usize,
+        CENSUS_RADIUS as usize,
+        slant as usize,
+    );
     // The padding: the window's reach, down and across (where the slant moves its lines).
     let (r, rx) = (n * s, n * s * (1 + k));
     let pw = w + 2 * rx;
@@ -175,7 +179,10 @@ pub(super) fn searches(
     (box_radius, threads): (u32, usize),
     (d_left, d_right): (&mut Vec<f32>, &mut Vec<f32>),
 ) {
-    assert!(box_radius <= MAX_BOX_RADIUS, "a box's costs must fit 16 bits");
+    assert!(
+        box_radius <= MAX_BOX_RADIUS,
+        "a box's costs must fit 16 bits"
+    );
     let (w, h) = (left.w as usize, left.h as usize);
     for found in [&mut *d_left, &mut *d_right] {
         found.clear();
@@ -353,8 +360,8 @@ impl Search<'_> {
                 }
                 let cost = |k: usize| {
                     let d = a + k;
-                    match at.get(hi.wrapping_sub(d)) {
-                        Some(&c) if d <= hi && c != UNSCORED => c as u32,
+                    match d <= hi {
+                        true if at[hi - d] != UNSCORED => at[hi - d] as u32,
                         _ => NO_COST,
                     }
                 };
@@ -445,8 +452,15 @@ impl Search<'_> {
         let (top, lanes) = (hi + spread, n + 2 * spread);
         let y1 = (ty + TILE).min(h);
         let (ly0, ly1) = (ty.saturating_sub(r), (y1 + r).min(h));
-        self.distances(s, (tx, tw), (ly0, ly1), (top, lanes), &mut scratch.distances);
-        // Each line's box sums along it: the tile's column i is padded columns i..=i + 2r.
+        self.distances(
+            s,
+            (tx, tw),
+            (ly0, ly1),
+            (top, lanes),
+            &mut scratch.distances,
+        );
+        // Each line's box sums along it (the tile's column i is padded columns i..=i + 2r),
+        // rolled east: less the column that leaves the box, plus the column that enters.
         let stride = (tw + 2 * r) * lanes;
         let row_len = tw * lanes;
         let rows = &mut scratch.rows;
@@ -457,9 +471,21 @@ impl Search<'_> {
             .chunks_exact(stride)
             .zip(rows.chunks_exact_mut(row_len))
         {
-            sums.copy_from_slice(&line[..row_len]);
+            let (first, rest) = sums.split_at_mut(lanes);
+            first.copy_from_slice(&line[..lanes]);
             for j in 1..=2 * r {
-                add(sums, &line[j * lanes..][..row_len]);
+                add(first, &line[j * lanes..][..lanes]);
+            }
+            let mut west: &[u16] = first;
+            for (i, sum) in rest.chunks_exact_mut(lanes).enumerate() {
+                let (leaving, entering) = (
+                    &line[i * lanes..][..lanes],
+                    &line[(i + 1 + 2 * r) * lanes..][..lanes],
+                );
+                for (((o, &w), &l), &e) in sum.iter_mut().zip(west).zip(leaving).zip(entering) {
+                    *o = w - l + e;
+                }
+                west = sum;
             }
         }
         let slanted = &mut scratch.slanted;
@@ -473,15 +499,17 @@ impl Search<'_> {
                     add(o, &i[shift..][..n]);
                 }
             }
-            for (x, (at, new)) in (tx..tx + tw).zip(boxes.chunks_exact_mut(nd).zip(slanted.chunks_exact(n))) {
+            for (x, (at, new)) in
+                (tx..tx + tw).zip(boxes.chunks_exact_mut(nd).zip(slanted.chunks_exact(n)))
+            {
                 let (a, b) = self.slanted_range(x, s);
                 let (a, b) = (a.max(least), b.min(hi));
                 if a > b {
                     continue;
                 }
-                for k in hi - b..=hi - a {
-                    at[k] = at[k].min(new[k]);
-                }
+                let lanes = hi - b..=hi - a;
+                let (at, new) = (&mut at[lanes.clone()], &new[lanes]);
+                at.iter_mut().zip(new).for_each(|(c, &v)| *c = (*c).min(v));
             }
         }
     }
@@ -664,10 +692,7 @@ mod tests {
                     for dy in -3..=3 {
                         for dx in -3..=3 {
                             if dx != 0 || dy != 0 {
-                                let n = at(
-                                    x + stride * dx - slant * stride * dy,
-                                    y + stride * dy,
-                                );
+                                let n = at(x + stride * dx - slant * stride * dy, y + stride * dy);
                                 bits |= ((n < at(x, y)) as u64) << k;
                                 k += 1;
                             }
@@ -738,19 +763,20 @@ mod tests {
             );
             let r = radius as i64;
             // The square box about (x, y) of `this` at d, its partners `sign` · d away.
-            let square = |(this, other): (&Signatures, &Signatures), sign: i64, x: i64, y: i64, d: i64| {
-                let mut sum = 0;
-                for xx in (x - r).max(0)..=(x + r).min(wi - 1) {
-                    let xo = xx + sign * d;
-                    if xo < 0 || xo >= wi {
-                        return NO_COST;
+            let square =
+                |(this, other): (&Signatures, &Signatures), sign: i64, x: i64, y: i64, d: i64| {
+                    let mut sum = 0;
+                    for xx in (x - r).max(0)..=(x + r).min(wi - 1) {
+                        let xo = xx + sign * d;
+                        if xo < 0 || xo >= wi {
+                            return NO_COST;
+                        }
+                        for yy in (y - r).max(0)..=(y + r).min(hi - 1) {
+                            sum += (bit(this, xx, yy) ^ bit(other, xo, yy)).count_ones();
+                        }
                     }
-                    for yy in (y - r).max(0)..=(y + r).min(hi - 1) {
-                        sum += (bit(this, xx, yy) ^ bit(other, xo, yy)).count_ones();
-                    }
-                }
-                sum
-            };
+                    sum
+                };
             // The left box of slant s about (x, y) at d, where it can be scored: all its pairs
             // within the right image, no line's disparity negative.
             let slanted = |s: usize, x: i64, y: i64, d: i64| {
@@ -782,7 +808,9 @@ mod tests {
                                 };
                                 match square(images, sign, x, y, d) {
                                     NO_COST => NO_COST,
-                                    c => (1..=slant).map(|s| slanted(s, at, y, d)).fold(c, u32::min),
+                                    c => {
+                                        (1..=slant).map(|s| slanted(s, at, y, d)).fold(c, u32::min)
+                                    }
                                 }
                             })
                             .collect();
@@ -792,7 +820,8 @@ mod tests {
                             None
                         };
                         let got = found[i];
-                        let case = format!("radius {radius}, slant {slant}: ({x}, {y}) sign {sign}");
+                        let case =
+                            format!("radius {radius}, slant {slant}: ({x}, {y}) sign {sign}");
                         match expected {
                             Some(e) => assert_eq!(got, e, "{case}"),
                             None => assert!(got.is_infinite(), "{case}"),
