@@ -76,6 +76,12 @@ struct Args {
     /// [default: 1, or the images' width over 450 where that is more]
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=32))]
     census_stride: Option<u32>,
+    /// After the fill, each pixel whose square of this radius spans disparities more than a
+    /// pixel apart takes their median weighted by nearness and likeness of intensity, so that
+    /// depth edges lie on intensity edges; 0: none; at most 32 [default: 5, or a 90th of the
+    /// images' width where that is more]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=32))]
+    median_radius: Option<u32>,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
     /// (the lower median of the nearest checked pixels west, east, north and south: of a west
     /// and an east one, the farther).
@@ -262,6 +268,7 @@ fn run(args: &Args) -> Result<()> {
                         box_radius: args.box_radius,
                         census_stride: args.census_stride,
                         slant: args.slant,
+                        median_radius: args.median_radius,
                         threads,
                         ..Default::default()
                     };
@@ -282,7 +289,10 @@ fn run(args: &Args) -> Result<()> {
                     ));
                     let refined = match args.fill {
                         FillArg::None => checked,
-                        FillArg::Background => refiner.filled_as(&checked, &params),
+                        FillArg::Background => {
+                            let filled = refiner.filled_as(&checked, &params);
+                            refiner.edges_to_intensity(&filled, left, &params)
+                        }
                     };
                     (refined, full)
                 }

@@ -24,6 +24,7 @@ use protocol::pfm::DisparityMap;
 use protocol::GreyImage;
 
 mod holes;
+mod median;
 mod nearby;
 mod search;
 
@@ -65,6 +66,10 @@ pub struct RefineParams {
     /// that a surface descending towards the camera (the ground, a floor) has boxes that lie
     /// on it. 0: the square box alone.
     pub slant: u32,
+    /// The radius of the square whose weighted median a filled pixel near a depth edge takes
+    /// (see `refine::median`), in pixels of the input images; 0: none; `None`:
+    /// [`default_median_radius`] of the images' width.
+    pub median_radius: Option<u32>,
     /// The largest disagreement of the left and right maps a pixel keeps.
     pub check: f32,
     /// Connected pieces of checked pixels (4-neighbours whose disparities differ by at most
@@ -81,6 +86,16 @@ pub struct RefineParams {
 /// Teddy's floor (0.8 a line) square boxes missed 44 % of the pixels of the lines they
 /// covered; measured in ARCHITECTURE.md, "Session 19".
 pub const DEFAULT_SLANT: u32 = 1;
+
+/// The radius of the weighted median's square unless asked otherwise: 5 pixels (11 × 11), or a
+/// 90th of the images' width where that is more, as the box grows with it. 4 to 6 measured
+/// alike on Cones and Teddy, 3 and 9 less well (ARCHITECTURE.md, "Session 19").
+pub fn default_median_radius(width: u32) -> u32 {
+    ((width as f32 / 90.0).round() as u32).clamp(5, MAX_MEDIAN_RADIUS)
+}
+
+/// The largest radius of the weighted median's square.
+pub const MAX_MEDIAN_RADIUS: u32 = 32;
 
 /// The steepest slant accepted.
 pub const MAX_SLANT: u32 = 4;
@@ -109,6 +124,14 @@ impl RefineParams {
             .min(MAX_BOX_RADIUS)
     }
 
+    /// The weighted median's radius for images `width` pixels wide: as given, else
+    /// [`default_median_radius`]; at most [`MAX_MEDIAN_RADIUS`].
+    pub fn median_radius_for(&self, width: u32) -> u32 {
+        self.median_radius
+            .unwrap_or_else(|| default_median_radius(width))
+            .min(MAX_MEDIAN_RADIUS)
+    }
+
     /// The census window's spacing searching images `width` pixels wide: as given, else
     /// [`default_census_stride`].
     pub fn census_stride_for(&self, width: u32) -> u32 {
@@ -132,6 +155,7 @@ impl Default for RefineParams {
             box_radius: None,
             census_stride: None,
             slant: DEFAULT_SLANT,
+            median_radius: None,
             check: 1.0,
             speckle_share: 0.001,
             fill: Fill::Background,
@@ -412,7 +436,56 @@ impl Refiner {
         };
         match params.fill {
             Fill::None => checked,
-            Fill::Background => self.filled_as(&checked, params),
+            Fill::Background => {
+                let filled = self.filled_as(&checked, params);
+                self.edges_to_intensity(&filled, left, params)
+            }
+        }
+    }
+
+    /// `map` (of the left `image`) with its depth edges moved onto the intensity edges beside
+    /// them: each known pixel whose square of [`RefineParams::median_radius_for`] spans
+    /// disparities more than the check apart takes their weighted median (see
+    /// `refine::median`). The last step of [`refine`] after the fill.
+    pub fn edges_to_intensity(
+        &mut self,
+        map: &DisparityMap,
+        image: &GreyImage,
+        params: &RefineParams,
+    ) -> DisparityMap {
+        let radius = params.median_radius_for(map.width);
+        if radius == 0 || map.width != image.width || map.height != image.height {
+            return map.clone();
+        }
+        let w = map.width as usize;
+        // Near a depth edge: within the square of a pixel whose 4-neighbour is more than the
+        // check from it.
+        let [[jumps, near], [ignored, _]] = &mut self.spans;
+        median::edges(&map.values, w, params.check, jumps);
+        nearby::spans(
+            &jumps[..],
+            w,
+            radius as usize,
+            (ignored, near),
+            &mut self.nearby[0],
+        );
+        let weights = median::Weights::new(radius);
+        let mut values = vec![f32::INFINITY; map.values.len()];
+        let near = &near[..];
+        by_lines(&mut values, w, params.threads, |first, lines| {
+            let mut scratch = median::Scratch::default();
+            median::medians_into(
+                (&map.values, image),
+                (near, params.check),
+                &weights,
+                (first, lines),
+                &mut scratch,
+            );
+        });
+        DisparityMap {
+            width: map.width,
+            height: map.height,
+            values,
         }
     }
 

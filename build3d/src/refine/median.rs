@@ -1,0 +1,299 @@
+//! Issue 14's per-pixel step, last: each depth edge moved onto the intensity edge beside it.
+//!
+//! A box straddling a depth edge is dominated by the nearer surface's texture, so the nearer
+//! surface's disparity spreads a few pixels past its edge (foreground fattening), and the left-
+//! right check keeps it, both images fattening alike. After the slanted boxes, those strips
+//! were most of what the step got wrong: four fifths of the wrong pixels on Cones and Teddy lay
+//! within 4 px of a depth edge, too near by more than a pixel (ARCHITECTURE.md, "Session 19").
+//! An edge of the scene is mostly an edge of intensity (the thesis's regions of change), so
+//! where a pixel's square holds disparities more than the check apart, it takes the weighted
+//! median of the known disparities around it, each weighing less the farther it lies and the
+//! more its intensity differs from the pixel's: the disparities of its own side of the
+//! intensity edge outweigh the others. Elsewhere (within a surface) the map is left as it is.
+
+use protocol::GreyImage;
+
+/// The intensity difference at which a neighbour weighs 1/e as much, in grey levels: twice
+/// the eyes' contrast threshold (8), the consumption gradient's "near the threshold of
+/// sensitivity"; 10 to 30 measured alike (ARCHITECTURE.md, "Session 19").
+pub(super) const INTENSITY_SCALE: f32 = 16.0;
+
+/// The weights of a square of `radius`, in 65536ths: spatial (1/e at `radius` pixels) by
+/// offset, row by row, and by intensity difference 0..=255. A pair weighs their product (in
+/// 65536ths again): integers, so that the weights' sums are exact in any order.
+pub(super) struct Weights {
+    radius: usize,
+    spatial: Vec<u32>,
+    intensity: [u32; 256],
+}
+
+impl Weights {
+    pub(super) fn new(radius: u32) -> Self {
+        let r = radius as i64;
+        let fixed = |v: f64| (v * 65536.0).round() as u32;
+        let spatial = (-r..=r)
+            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+            .map(|(dx, dy)| {
+                let distance = ((dx * dx + dy * dy) as f64).sqrt();
+                fixed((-distance / (radius.max(1) as f64)).exp())
+            })
+            .collect();
+        let mut intensity = [0u32; 256];
+        for (k, v) in intensity.iter_mut().enumerate() {
+            *v = fixed((-(k as f64) / INTENSITY_SCALE as f64).exp());
+        }
+        Weights {
+            radius: radius as usize,
+            spatial,
+            intensity,
+        }
+    }
+}
+
+/// Working memory of [`medians_into`].
+#[derive(Default)]
+pub(super) struct Scratch {
+    /// (disparity, weight) of the pixels of a square; an unknown one weighs nothing.
+    pairs: Vec<(f32, u32)>,
+    /// Order key and weight of the pairs among which the median is chosen, as one integer
+    /// (the key the high half): ordered as the keys.
+    keyed: Vec<u64>,
+}
+
+/// `v`'s place in the order of f32s (`f32::total_cmp`'s): as unsigned integers, compared in
+/// one instruction.
+fn key(v: f32) -> u32 {
+    let bits = v.to_bits();
+    if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 1 << 31
+    }
+}
+
+/// The f32 of a [`key`].
+fn value(key: u32) -> f32 {
+    f32::from_bits(if key >> 31 == 1 {
+        key & !(1 << 31)
+    } else {
+        !key
+    })
+}
+
+/// Whether each pixel of a `w`-wide `map` is a depth edge: a 4-neighbour known and more than
+/// `check` from it (1.0), or not (unknown: −inf, so that a square's greatest says whether it
+/// holds one).
+pub(super) fn edges(map: &[f32], w: usize, check: f32, out: &mut Vec<f32>) {
+    out.clear();
+    out.resize(map.len(), f32::NEG_INFINITY);
+    let apart = |a: f32, b: f32| a.is_finite() && b.is_finite() && (a - b).abs() > check;
+    for (i, &d) in map.iter().enumerate() {
+        let (x, n) = (i % w, map.len());
+        let west = x > 0 && apart(d, map[i - 1]);
+        let east = x + 1 < w && apart(d, map[i + 1]);
+        let north = i >= w && apart(d, map[i - w]);
+        let south = i + w < n && apart(d, map[i + w]);
+        if west || east || north || south {
+            out[i] = 1.0;
+        }
+    }
+}
+
+/// Into `out` (the lines `first..` of a `map` of `image`'s size): each known pixel whose
+/// square of the weights' radius holds a depth edge (`near`: the square's greatest of
+/// [`edges`]) takes the weighted median of the known disparities in its square (clipped by
+/// the map's edges): the least whose weights up to it make half the square's. Other pixels
+/// keep theirs.
+///
+/// A pixel whose own surface (the disparities within `check` of its own) holds half the
+/// square's weight keeps its own disparity: the median lies on that surface, and the pixel's
+/// own evidence places it there best. So only the pixels that move are selected among.
+pub(super) fn medians_into(
+    (map, image): (&[f32], &GreyImage),
+    (near, check): (&[f32], f32),
+    weights: &Weights,
+    (first, out): (usize, &mut [f32]),
+    scratch: &mut Scratch,
+) {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let r = weights.radius;
+    let side = 2 * r + 1;
+    let Scratch { pairs, keyed } = scratch;
+    for (y, line) in (first..).zip(out.chunks_exact_mut(w)) {
+        let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
+        for (x, o) in line.iter_mut().enumerate() {
+            let i = y * w + x;
+            let d = map[i];
+            *o = d;
+            if !d.is_finite() || near[i] <= 0.0 {
+                continue;
+            }
+            let centre = image.pixels[i];
+            let (x0, x1) = (x.saturating_sub(r), (x + r).min(w - 1));
+            pairs.clear();
+            // (An unknown pixel stands as the pixel's own disparity, weighing nothing.)
+            for yy in lines.clone() {
+                let spatial = &weights.spatial[(yy + r - y) * side + x0 + r - x..][..=x1 - x0];
+                let row = yy * w;
+                let (values, grey) = (
+                    &map[row + x0..=row + x1],
+                    &image.pixels[row + x0..=row + x1],
+                );
+                pairs.extend(values.iter().zip(grey).zip(spatial).map(|((&v, &g), &s)| {
+                    let weight = (s * weights.intensity[g.abs_diff(centre) as usize]) >> 16;
+                    if v.is_finite() {
+                        (v, weight)
+                    } else {
+                        (d, 0)
+                    }
+                }));
+            }
+            // The pixel's own surface: the disparities within the check of its own.
+            let (mut total, mut own) = (0u64, 0u64);
+            for &(v, weight) in pairs.iter() {
+                total += weight as u64;
+                own += if (v - d).abs() <= check {
+                    weight as u64
+                } else {
+                    0
+                };
+            }
+            if 2 * own >= total {
+                continue;
+            }
+            keyed.clear();
+            keyed.extend(pairs.iter().map(|&(v, w)| (key(v) as u64) << 32 | w as u64));
+            *o = value(weighted_median(keyed, total));
+        }
+    }
+}
+
+/// The least key of `pairs` (each key << 32 | weight; not empty) whose weights up to it make
+/// half of `total`, theirs (the last key if none do): sorted, and summed up to it.
+fn weighted_median(pairs: &mut [u64], total: u64) -> u32 {
+    pairs.sort_unstable();
+    let mut sum = 0;
+    for &p in pairs.iter() {
+        sum += p & 0xffff_ffff;
+        if 2 * sum >= total {
+            return (p >> 32) as u32;
+        }
+    }
+    (pairs[pairs.len() - 1] >> 32) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image(w: u32, h: u32, f: impl Fn(u32, u32) -> u8) -> GreyImage {
+        GreyImage {
+            width: w,
+            height: h,
+            pixels: (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| f(x, y))
+                .collect(),
+        }
+    }
+
+    /// The medians of `map` of `grey`, its squares' depth edges found by definition.
+    fn medians(map: &[f32], grey: &GreyImage, r: usize) -> Vec<f32> {
+        let (w, h) = (grey.width as usize, grey.height as usize);
+        let mut jumps = Vec::new();
+        edges(map, w, 1.0, &mut jumps);
+        let near: Vec<f32> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let ys = y.saturating_sub(r)..=(y + r).min(h - 1);
+                let any = ys.flat_map(|yy| {
+                    (x.saturating_sub(r)..=(x + r).min(w - 1)).map(move |xx| yy * w + xx)
+                });
+                any.map(|i| jumps[i]).fold(f32::NEG_INFINITY, f32::max)
+            })
+            .collect();
+        let mut out = vec![0.0; map.len()];
+        let weights = Weights::new(r as u32);
+        let near = (&near[..], 1.0);
+        medians_into(
+            (map, grey),
+            near,
+            &weights,
+            (0, &mut out),
+            &mut Scratch::default(),
+        );
+        out
+    }
+
+    #[test]
+    fn the_weighted_median_is_the_least_value_whose_weights_make_half() {
+        let mut next = crate::refine::testing::xorshift(0x5851_f42d_4c95_7f2d);
+        for n in 1..60 {
+            let pairs: Vec<(f32, u32)> = (0..n)
+                .map(|_| ((next() % 9) as f32 * 0.5 - 1.0, (next() % 17) as u32))
+                .collect();
+            let mut sorted = pairs.clone();
+            sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let total: u64 = sorted.iter().map(|p| p.1 as u64).sum();
+            let mut sum = 0;
+            let expected = sorted
+                .iter()
+                .find(|p| {
+                    sum += p.1 as u64;
+                    2 * sum >= total
+                })
+                .unwrap()
+                .0;
+            let mut keyed: Vec<u64> = pairs
+                .iter()
+                .map(|&(v, w)| (key(v) as u64) << 32 | w as u64)
+                .collect();
+            let got = value(weighted_median(&mut keyed, total));
+            assert_eq!(got, expected, "{pairs:?}");
+        }
+    }
+
+    #[test]
+    fn keys_order_as_the_values_and_give_them_back() {
+        let values = [-3.5f32, -0.25, -0.0, 0.0, 0.25, 1.0, 7.75, 300.5];
+        for pair in values.windows(2) {
+            assert!(key(pair[0]) < key(pair[1]), "{pair:?}");
+        }
+        for v in values {
+            assert_eq!(value(key(v)).to_bits(), v.to_bits());
+        }
+    }
+
+    #[test]
+    fn a_fattened_depth_edge_moves_onto_the_intensity_edge() {
+        // A near surface (disparity 20, dark) west of x = 16, a far one (5, bright) east of
+        // it; the map has the near disparity two pixels too far east.
+        let (w, h) = (32u32, 12u32);
+        let grey = image(w, h, |x, _| if x < 16 { 40 } else { 200 });
+        let map: Vec<f32> = (0..w * h)
+            .map(|i| if i % w < 18 { 20.0 } else { 5.0 })
+            .collect();
+        let out = medians(&map, &grey, 5);
+        for y in 0..h as usize {
+            for x in 0..w as usize {
+                let expected = if x < 16 { 20.0 } else { 5.0 };
+                assert_eq!(out[y * w as usize + x], expected, "({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn within_a_surface_and_at_unknown_pixels_the_map_is_kept() {
+        // A slanted surface (0.05 px a pixel: its squares span half a pixel) with an unknown pixel,
+        // on a textured image: nothing moves.
+        let (w, h) = (20u32, 10u32);
+        let grey = image(w, h, |x, y| ((x * 37 + y * 11) % 23 * 11) as u8);
+        let mut map: Vec<f32> = (0..w * h).map(|i| 3.0 + 0.05 * (i % w) as f32).collect();
+        map[45] = f32::INFINITY;
+        let out = medians(&map, &grey, 5);
+        assert_eq!(
+            out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            map.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+    }
+}
