@@ -5,7 +5,8 @@
 //! Prints a digest of the refined map, so that a change that must not change the map can be
 //! checked, and the mean and least wall time of a refinement. `REACH=R` sets the reach of a
 //! pixel's band (`RefineParams::reach`), `SLANT=S` the steepest slant of its boxes
-//! (`RefineParams::slant`).
+//! (`RefineParams::slant`), `MEDIAN=R` the weighted median's radius
+//! (`RefineParams::median_radius`).
 
 use build3d::{build, disparity, BuildParams, Rig};
 
@@ -22,6 +23,9 @@ fn main() {
     let slant = std::env::var("SLANT").map_or(build3d::refine::DEFAULT_SLANT, |s| {
         s.parse().expect("SLANT: pixels of disparity a line")
     });
+    let median_radius = std::env::var("MEDIAN")
+        .ok()
+        .map(|r| r.parse().expect("MEDIAN: a radius in pixels"));
     let data = format!("{}/../data", env!("CARGO_MANIFEST_DIR"));
     let path = format!("{data}/fusions/{scene}_block4.fusion");
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -55,6 +59,7 @@ fn main() {
                 threads,
                 reach,
                 slant,
+                median_radius,
                 ..Default::default()
             },
         );

@@ -53,8 +53,6 @@ impl Weights {
 /// Working memory of [`medians_into`].
 #[derive(Default)]
 pub(super) struct Scratch {
-    /// (disparity, weight) of the pixels of a square; an unknown one weighs nothing.
-    pairs: Vec<(f32, u32)>,
     /// Order key and weight of the pairs among which the median is chosen, as one integer
     /// (the key the high half): ordered as the keys.
     keyed: Vec<u64>,
@@ -118,7 +116,7 @@ pub(super) fn medians_into(
     let (w, h) = (image.width as usize, image.height as usize);
     let r = weights.radius;
     let side = 2 * r + 1;
-    let Scratch { pairs, keyed } = scratch;
+    let keyed = &mut scratch.keyed;
     for (y, line) in (first..).zip(out.chunks_exact_mut(w)) {
         let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
         for (x, o) in line.iter_mut().enumerate() {
@@ -130,39 +128,42 @@ pub(super) fn medians_into(
             }
             let centre = image.pixels[i];
             let (x0, x1) = (x.saturating_sub(r), (x + r).min(w - 1));
-            pairs.clear();
-            // (An unknown pixel stands as the pixel's own disparity, weighing nothing.)
-            for yy in lines.clone() {
+            // Each line of the square: its disparities, intensities and spatial weights.
+            let line_of = |yy: usize| {
                 let spatial = &weights.spatial[(yy + r - y) * side + x0 + r - x..][..=x1 - x0];
-                let row = yy * w;
-                let (values, grey) = (
-                    &map[row + x0..=row + x1],
-                    &image.pixels[row + x0..=row + x1],
-                );
-                pairs.extend(values.iter().zip(grey).zip(spatial).map(|((&v, &g), &s)| {
-                    let weight = (s * weights.intensity[g.abs_diff(centre) as usize]) >> 16;
-                    if v.is_finite() {
-                        (v, weight)
-                    } else {
-                        (d, 0)
-                    }
-                }));
-            }
-            // The pixel's own surface: the disparities within the check of its own.
+                let (row, columns) = (yy * w, x0..=x1);
+                let grey = &image.pixels[row + x0..=row + x1];
+                (&map[row..][columns], grey, spatial)
+            };
+            let weight = |g: u8, s: u32| (s * weights.intensity[g.abs_diff(centre) as usize]) >> 16;
+            // The pixel's own surface: the disparities within the check of its own (an unknown
+            // pixel weighs nothing). Most pixels keep theirs, so the pairs are made only for
+            // those that move.
             let (mut total, mut own) = (0u64, 0u64);
-            for &(v, weight) in pairs.iter() {
-                total += weight as u64;
-                own += if (v - d).abs() <= check {
-                    weight as u64
-                } else {
-                    0
-                };
+            for yy in lines.clone() {
+                let (values, grey, spatial) = line_of(yy);
+                for ((&v, &g), &s) in values.iter().zip(grey).zip(spatial) {
+                    let k = if v.is_finite() {
+                        weight(g, s) as u64
+                    } else {
+                        0
+                    };
+                    total += k;
+                    own += if (v - d).abs() <= check { k } else { 0 };
+                }
             }
             if 2 * own >= total {
                 continue;
             }
             keyed.clear();
-            keyed.extend(pairs.iter().map(|&(v, w)| (key(v) as u64) << 32 | w as u64));
+            for yy in lines.clone() {
+                let (values, grey, spatial) = line_of(yy);
+                for ((&v, &g), &s) in values.iter().zip(grey).zip(spatial) {
+                    if v.is_finite() {
+                        keyed.push((key(v) as u64) << 32 | weight(g, s) as u64);
+                    }
+                }
+            }
             *o = value(weighted_median(keyed, total));
         }
     }
