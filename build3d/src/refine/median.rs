@@ -99,9 +99,9 @@ pub(super) fn edges(map: &[f32], w: usize, check: f32, out: &mut Vec<f32>) {
 
 /// Into `out` (the lines `first..` of a `map` of `image`'s size): each known pixel whose
 /// square of the weights' radius holds a depth edge (`near`: the square's greatest of
-/// [`edges`]) takes the weighted median of the known disparities in its square (clipped by
-/// the map's edges): the least whose weights up to it make half the square's. Other pixels
-/// keep theirs.
+/// [`edges`]) takes the weighted median of the known disparities in its square (near the map's
+/// edges, the largest square about it within the map; none on its border): the least whose
+/// weights up to it make half the square's. Other pixels keep theirs.
 ///
 /// A pixel whose own surface (the disparities within `check` of its own) holds half the
 /// square's weight keeps its own disparity: the median lies on that surface, and the pixel's
@@ -118,7 +118,6 @@ pub(super) fn medians_into(
     let side = 2 * r + 1;
     let keyed = &mut scratch.keyed;
     for (y, line) in (first..).zip(out.chunks_exact_mut(w)) {
-        let lines = y.saturating_sub(r)..=(y + r).min(h - 1);
         for (x, o) in line.iter_mut().enumerate() {
             let i = y * w + x;
             let d = map[i];
@@ -127,7 +126,14 @@ pub(super) fn medians_into(
                 continue;
             }
             let centre = image.pixels[i];
-            let (x0, x1) = (x.saturating_sub(r), (x + r).min(w - 1));
+            // The square stays centred on the pixel, smaller near the map's edges: clipped on
+            // one side only, a sloping surface's median would be pulled towards the other.
+            let q = r.min(x).min(y).min(w - 1 - x).min(h - 1 - y);
+            if q == 0 {
+                continue;
+            }
+            let lines = y - q..=y + q;
+            let (x0, x1) = (x - q, x + q);
             // Each line of the square: its disparities, intensities and spatial weights.
             let line_of = |yy: usize| {
                 let spatial = &weights.spatial[(yy + r - y) * side + x0 + r - x..][..=x1 - x0];
@@ -269,7 +275,7 @@ mod tests {
     fn a_fattened_depth_edge_moves_onto_the_intensity_edge() {
         // A near surface (disparity 20, dark) west of x = 16, a far one (5, bright) east of
         // it; the map has the near disparity two pixels too far east.
-        let (w, h) = (32u32, 12u32);
+        let (w, h) = (32u32, 16u32);
         let grey = image(w, h, |x, _| if x < 16 { 40 } else { 200 });
         let map: Vec<f32> = (0..w * h)
             .map(|i| if i % w < 18 { 20.0 } else { 5.0 })
@@ -277,8 +283,44 @@ mod tests {
         let out = medians(&map, &grey, 5);
         for y in 0..h as usize {
             for x in 0..w as usize {
-                let expected = if x < 16 { 20.0 } else { 5.0 };
+                // The lines whose whole square lies within the map; the border keeps its own.
+                let expected = if (5..h as usize - 5).contains(&y) {
+                    if x < 16 {
+                        20.0
+                    } else {
+                        5.0
+                    }
+                } else if y == 0 || y == h as usize - 1 {
+                    map[y * w as usize + x]
+                } else {
+                    continue;
+                };
                 assert_eq!(out[y * w as usize + x], expected, "({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn a_sloping_floor_near_the_map_s_edge_is_not_pulled_up_it() {
+        // A floor whose disparity grows 0.8 px a line, bright, and a dark near object (40) in
+        // its first three columns: near the bottom, a square clipped by the edge would hold
+        // only the floor above the pixel, and its median would lie farther than the pixel.
+        let (w, h) = (24u32, 16u32);
+        let grey = image(w, h, |x, _| if x < 3 { 0 } else { 200 });
+        let map: Vec<f32> = (0..w * h)
+            .map(|i| {
+                if i % w < 3 {
+                    40.0
+                } else {
+                    0.8 * (i / w) as f32
+                }
+            })
+            .collect();
+        let out = medians(&map, &grey, 5);
+        for y in h as usize - 3..h as usize {
+            for x in 3..w as usize {
+                let (got, own) = (out[y * w as usize + x], map[y * w as usize + x]);
+                assert!((got - own).abs() <= 1.0, "({x}, {y}): {got} for {own}");
             }
         }
     }
