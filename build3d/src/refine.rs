@@ -14,9 +14,13 @@
 //! (7×7, one bit per neighbour darker than the centre) summed over a 5×5 box (both grow on
 //! images wider than Middlebury's 450: [`default_box_radius`], [`default_census_stride`]), the
 //! family of EYES's photometric evidence; the best integer disparity of the band is placed to a
-//! fraction of a pixel by a parabola through its neighbours' costs. The right image's surface is the
-//! left one's, each pixel moved by its disparity (the nearer surface wins where two land on one
-//! pixel; gaps of a pixel or two left by rounding take the farther side's). Where every
+//! fraction of a pixel by a parabola through its neighbours' costs. Each disparity costs the
+//! least of its square box and its boxes slanted 1 (up to [`RefineParams::slant`]) pixels of
+//! disparity a line, the ground's and floors' (session 19). After the fill, depth edges are
+//! moved onto the intensity edges beside them by a weighted median (`median`). The right
+//! image's surface is the left one's, each pixel moved by its disparity (the nearer surface
+//! wins where two land on one pixel; gaps of a pixel or two left by rounding take the farther
+//! side's). Where every
 //! disparity of the band costs the same (a patch without texture), the pixel has no evidence
 //! and no disparity.
 
@@ -66,8 +70,8 @@ pub struct RefineParams {
     /// that a surface descending towards the camera (the ground, a floor) has boxes that lie
     /// on it. 0: the square box alone.
     pub slant: u32,
-    /// The radius of the square whose weighted median a filled pixel near a depth edge takes
-    /// (see `refine::median`), in pixels of the input images; 0: none; `None`:
+    /// The radius of the square whose weighted median a pixel near a depth edge may take after
+    /// the fill (see `refine::median`), in pixels of the input images; 0: none; `None`:
     /// [`default_median_radius`] of the images' width.
     pub median_radius: Option<u32>,
     /// The largest disagreement of the left and right maps a pixel keeps.
@@ -83,13 +87,13 @@ pub struct RefineParams {
 }
 
 /// The steepest slant searched unless asked otherwise: 1 pixel of disparity a line. On
-/// Teddy's floor (0.8 a line) square boxes missed 44 % of the pixels of the lines they
-/// covered; measured in ARCHITECTURE.md, "Session 19".
+/// Teddy's floor (0.8 a line) square boxes left 87 % of its bottom ten lines wrong, slanted
+/// ones 19 %; a slant of 2 as well, no better (ARCHITECTURE.md, "Session 19").
 pub const DEFAULT_SLANT: u32 = 1;
 
 /// The radius of the weighted median's square unless asked otherwise: 5 pixels (11 × 11), or a
 /// 90th of the images' width where that is more, as the box grows with it. 4 to 6 measured
-/// alike on Cones and Teddy, 3 and 9 less well (ARCHITECTURE.md, "Session 19").
+/// alike on Cones and Teddy, 3 less well (ARCHITECTURE.md, "Session 19").
 pub fn default_median_radius(width: u32) -> u32 {
     ((width as f32 / 90.0).round() as u32).clamp(5, MAX_MEDIAN_RADIUS)
 }
@@ -446,7 +450,8 @@ impl Refiner {
     /// `map` (of the left `image`) with its depth edges moved onto the intensity edges beside
     /// them: each known pixel whose square of [`RefineParams::median_radius_for`] spans
     /// disparities more than the check apart takes their weighted median (see
-    /// `refine::median`). The last step of [`refine`] after the fill.
+    /// `refine::median`). The last step of [`refine`] after the fill. (A map of another size
+    /// than the image is returned as it is.)
     pub fn edges_to_intensity(
         &mut self,
         map: &DisparityMap,
