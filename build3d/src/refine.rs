@@ -800,6 +800,48 @@ mod tests {
     }
 
     #[test]
+    fn tiny_and_narrow_images_refine_without_fault_at_every_slant() {
+        // Every size up to 9 × 9 (boxes, census windows, slanted boxes and the median's
+        // square all larger than the image), random texture and surfaces, some unknown.
+        let mut next = testing::xorshift(0x1234_5678_9abc_def1);
+        for (w, h) in (1..=9u32).flat_map(|w| (1..=9u32).map(move |h| (w, h))) {
+            let texture = |next: &mut dyn FnMut() -> u64| GreyImage {
+                width: w,
+                height: h,
+                pixels: (0..w * h).map(|_| next() as u8).collect(),
+            };
+            let (left, right) = (texture(&mut next), texture(&mut next));
+            let values = (0..w * h)
+                .map(|_| match next() % 4 {
+                    0 => f32::INFINITY,
+                    _ => (next() % 6) as f32,
+                })
+                .collect();
+            let surface = DisparityMap {
+                width: w,
+                height: h,
+                values,
+            };
+            for slant in 0..=2 {
+                let params = RefineParams {
+                    slant,
+                    threads: 1 + (w as usize % 2),
+                    ..RefineParams::default()
+                };
+                let map = refine(&surface, 1, (&left, &right), 5, &params);
+                assert_eq!((map.width, map.height), (w, h));
+                assert!(
+                    map.values
+                        .iter()
+                        .all(|v| v.is_infinite() || (-1.0..=6.0).contains(v)),
+                    "{w}×{h}, slant {slant}: {:?}",
+                    map.values
+                );
+            }
+        }
+    }
+
+    #[test]
     fn a_pixel_is_found_within_its_band_and_checked() {
         // A textured pair shifted by 5 px; a surface of 4 px: the band (±2) holds 5.
         let (w, h) = (48u32, 24u32);

@@ -18,9 +18,13 @@ use protocol::GreyImage;
 /// sensitivity"; 10 to 30 measured alike (ARCHITECTURE.md, "Session 19").
 pub(super) const INTENSITY_SCALE: f32 = 16.0;
 
-/// The weights of a square of `radius`, in 65536ths: spatial (1/e at `radius` pixels) by
+/// A weight of 1, in the integers weights are counted in: 2^15, so that the product of two
+/// weights (at most 2^30) fits 32 bits.
+const ONE: u32 = 1 << 15;
+
+/// The weights of a square of `radius`, in [`ONE`]ths: spatial (1/e at `radius` pixels) by
 /// offset, row by row, and by intensity difference 0..=255. A pair weighs their product (in
-/// 65536ths again): integers, so that the weights' sums are exact in any order.
+/// [`ONE`]ths again): integers, so that the weights' sums are exact in any order.
 pub(super) struct Weights {
     radius: usize,
     spatial: Vec<u32>,
@@ -30,7 +34,7 @@ pub(super) struct Weights {
 impl Weights {
     pub(super) fn new(radius: u32) -> Self {
         let r = radius as i64;
-        let fixed = |v: f64| (v * 65536.0).round() as u32;
+        let fixed = |v: f64| (v * ONE as f64).round() as u32;
         let spatial = (-r..=r)
             .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
             .map(|(dx, dy)| {
@@ -141,7 +145,7 @@ pub(super) fn medians_into(
                 let grey = &image.pixels[row + x0..=row + x1];
                 (&map[row..][columns], grey, spatial)
             };
-            let weight = |g: u8, s: u32| (s * weights.intensity[g.abs_diff(centre) as usize]) >> 16;
+            let weight = |g: u8, s: u32| (s * weights.intensity[g.abs_diff(centre) as usize]) >> 15;
             // The pixel's own surface: the disparities within the check of its own (an unknown
             // pixel weighs nothing). Most pixels keep theirs, so the pairs are made only for
             // those that move.
