@@ -34,7 +34,7 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let thesis = eval(&dir.join("thesis"), &["--thesis"]);
     let mold = eval(&dir.join("mold"), &["--refine", "off"]);
     // (scene, most bad-1 with missing pixels counted as bad, the same without the per-pixel
-    // step): measured 3.9 / 35.4 % and 6.5 / 32.1 % (session 19, slanted boxes and the weighted
+    // step): measured 4.0 / 35.4 % and 6.4 / 32.1 % (session 19, slanted boxes and the weighted
     // median along intensity edges; the mold's figures are session 15's).
     let scenes = [("cones", 0.05, 0.37), ("teddy", 0.08, 0.34)];
     for (k, (scene, most, most_mold)) in scenes.into_iter().enumerate() {
