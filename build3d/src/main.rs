@@ -76,10 +76,10 @@ struct Args {
     /// [default: 1, or the images' width over 450 where that is more]
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=32))]
     census_stride: Option<u32>,
-    /// After the fill, each pixel whose square of this radius spans disparities more than a
-    /// pixel apart takes their median weighted by nearness and likeness of intensity, so that
-    /// depth edges lie on intensity edges; 0: none; at most 32 [default: 5, or a 90th of the
-    /// images' width where that is more]
+    /// After the fill, a pixel within this radius of a depth edge whose own surface holds less
+    /// than half of its square's weight takes the square's median, weighted by nearness and
+    /// likeness of intensity, so that depth edges lie on intensity edges; 0: none; at most 32
+    /// [default: 5, or a 90th of the images' width where that is more]
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=32))]
     median_radius: Option<u32>,
     /// Pixels the per-pixel step leaves without a disparity: none (unknown) or background
