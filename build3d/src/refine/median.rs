@@ -6,10 +6,11 @@
 //! were most of what the step got wrong: four fifths of the wrong pixels on Cones and Teddy lay
 //! within 4 px of a depth edge, too near by more than a pixel (ARCHITECTURE.md, "Session 19").
 //! An edge of the scene is mostly an edge of intensity (the thesis's regions of change), so
-//! where a pixel's square holds disparities more than the check apart, it takes the weighted
-//! median of the known disparities around it, each weighing less the farther it lies and the
-//! more its intensity differs from the pixel's: the disparities of its own side of the
-//! intensity edge outweigh the others. Elsewhere (within a surface) the map is left as it is.
+//! a pixel near a depth edge whose own surface holds less than half of its square's weight
+//! takes the weighted median of the known disparities around it, each weighing less the
+//! farther it lies and the more its intensity differs from the pixel's: the disparities of its
+//! own side of the intensity edge outweigh the others. Elsewhere (within a surface, or where
+//! the pixel's own surface outweighs the rest) the map is left as it is.
 
 use protocol::GreyImage;
 
