@@ -290,8 +290,7 @@ fn run(args: &Args) -> Result<()> {
                     let refined = match args.fill {
                         FillArg::None => checked,
                         FillArg::Background => {
-                            let filled = refiner.filled_as(&checked, &params);
-                            refiner.edges_to_intensity(&filled, left, &params)
+                            refiner.filled_to_intensity_edges(&checked, left, &params)
                         }
                     };
                     (refined, full)

@@ -440,18 +440,28 @@ impl Refiner {
         };
         match params.fill {
             Fill::None => checked,
-            Fill::Background => {
-                let filled = self.filled_as(&checked, params);
-                self.edges_to_intensity(&filled, left, params)
-            }
+            Fill::Background => self.filled_to_intensity_edges(&checked, left, params),
         }
     }
 
+    /// The checked `map` (of the left `image`) filled from the background
+    /// ([`Refiner::filled_as`]), then its depth edges moved onto the intensity edges beside
+    /// them ([`Refiner::edges_to_intensity`]): what [`refine`] gives with [`Fill::Background`].
+    pub fn filled_to_intensity_edges(
+        &mut self,
+        map: &DisparityMap,
+        image: &GreyImage,
+        params: &RefineParams,
+    ) -> DisparityMap {
+        let filled = self.filled_as(map, params);
+        self.edges_to_intensity(&filled, image, params)
+    }
+
     /// `map` (of the left `image`) with its depth edges moved onto the intensity edges beside
-    /// them: each known pixel whose square of [`RefineParams::median_radius_for`] spans
-    /// disparities more than the check apart takes their weighted median (see
-    /// `refine::median`). The last step of [`refine`] after the fill. (A map of another size
-    /// than the image is returned as it is.)
+    /// them: each known pixel within [`RefineParams::median_radius_for`] of a depth edge whose
+    /// own surface holds less than half of its square's weight takes the square's weighted
+    /// median (see `refine::median`). (A map of another size than the image is returned as it
+    /// is.)
     pub fn edges_to_intensity(
         &mut self,
         map: &DisparityMap,
