@@ -413,6 +413,22 @@ pub struct LineCache {
     unmerged: [LineSpans; 2],
     /// Each line's geometry, before the smoothness test.
     lines: Vec<Line>,
+    /// The match's searches for occluders ([`excuse_scans`]), line by line (`scan_starts`),
+    /// each with what it found in `found` (the match's own parts left out). A line the added
+    /// region does not lie on finds the same: the region's pixels are on its own lines only.
+    scans: Vec<Scan>,
+    scan_starts: Vec<u32>,
+    found: Vec<u32>,
+    /// The match's composites, left and right.
+    composites: [Composite; 2],
+}
+
+/// One search for occluders of a match's line, and where in [`LineCache::found`] its answer is.
+#[derive(Debug)]
+struct Scan {
+    side: Side,
+    range: (i64, i64),
+    found: std::ops::Range<u32>,
 }
 
 impl LineCache {
@@ -427,19 +443,59 @@ impl LineCache {
         let (l, r) = (unmerged[0].clone().merged(), unmerged[1].clone().merged());
         let per_line = MAX_DOUBT / (bottom - top + 1) as f64;
         let max_d = params.max_disparity as i64;
-        let lines = (top..=bottom)
+        let lines: Vec<Line> = (top..=bottom)
             .map(|y| {
                 let k = (y - top) as usize;
                 let census = census_rows(left, right, y, params);
                 geometry(l.on(k), r.on(k), y, max_d, per_line, census)
             })
             .collect();
-        LineCache {
+        let mut cache = LineCache {
             top,
             bottom,
             unmerged,
             lines,
+            scans: Vec::new(),
+            scan_starts: vec![0],
+            found: Vec::new(),
+            composites: [
+                Composite::of(left, Parts::new(hypothesis.left)),
+                Composite::of(right, Parts::new(hypothesis.right)),
+            ],
+        };
+        // Without a minimum disparity (no possible line) no expansion keeps a line's excuses.
+        if let Some(d) = minimum_disparity(cache.lines.iter()) {
+            let parts = [Parts::new(hypothesis.left), Parts::new(hypothesis.right)];
+            let whole = 1.0 / (bottom - top + 1) as f64;
+            let mut found = Vec::new();
+            for line in &cache.lines {
+                excuse_scans(line, d as i64, max_d, whole, |side, range, _| {
+                    let (view, parts) = match side {
+                        Side::Left => (left, parts[0]),
+                        Side::Right => (right, parts[1]),
+                    };
+                    occluders_into(view, parts, line.y, range, &mut found);
+                    let from = cache.found.len() as u32;
+                    cache.found.extend_from_slice(&found);
+                    cache.scans.push(Scan {
+                        side,
+                        range,
+                        found: from..cache.found.len() as u32,
+                    });
+                });
+                cache.scan_starts.push(cache.scans.len() as u32);
+            }
         }
+        cache
+    }
+
+    /// What the match's `i`th search for occluders on its line `k` found, if it searched
+    /// `range` of image `side`.
+    fn occluders(&self, k: usize, i: usize, side: Side, range: (i64, i64)) -> Option<&[u32]> {
+        let (from, to) = (*self.scan_starts.get(k)?, *self.scan_starts.get(k + 1)?);
+        let scan = self.scans[from as usize..to as usize].get(i)?;
+        (scan.side == side && scan.range == range)
+            .then(|| &self.found[scan.found.start as usize..scan.found.end as usize])
     }
 }
 
@@ -1058,19 +1114,7 @@ fn evaluate_lines(
     if !seen {
         return Alone::Impossible;
     }
-    let minimum_disparity = lines
-        .iter()
-        .flat_map(|l| l.groups.iter().flat_map(|g| [g.west, g.east]))
-        .flatten()
-        .min()
-        .or_else(|| {
-            lines
-                .iter()
-                .flat_map(|l| l.groups.iter().filter(|g| g.possible))
-                .map(|g| (g.left.west - g.right.east).max(0))
-                .min()
-        })
-        .expect("a possible line") as u32;
+    let minimum_disparity = minimum_disparity(lines.iter().copied()).expect("a possible line");
 
     // Disparity smoothness along the outer vertical boundaries.
     for i in 1..lines.len().saturating_sub(1) {
@@ -1098,24 +1142,27 @@ fn evaluate_lines(
 
     let (left_parts, right_parts) = (Parts::new(hypothesis.left), Parts::new(hypothesis.right));
     // Tie breakers: average intensity and shade vectors, area to area.
-    let composite = |view: &View, parts: Parts| {
-        let mut area = 0.0;
-        let mut intensity = 0.0;
-        let mut shade = [(0.0f64, 0.0f64); 4];
-        for &r in parts.ids {
-            let region = view.region(r);
-            area += region.area as f64;
-            intensity += region.area as f64 * region.intensity as f64;
-            for (k, entry) in region.shade_vector.0.iter().enumerate() {
-                shade[k].0 += entry.count as f64;
-                shade[k].1 += entry.count as f64 * entry.intensity as f64;
-            }
+    // An expansion's composites are its match's with the region's terms added (the sums are
+    // exact, so the same in any order).
+    let composites = match &source {
+        LineSource::Expansion { cache, side, .. } => {
+            let mut known = cache.composites;
+            let (view, parts) = if *side == 0 {
+                (left, left_parts)
+            } else {
+                (right, right_parts)
+            };
+            let region = expansion.expect("an expansion's source").region;
+            known[*side].add(view, parts, region);
+            known
         }
-        conjure_interface_arrows(view, parts, &mut shade);
-        (area, intensity / area, shade)
+        LineSource::Spans(..) => [
+            Composite::of(left, left_parts),
+            Composite::of(right, right_parts),
+        ],
     };
-    let (al, il, sl) = composite(left, left_parts);
-    let (ar, ir, sr) = composite(right, right_parts);
+    let (al, il, sl) = composites[0].averaged();
+    let (ar, ir, sr) = composites[1].averaged();
     let total_area = al + ar;
     let shade_dif: f64 = (0..4).map(|k| (sl[k].1 - sr[k].1).abs()).sum::<f64>() * MAX_DOUBT
         / (4.0 * total_area * 255.0);
@@ -1193,53 +1240,43 @@ fn evaluate_lines(
         0
     });
     // The occluders of an excuse are found into one buffer and copied into the list only when
-    // the excuse is new (most repeat one of an earlier line).
+    // the excuse is new (most repeat one of an earlier line). An expansion's kept lines search
+    // what its match's lines searched, and find what they found (see [`LineCache`]).
     let mut found: Vec<u32> = Vec::new();
-    let mut excuse = |excuses: &mut Vec<((Side, Vec<u32>), f64)>,
-                      (view, side, parts): (&View, Side, Parts),
-                      y: u32,
-                      (from, to): (i64, i64),
-                      factor: f64| {
-        // A run of pixels is mostly one region: keep each run once, then sort.
-        found.clear();
-        let (from, to) = (from.max(0), to.min(view.width() as i64 - 1));
-        if from <= to {
-            for &q in &view.labels_on(y)[from as usize..=to as usize] {
-                if found.last() != Some(&q) {
-                    found.push(q);
-                }
-            }
-        }
-        found.sort_unstable();
-        found.dedup();
-        found.retain(|&q| !parts.contains(q));
-        match excuses
-            .iter()
-            .rposition(|((s, o), _)| *s == side && o.as_slice() == found.as_slice())
-        {
-            Some(k) => excuses[k].1 += factor,
-            None => excuses.push(((side, found.clone()), factor)),
-        }
-    };
-    let in_left = (left, Side::Left, left_parts);
-    let in_right = (right, Side::Right, right_parts);
     let d = minimum_disparity as i64;
     let whole = 1.0 / height as f64;
     let mut points = Vec::with_capacity(fused_boundaries);
-    for &line in &lines {
+    for (k, &line) in lines.iter().enumerate() {
         let y = line.y;
         let yi = y as i64;
-        if line.groups.is_empty() {
-            match (line.in_left, line.in_right) {
-                (Some(l), None) => {
-                    excuse(&mut excuses, in_right, y, (l.west - d, l.east - d), whole)
+        let kept = match &source {
+            LineSource::Expansion { cache, rows, .. } if !rows.contains(&y) => Some(*cache),
+            _ => None,
+        };
+        let mut scan = 0;
+        excuse_scans(line, d, max_d, whole, |side, range, factor| {
+            let known = kept.and_then(|c| c.occluders(k, scan, side, range));
+            scan += 1;
+            let occluders = match known {
+                Some(known) => known,
+                None => {
+                    let (view, parts) = match side {
+                        Side::Left => (left, left_parts),
+                        Side::Right => (right, right_parts),
+                    };
+                    occluders_into(view, parts, y, range, &mut found);
+                    found.as_slice()
                 }
-                (None, Some(r)) => {
-                    excuse(&mut excuses, in_left, y, (r.west + d, r.east + d), whole)
-                }
-                // Nothing to search: an excuse without occluders.
-                _ => excuse(&mut excuses, in_left, y, (1, 0), whole),
+            };
+            match excuses
+                .iter()
+                .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
+            {
+                Some(k) => excuses[k].1 += factor,
+                None => excuses.push(((side, occluders.to_vec()), factor)),
             }
+        });
+        if line.groups.is_empty() {
             continue;
         }
         let half = whole / (2.0 * line.groups.len() as f64);
@@ -1278,10 +1315,6 @@ fn evaluate_lines(
                 );
                 let other = g.east.map(|de| (l.east, de));
                 fused(beyond, (l.west, dw), other, false);
-            } else if l.west < r.west {
-                excuse(&mut excuses, in_right, y, (l.west, r.west - 1), half);
-            } else {
-                excuse(&mut excuses, in_left, y, (r.west + max_d, l.west - 1), half);
             }
             if let Some(de) = g.east {
                 let beyond = (
@@ -1290,16 +1323,6 @@ fn evaluate_lines(
                 );
                 let other = g.west.map(|dw| (l.west, dw));
                 fused(beyond, (l.east, de), other, true);
-            } else if l.east < r.east {
-                excuse(&mut excuses, in_left, y, (l.east + 1, r.east), half);
-            } else {
-                excuse(
-                    &mut excuses,
-                    in_right,
-                    y,
-                    (r.east + 1, l.east - max_d),
-                    half,
-                );
             }
         }
     }
@@ -1360,40 +1383,190 @@ impl<'p> Parts<'p> {
     }
 }
 
-/// III D: "When the match consists of multiple features from an image and they are touching
-/// neighbors, arrows are conjured up along their interface and added to the composite shade
-/// vector." Each pixel edge between two touching parts whose mean intensities differ by more
-/// than the network's CONTRAST gets an arrow from the brighter part to the darker, of that
-/// difference's intensity; `shade[direction]` is (count, sum of intensities).
-fn conjure_interface_arrows(view: &View, parts: Parts, shade: &mut [(f64, f64); 4]) {
-    use protocol::ArrowDirection::{East, North, South, West};
-    for &p in parts.ids {
-        // Only the parts that touch p with a large enough difference (a handful, found once
-        // per view), not every part.
-        for c in view
-            .conjuring(p)
-            .iter()
-            .filter(|c| parts.contains(c.region))
-        {
-            let ([p_west, q_west], [p_above, q_above]) = (c.west, c.above);
-            // The arrow points from the brighter part to the darker one.
-            let ip = view.region(p).intensity as f64;
-            let iq = view.region(c.region).intensity as f64;
-            let (brighter_west, darker_west, brighter_above, darker_above) = if ip > iq {
-                (p_west, q_west, p_above, q_above)
+/// The least disparity among the fusible boundaries of `lines`, or, with none fused, the
+/// least of their possible groups; `None` without a possible line.
+fn minimum_disparity<'l>(lines: impl Iterator<Item = &'l Line> + Clone) -> Option<u32> {
+    lines
+        .clone()
+        .flat_map(|l| l.groups.iter().flat_map(|g| [g.west, g.east]))
+        .flatten()
+        .min()
+        .or_else(|| {
+            lines
+                .flat_map(|l| l.groups.iter().filter(|g| g.possible))
+                .map(|g| (g.left.west - g.right.east).max(0))
+                .min()
+        })
+        .map(|d| d as u32)
+}
+
+/// The searches for occluders that a line's occlusion excuses make, in the order the
+/// evaluator makes them: the image whose regions may occlude, the columns searched there (on
+/// the line itself) and the excuse's share of the match. A line present in one image only is
+/// searched at the minimum disparity `d`; a group's boundary that is not fused, between its
+/// two images' boundaries (within the range `max_d`). The lists of neighbour pairs and of
+/// excuses are separate, so the excuses may be found apart from the pairs.
+fn excuse_scans(
+    line: &Line,
+    d: i64,
+    max_d: i64,
+    whole: f64,
+    mut scan: impl FnMut(Side, (i64, i64), f64),
+) {
+    if line.groups.is_empty() {
+        match (line.in_left, line.in_right) {
+            (Some(l), None) => scan(Side::Right, (l.west - d, l.east - d), whole),
+            (None, Some(r)) => scan(Side::Left, (r.west + d, r.east + d), whole),
+            // Nothing to search: an excuse without occluders.
+            _ => scan(Side::Left, (1, 0), whole),
+        }
+        return;
+    }
+    let half = whole / (2.0 * line.groups.len() as f64);
+    for g in line.groups.iter() {
+        let (l, r) = (g.left, g.right);
+        if g.west.is_none() {
+            if l.west < r.west {
+                scan(Side::Right, (l.west, r.west - 1), half);
             } else {
-                (q_west, p_west, q_above, p_above)
-            };
-            for (direction, count) in [
-                (East, brighter_west),
-                (West, darker_west),
-                (South, brighter_above),
-                (North, darker_above),
-            ] {
-                shade[direction as usize].0 += count as f64;
-                shade[direction as usize].1 += count as f64 * c.difference;
+                scan(Side::Left, (r.west + max_d, l.west - 1), half);
             }
         }
+        if g.east.is_none() {
+            if l.east < r.east {
+                scan(Side::Left, (l.east + 1, r.east), half);
+            } else {
+                scan(Side::Right, (r.east + 1, l.east - max_d), half);
+            }
+        }
+    }
+}
+
+/// The regions of `view` on line `y` within the columns `range`, but `parts`, ascending, into
+/// `found`.
+fn occluders_into(view: &View, parts: Parts, y: u32, (from, to): (i64, i64), found: &mut Vec<u32>) {
+    // A run of pixels is mostly one region: keep each run once, then sort.
+    found.clear();
+    let (from, to) = (from.max(0), to.min(view.width() as i64 - 1));
+    if from <= to {
+        for &q in &view.labels_on(y)[from as usize..=to as usize] {
+            if found.last() != Some(&q) {
+                found.push(q);
+            }
+        }
+    }
+    found.sort_unstable();
+    found.dedup();
+    found.retain(|&q| !parts.contains(q));
+}
+
+/// The composite of a match's parts in one image (III D's tie breakers): their area, the sum
+/// of area times mean intensity, and per arrow direction the count and summed intensity of
+/// their shade vectors' arrows, with the arrows conjured along touching parts' interfaces.
+/// Sums are in fixed point (2⁻³² of a grey level), each term rounded once, so that they are
+/// exact and the same in any order: an expansion adds its region's terms to its match's sums
+/// and gets what its parts summed afresh would give.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Composite {
+    area: u64,
+    light: i128,
+    shade: [(u64, i128); 4],
+}
+
+/// Grey levels in the fixed point of [`Composite`]'s sums.
+const FIXED: f64 = (1u64 << 32) as f64;
+
+fn fixed(x: f64) -> i128 {
+    (x * FIXED).round() as i128
+}
+
+impl Composite {
+    fn of(view: &View, parts: Parts) -> Self {
+        let mut c = Composite::default();
+        for &r in parts.ids {
+            c.region(view, r);
+        }
+        for &p in parts.ids {
+            // Each touching pair is listed once, by its smaller region.
+            for q in view
+                .conjuring(p)
+                .iter()
+                .filter(|q| parts.contains(q.region))
+            {
+                c.conjure(view, p, q);
+            }
+        }
+        c
+    }
+
+    /// The composite of `parts` and `r` (not among them), from that of `parts`.
+    fn add(&mut self, view: &View, parts: Parts, r: u32) {
+        self.region(view, r);
+        for q in view
+            .conjuring(r)
+            .iter()
+            .filter(|q| parts.contains(q.region))
+        {
+            self.conjure(view, r, q);
+        }
+        let net = view.network;
+        let touching = net
+            .outsiders_of(r as usize)
+            .iter()
+            .map(|o| o.region)
+            .chain(net.insiders_of(r as usize).iter().copied());
+        for p in touching.filter(|&p| p < r && parts.contains(p)) {
+            if let Some(q) = view.conjuring(p).iter().find(|q| q.region == r) {
+                self.conjure(view, p, q);
+            }
+        }
+    }
+
+    /// A part's own terms: its area, intensity and shade vector.
+    fn region(&mut self, view: &View, r: u32) {
+        let region = view.region(r);
+        self.area += region.area as u64;
+        self.light += region.area as i128 * fixed(region.intensity as f64);
+        for (k, entry) in region.shade_vector.0.iter().enumerate() {
+            self.shade[k].0 += entry.count as u64;
+            self.shade[k].1 += entry.count as i128 * fixed(entry.intensity as f64);
+        }
+    }
+
+    /// III D: "When the match consists of multiple features from an image and they are
+    /// touching neighbors, arrows are conjured up along their interface and added to the
+    /// composite shade vector." Each pixel edge between the touching parts `p` and `c.region`
+    /// (their mean intensities differing by more than the network's CONTRAST) gets an arrow
+    /// from the brighter part to the darker, of that difference's intensity.
+    fn conjure(&mut self, view: &View, p: u32, c: &crate::view::Conjuring) {
+        use protocol::ArrowDirection::{East, North, South, West};
+        let ([p_west, q_west], [p_above, q_above]) = (c.west, c.above);
+        // The arrow points from the brighter part to the darker one.
+        let ip = view.region(p).intensity as f64;
+        let iq = view.region(c.region).intensity as f64;
+        let (brighter_west, darker_west, brighter_above, darker_above) = if ip > iq {
+            (p_west, q_west, p_above, q_above)
+        } else {
+            (q_west, p_west, q_above, p_above)
+        };
+        let difference = fixed(c.difference);
+        for (direction, count) in [
+            (East, brighter_west),
+            (West, darker_west),
+            (South, brighter_above),
+            (North, darker_above),
+        ] {
+            self.shade[direction as usize].0 += count as u64;
+            self.shade[direction as usize].1 += count as i128 * difference;
+        }
+    }
+
+    /// The area, the mean intensity and per direction (count, summed intensity), as the tie
+    /// breakers weigh them.
+    fn averaged(&self) -> (f64, f64, [(f64, f64); 4]) {
+        let area = self.area as f64;
+        let shade = self.shade.map(|(n, sum)| (n as f64, sum as f64 / FIXED));
+        (area, self.light as f64 / FIXED / area, shade)
     }
 }
 
