@@ -41,8 +41,8 @@
 //!   changed their lines.
 
 use crate::evaluate::{
-    contextual_doubt, evaluate_alone_expanding, extent, Alone, Bounds, Context, Evaluated,
-    EvaluatorParams, Expansion, Hypothesis, LineCache, MatchId,
+    contextual_doubt, evaluate_alone_expanding, extent, Alone, AloneEvaluation, Bounds, Context,
+    Evaluated, EvaluatorParams, Expansion, Hypothesis, LineCache, MatchId,
 };
 use crate::memo::Memo;
 use crate::pool::Pool;
@@ -52,6 +52,7 @@ use crate::unfused::{Positions, RegionRef, UnfusedList};
 use crate::view::View;
 use protocol::Side;
 use std::collections::BTreeSet;
+use std::sync::Arc;
 
 /// Whether the intermatch disparity smoothness test is on unless asked otherwise (chosen by
 /// measurement: ARCHITECTURE.md, "EYES").
@@ -298,6 +299,11 @@ pub struct Fuser<'a> {
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
     line_caches: Vec<std::sync::OnceLock<LineCache>>,
+    /// Per image, region and opposing region (as in `opposing`): the context-free evaluation
+    /// of their 1-to-1 match once it was found possible. It never changes (III D), and the
+    /// match finder asks for it at every attempt of the region: kept here, it is not looked up
+    /// in the memo again.
+    one_to_one: [Vec<Vec<Option<Arc<AloneEvaluation>>>>; 2],
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
     /// Per image and region: how many times growth has absorbed it unfused (the first
@@ -338,6 +344,8 @@ struct Local {
     remembered: u64,
     hits: u64,
     learned: Vec<(Vec<u32>, Alone)>,
+    /// 1-to-1 evaluations found possible: (image, region, index among its opposing regions).
+    one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>)>,
     key: Vec<u32>,
 }
 
@@ -381,6 +389,7 @@ impl<'a> Fuser<'a> {
             memo: Memo::default(),
             growable: Vec::new(),
             line_caches: Vec::new(),
+            one_to_one: [Vec::new(), Vec::new()],
             windows: [Vec::new(), Vec::new()],
             absorbed: [
                 vec![0; left.network.regions.len()],
@@ -396,7 +405,7 @@ impl<'a> Fuser<'a> {
                     prior.and_then(|p| p.window_of(view, side, region, params.max_disparity))
                 })
                 .collect();
-            let lists = (0..count)
+            let lists: Vec<Vec<Opposing>> = (0..count)
                 .map(|region| {
                     let window = fuser.windows[side_index(side)][region as usize];
                     fuser
@@ -411,6 +420,8 @@ impl<'a> Fuser<'a> {
                         .collect()
                 })
                 .collect();
+            fuser.one_to_one[side_index(side)] =
+                lists.iter().map(|l| vec![None; l.len()]).collect();
             fuser.opposing[side_index(side)] = lists;
         }
         for side in [Side::Left, Side::Right] {
@@ -523,8 +534,19 @@ impl<'a> Fuser<'a> {
         right: &[u32],
         bounds: Bounds,
         adding: Option<Adding>,
+        one_to_one: Option<(Side, u32, u32)>,
     ) -> Result<Option<Evaluated>, Hopeless> {
         local.evaluations += 1;
+        let known = one_to_one.and_then(|(side, r, i)| {
+            self.one_to_one[side_index(side)][r as usize][i as usize].as_ref()
+        });
+        if let Some(known) = known {
+            local.hits += 1;
+            return match known.least_local_bound() <= bounds.local {
+                true => Ok(known.in_context(&self.net, bounds)),
+                false => Err(Hopeless),
+            };
+        }
         let hypothesis = Hypothesis { left, right };
         Memo::key_of(hypothesis, &mut local.key);
         let alone = match self.memo.peek(&local.key, bounds.local) {
@@ -554,6 +576,9 @@ impl<'a> Fuser<'a> {
                 alone
             }
         };
+        if let (Some(slot), Alone::Possible(alone)) = (one_to_one, &alone) {
+            local.one_to_one.push((slot, Arc::clone(alone)));
+        }
         match alone {
             Alone::Possible(alone) if alone.least_local_bound() <= bounds.local => {
                 Ok(alone.in_context(&self.net, bounds))
@@ -569,6 +594,9 @@ impl<'a> Fuser<'a> {
         self.memo.hits += local.hits;
         for (key, alone) in local.learned {
             self.memo.learn(key, alone);
+        }
+        for ((side, r, i), alone) in local.one_to_one {
+            self.one_to_one[side_index(side)][r as usize][i as usize] = Some(alone);
         }
     }
 
@@ -863,8 +891,9 @@ impl<'a> Fuser<'a> {
         let other = other_side(r.side);
         let mut best: Vec<Candidate> = Vec::new();
         let mut best_total = f64::INFINITY;
-        for o in opposing.iter_mut() {
+        for (i, o) in opposing.iter_mut().enumerate() {
             let (q, ratio) = (o.region, o.ratio);
+            let slot = Some((r.side, r.region, i as u32));
             // Lines of the virtual height outside the fusable height are exclusively virtual:
             // local doubt at least 10 (1 − ratio). Past that, nothing better can follow.
             if best_total < crate::MAX_DOUBT * (1.0 - ratio) - TIE {
@@ -882,59 +911,62 @@ impl<'a> Fuser<'a> {
             };
             // The part lists and the breaks are copied only for an evaluation that stands. False
             // when the hypothesis is hopeless in any context.
-            let mut consider = |fuser: &Self,
-                                local: &mut Local,
-                                left: &[u32],
-                                right: &[u32],
-                                breaks: &[MatchId],
-                                mut partner: Option<RegionRef>,
-                                local_ceiling: f64,
-                                adding: Option<Adding>| {
-                // A change must beat every match it breaks (the common condition), and its
-                // total doubt in the current context is a lower bound of its doubt after the
-                // change (breaking a match never lowers a contextual doubt): a bound.
-                let below_breaks = fuser.least_total(breaks) - TIE;
-                let bounds = Bounds {
-                    local: local_ceiling,
-                    total: bounds.total.min(below_breaks),
-                };
-                let Ok(evaluation) = fuser.eval(local, left, right, bounds, adding) else {
-                    return false;
-                };
-                let Some(evaluation) = evaluation else {
-                    return true;
-                };
-                if evaluation.total_doubt >= below_breaks {
-                    return true;
-                }
-                let mut breaks = breaks.to_vec();
-                let disordered = fuser.disordered_with(&evaluation, &breaks);
-                if !disordered.is_empty() {
-                    if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
+            let mut consider =
+                |fuser: &Self,
+                 local: &mut Local,
+                 left: &[u32],
+                 right: &[u32],
+                 breaks: &[MatchId],
+                 mut partner: Option<RegionRef>,
+                 local_ceiling: f64,
+                 adding: Option<Adding>,
+                 one_to_one: Option<(Side, u32, u32)>| {
+                    // A change must beat every match it breaks (the common condition), and its
+                    // total doubt in the current context is a lower bound of its doubt after the
+                    // change (breaking a match never lowers a contextual doubt): a bound.
+                    let below_breaks = fuser.least_total(breaks) - TIE;
+                    let bounds = Bounds {
+                        local: local_ceiling,
+                        total: bounds.total.min(below_breaks),
+                    };
+                    let Ok(evaluation) = fuser.eval(local, left, right, bounds, adding, one_to_one)
+                    else {
+                        return false;
+                    };
+                    let Some(evaluation) = evaluation else {
+                        return true;
+                    };
+                    if evaluation.total_doubt >= below_breaks {
                         return true;
                     }
-                    breaks.extend(disordered);
-                    partner = None;
-                }
-                if !breaks.is_empty() && !fuser.breakable(left, right, &evaluation, &breaks) {
-                    return true;
-                }
-                let total = evaluation.total_doubt;
-                if total < best_total - TIE {
-                    best_total = total;
-                    best.clear();
-                }
-                if total <= best_total + TIE {
-                    best.push(Candidate {
-                        left: left.to_vec(),
-                        right: right.to_vec(),
-                        evaluation,
-                        breaks,
-                        partner,
-                    });
-                }
-                true
-            };
+                    let mut breaks = breaks.to_vec();
+                    let disordered = fuser.disordered_with(&evaluation, &breaks);
+                    if !disordered.is_empty() {
+                        if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
+                            return true;
+                        }
+                        breaks.extend(disordered);
+                        partner = None;
+                    }
+                    if !breaks.is_empty() && !fuser.breakable(left, right, &evaluation, &breaks) {
+                        return true;
+                    }
+                    let total = evaluation.total_doubt;
+                    if total < best_total - TIE {
+                        best_total = total;
+                        best.clear();
+                    }
+                    if total <= best_total + TIE {
+                        best.push(Candidate {
+                            left: left.to_vec(),
+                            right: right.to_vec(),
+                            evaluation,
+                            breaks,
+                            partner,
+                        });
+                    }
+                    true
+                };
             let (left, right) = if r.side == Side::Left {
                 ([r.region], [q])
             } else {
@@ -962,13 +994,23 @@ impl<'a> Fuser<'a> {
                         partner,
                         f64::INFINITY,
                         None,
+                        slot,
                     );
                 }
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
                     if !o.impossible {
-                        o.impossible =
-                            !consider(self, local, &left, &right, &[m], None, f64::INFINITY, None);
+                        o.impossible = !consider(
+                            self,
+                            local,
+                            &left,
+                            &right,
+                            &[m],
+                            None,
+                            f64::INFINITY,
+                            None,
+                            slot,
+                        );
                     }
                     if o.hopeless_expansion_of == Some(m) {
                         continue;
@@ -990,6 +1032,7 @@ impl<'a> Fuser<'a> {
                         None,
                         ceiling,
                         Some(adding),
+                        None,
                     ) {
                         o.hopeless_expansion_of = Some(m);
                     }
@@ -1354,7 +1397,7 @@ impl<'a> Fuser<'a> {
                 side: *side,
                 region: *region,
             };
-            let evaluation = self.eval(&mut found, left, right, bounds, Some(adding));
+            let evaluation = self.eval(&mut found, left, right, bounds, Some(adding), None);
             (evaluation, found)
         };
         self.pool
