@@ -29,7 +29,9 @@
 //!   ([`crate::memo`]), and growth retries, for a match, only the expansions whose local doubt
 //!   was below the match's at its first attempt (local doubt is context-free). An expansion of
 //!   a match by one region is evaluated from the match's lines ([`LineCache`]), computing only
-//!   the lines the region lies on. A change is bounded, before its disorder and context are
+//!   the lines the region lies on, their searches for occluders, and the region's terms of the
+//!   composites. The finder keeps each region's possible 1-to-1 evaluations beside its
+//!   opposing regions, as they never change. A change is bounded, before its disorder and context are
 //!   checked, by the total doubts of the matches it breaks (breaking never lowers a contextual
 //!   doubt, so its doubt now is a lower bound of its doubt after). The finder keeps, per
 //!   unfused region and opposing region, what is hopeless in any context (the 1-to-1 match
