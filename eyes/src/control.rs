@@ -305,7 +305,7 @@ pub struct Fuser<'a> {
     /// of their 1-to-1 match once it was found possible. It never changes (III D), and the
     /// match finder asks for it at every attempt of the region: kept here, it is not looked up
     /// in the memo again.
-    one_to_one: [Vec<Vec<Option<Arc<AloneEvaluation>>>>; 2],
+    one_to_one: [Vec<Vec<Option<OneToOne>>>; 2],
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
     /// Per image and region: how many times growth has absorbed it unfused (the first
@@ -330,6 +330,15 @@ struct Opposing {
     /// The match it was in when R_u's expansion of that match was found impossible or above
     /// the match's local doubt (the ceiling of that change, fixed while the match lives).
     hopeless_expansion_of: Option<MatchId>,
+}
+
+/// A possible 1-to-1 evaluation kept by the match finder, with the two doubts its bounds are
+/// tested against.
+#[derive(Clone)]
+struct OneToOne {
+    least_local_bound: f64,
+    local_doubt: f64,
+    alone: Arc<AloneEvaluation>,
 }
 
 /// The match finder attempts this many regions per thread of the pool at once (measured:
@@ -544,10 +553,15 @@ impl<'a> Fuser<'a> {
         });
         if let Some(known) = known {
             local.hits += 1;
-            return match known.least_local_bound() <= bounds.local {
-                true => Ok(known.in_context(&self.net, bounds)),
-                false => Err(Hopeless),
-            };
+            // The bounds first, from the entry itself (the evaluation is elsewhere in memory):
+            // as `in_context` tests them.
+            if known.least_local_bound > bounds.local {
+                return Err(Hopeless);
+            }
+            if known.local_doubt > bounds.total {
+                return Ok(None);
+            }
+            return Ok(known.alone.in_context(&self.net, bounds));
         }
         let hypothesis = Hypothesis { left, right };
         Memo::key_of(hypothesis, &mut local.key);
@@ -598,7 +612,11 @@ impl<'a> Fuser<'a> {
             self.memo.learn(key, alone);
         }
         for ((side, r, i), alone) in local.one_to_one {
-            self.one_to_one[side_index(side)][r as usize][i as usize] = Some(alone);
+            self.one_to_one[side_index(side)][r as usize][i as usize] = Some(OneToOne {
+                least_local_bound: alone.least_local_bound(),
+                local_doubt: alone.evaluation().local_doubt,
+                alone,
+            });
         }
     }
 
