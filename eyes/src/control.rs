@@ -31,9 +31,10 @@
 //!   a match by one region is evaluated from the match's lines ([`LineCache`]), computing only
 //!   the lines the region lies on, their searches for occluders, and the region's terms of the
 //!   composites. The finder keeps each region's possible 1-to-1 evaluations beside its
-//!   opposing regions, as they never change. A change is bounded, before its disorder and context are
-//!   checked, by the total doubts of the matches it breaks (breaking never lowers a contextual
-//!   doubt, so its doubt now is a lower bound of its doubt after). The finder keeps, per
+//!   opposing regions, as they never change (up to [`ONE_TO_ONE_BYTES`]). A change is bounded,
+//!   before its disorder and context are checked, by the total doubts of the matches it
+//!   breaks (breaking never lowers a contextual doubt, so its doubt now is a lower bound of
+//!   its doubt after). The finder keeps, per
 //!   unfused region and opposing region, what is hopeless in any context (the 1-to-1 match
 //!   impossible, the expansion of a given match impossible or above that match's local
 //!   doubt) and does not ask again.
@@ -304,8 +305,10 @@ pub struct Fuser<'a> {
     /// Per image, region and opposing region (as in `opposing`): the context-free evaluation
     /// of their 1-to-1 match once it was found possible. It never changes (III D), and the
     /// match finder asks for it at every attempt of the region: kept here, it is not looked up
-    /// in the memo again.
+    /// in the memo again. At most [`ONE_TO_ONE_BYTES`] of them (estimated, in
+    /// `one_to_one_bytes`); past that they are asked of the memo as before.
     one_to_one: [Vec<Vec<Option<OneToOne>>>; 2],
+    one_to_one_bytes: usize,
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
     /// Per image and region: how many times growth has absorbed it unfused (the first
@@ -331,6 +334,11 @@ struct Opposing {
     /// the match's local doubt (the ceiling of that change, fixed while the match lives).
     hopeless_expansion_of: Option<MatchId>,
 }
+
+/// The most the match finder's kept 1-to-1 evaluations may hold, in (estimated) bytes, as the
+/// memo's [`crate::memo::MEMO_BYTES`] bounds the memo: a full-size image has hundreds of
+/// thousands of opposing pairs.
+pub const ONE_TO_ONE_BYTES: usize = 32 << 20;
 
 /// A possible 1-to-1 evaluation kept by the match finder, with the two doubts its bounds are
 /// tested against.
@@ -401,6 +409,7 @@ impl<'a> Fuser<'a> {
             growable: Vec::new(),
             line_caches: Vec::new(),
             one_to_one: [Vec::new(), Vec::new()],
+            one_to_one_bytes: 0,
             windows: [Vec::new(), Vec::new()],
             absorbed: [
                 vec![0; left.network.regions.len()],
@@ -612,6 +621,11 @@ impl<'a> Fuser<'a> {
             self.memo.learn(key, alone);
         }
         for ((side, r, i), alone) in local.one_to_one {
+            let bytes = crate::memo::evaluation_bytes(&alone);
+            if self.one_to_one_bytes + bytes > ONE_TO_ONE_BYTES {
+                continue;
+            }
+            self.one_to_one_bytes += bytes;
             self.one_to_one[side_index(side)][r as usize][i as usize] = Some(OneToOne {
                 least_local_bound: alone.least_local_bound(),
                 local_doubt: alone.evaluation().local_doubt,

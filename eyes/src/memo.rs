@@ -17,7 +17,7 @@
 
 use crate::evaluate::Expansion;
 use crate::evaluate::{
-    evaluate_alone_expanding, Alone, Bounds, Context, Evaluated, EvaluatorParams,
+    evaluate_alone_expanding, Alone, AloneEvaluation, Bounds, Context, Evaluated, EvaluatorParams,
 };
 use crate::evaluate::{Hypothesis, OcclusionExcuse};
 use crate::view::View;
@@ -173,20 +173,23 @@ fn entry_bytes(key_length: usize, alone: &Alone) -> usize {
     let fixed = 64 + 4 * key_length;
     match alone {
         Alone::Impossible | Alone::Exceeds(_) => fixed,
-        Alone::Possible(a) => {
-            let e = a.evaluation();
-            fixed
-                + std::mem::size_of_val(&**a)
-                + std::mem::size_of_val(e.points.as_slice())
-                + std::mem::size_of_val(e.neighbor_pairs.as_slice())
-                + e.occlusion_excuses
-                    .iter()
-                    .map(|x: &OcclusionExcuse| {
-                        std::mem::size_of::<OcclusionExcuse>() + 4 * x.occluders.len()
-                    })
-                    .sum::<usize>()
-        }
+        Alone::Possible(a) => fixed + evaluation_bytes(a),
     }
+}
+
+/// An estimate of the heap a possible evaluation holds: itself and its lists.
+pub(crate) fn evaluation_bytes(a: &AloneEvaluation) -> usize {
+    let e = a.evaluation();
+    std::mem::size_of_val(a)
+        + std::mem::size_of_val(e.points.as_slice())
+        + std::mem::size_of_val(e.neighbor_pairs.as_slice())
+        + std::mem::size_of_val(e.facings.as_slice())
+        + e.occlusion_excuses
+            .iter()
+            .map(|x: &OcclusionExcuse| {
+                std::mem::size_of::<OcclusionExcuse>() + 4 * x.occluders.len()
+            })
+            .sum::<usize>()
 }
 
 /// The multiply-rotate hash of the Rust compiler (FxHash): fast on short integer keys; the
