@@ -360,6 +360,7 @@ enum LineSource<'c> {
     Expansion {
         cache: &'c LineCache,
         side: usize,
+        region: u32,
         rows: std::ops::RangeInclusive<u32>,
         added: LineSpans,
     },
@@ -1014,6 +1015,7 @@ fn evaluate_lines(
             LineSource::Expansion {
                 cache: e.lines,
                 side: crate::state::side_index(e.side),
+                region: e.region,
                 rows: from..=to,
                 added: LineSpans::unmerged(view, &[e.region], from, to, pixels),
             }
@@ -1056,6 +1058,7 @@ fn evaluate_lines(
                 side,
                 rows,
                 added,
+                ..
             } => {
                 // The line's spans as the whole hypothesis would give them: the match's and
                 // the region's intervals west to east, then merged.
@@ -1145,15 +1148,19 @@ fn evaluate_lines(
     // An expansion's composites are its match's with the region's terms added (the sums are
     // exact, so the same in any order).
     let composites = match &source {
-        LineSource::Expansion { cache, side, .. } => {
+        LineSource::Expansion {
+            cache,
+            side,
+            region,
+            ..
+        } => {
             let mut known = cache.composites;
             let (view, parts) = if *side == 0 {
                 (left, left_parts)
             } else {
                 (right, right_parts)
             };
-            let region = expansion.expect("an expansion's source").region;
-            known[*side].add(view, parts, region);
+            known[*side].add(view, parts, *region);
             known
         }
         LineSource::Spans(..) => [
@@ -1509,13 +1516,7 @@ impl Composite {
         {
             self.conjure(view, r, q);
         }
-        let net = view.network;
-        let touching = net
-            .outsiders_of(r as usize)
-            .iter()
-            .map(|o| o.region)
-            .chain(net.insiders_of(r as usize).iter().copied());
-        for p in touching.filter(|&p| p < r && parts.contains(p)) {
+        for p in view.touching(r).filter(|&p| p < r && parts.contains(p)) {
             if let Some(q) = view.conjuring(p).iter().find(|q| q.region == r) {
                 self.conjure(view, p, q);
             }

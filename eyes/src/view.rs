@@ -153,11 +153,7 @@ impl<'a> View<'a> {
         for p in 0..network.regions.len() as u32 {
             view.conjuring_at.push(view.conjuring.len() as u32);
             let ip = view.region(p).intensity as f64;
-            let touching = network
-                .outsiders_of(p as usize)
-                .iter()
-                .map(|o| o.region)
-                .chain(network.insiders_of(p as usize).iter().copied());
+            let touching = touching(network, p);
             for q in touching.filter(|&q| q > p) {
                 let difference = (ip - view.region(q).intensity as f64).abs();
                 if difference > contrast {
@@ -173,6 +169,11 @@ impl<'a> View<'a> {
         }
         view.conjuring_at.push(view.conjuring.len() as u32);
         view
+    }
+
+    /// The regions touching `p`: its outsiders, then its insiders.
+    pub fn touching(&self, p: u32) -> impl Iterator<Item = u32> + '_ {
+        touching(self.network, p)
     }
 
     /// The touching regions numbered above `p` whose intensity differs from p's by more than
@@ -278,6 +279,15 @@ impl<'a> View<'a> {
         let end = start + all[start..].partition_point(|iv| iv.line == line);
         &all[start..end]
     }
+}
+
+/// The regions touching `p` in `network`: its outsiders, then its insiders.
+fn touching(network: &RegionNetwork, p: u32) -> impl Iterator<Item = u32> + '_ {
+    network
+        .outsiders_of(p as usize)
+        .iter()
+        .map(|o| o.region)
+        .chain(network.insiders_of(p as usize).iter().copied())
 }
 
 #[cfg(test)]
