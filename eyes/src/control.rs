@@ -309,6 +309,8 @@ pub struct Fuser<'a> {
     /// `one_to_one_bytes`); past that they are asked of the memo as before.
     one_to_one: [Vec<Vec<Option<OneToOne>>>; 2],
     one_to_one_bytes: usize,
+    /// Set once an evaluation did not fit: no more are offered for keeping.
+    one_to_one_full: bool,
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
     /// Per image and region: how many times growth has absorbed it unfused (the first
@@ -410,6 +412,7 @@ impl<'a> Fuser<'a> {
             line_caches: Vec::new(),
             one_to_one: [Vec::new(), Vec::new()],
             one_to_one_bytes: 0,
+            one_to_one_full: false,
             windows: [Vec::new(), Vec::new()],
             absorbed: [
                 vec![0; left.network.regions.len()],
@@ -601,7 +604,9 @@ impl<'a> Fuser<'a> {
                 alone
             }
         };
-        if let (Some(slot), Alone::Possible(alone)) = (one_to_one, &alone) {
+        if let (Some(slot), Alone::Possible(alone), false) =
+            (one_to_one, &alone, self.one_to_one_full)
+        {
             local.one_to_one.push((slot, Arc::clone(alone)));
         }
         match alone {
@@ -623,7 +628,8 @@ impl<'a> Fuser<'a> {
         for ((side, r, i), alone) in local.one_to_one {
             let bytes = crate::memo::evaluation_bytes(&alone);
             if self.one_to_one_bytes + bytes > ONE_TO_ONE_BYTES {
-                continue;
+                self.one_to_one_full = true;
+                break;
             }
             self.one_to_one_bytes += bytes;
             self.one_to_one[side_index(side)][r as usize][i as usize] = Some(OneToOne {
@@ -927,7 +933,7 @@ impl<'a> Fuser<'a> {
         let mut best_total = f64::INFINITY;
         for (i, o) in opposing.iter_mut().enumerate() {
             let (q, ratio) = (o.region, o.ratio);
-            let slot = Some((r.side, r.region, i as u32));
+            let slot = (r.side, r.region, i as u32);
             // Lines of the virtual height outside the fusable height are exclusively virtual:
             // local doubt at least 10 (1 − ratio). Past that, nothing better can follow.
             if best_total < crate::MAX_DOUBT * (1.0 - ratio) - TIE {
@@ -945,62 +951,63 @@ impl<'a> Fuser<'a> {
             };
             // The part lists and the breaks are copied only for an evaluation that stands. False
             // when the hypothesis is hopeless in any context.
-            let mut consider =
-                |fuser: &Self,
-                 local: &mut Local,
-                 left: &[u32],
-                 right: &[u32],
-                 breaks: &[MatchId],
-                 mut partner: Option<RegionRef>,
-                 local_ceiling: f64,
-                 adding: Option<Adding>,
-                 one_to_one: Option<(Side, u32, u32)>| {
-                    // A change must beat every match it breaks (the common condition), and its
-                    // total doubt in the current context is a lower bound of its doubt after the
-                    // change (breaking a match never lowers a contextual doubt): a bound.
-                    let below_breaks = fuser.least_total(breaks) - TIE;
-                    let bounds = Bounds {
-                        local: local_ceiling,
-                        total: bounds.total.min(below_breaks),
-                    };
-                    let Ok(evaluation) = fuser.eval(local, left, right, bounds, adding, one_to_one)
-                    else {
-                        return false;
-                    };
-                    let Some(evaluation) = evaluation else {
-                        return true;
-                    };
-                    if evaluation.total_doubt >= below_breaks {
-                        return true;
-                    }
-                    let mut breaks = breaks.to_vec();
-                    let disordered = fuser.disordered_with(&evaluation, &breaks);
-                    if !disordered.is_empty() {
-                        if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
-                            return true;
-                        }
-                        breaks.extend(disordered);
-                        partner = None;
-                    }
-                    if !breaks.is_empty() && !fuser.breakable(left, right, &evaluation, &breaks) {
-                        return true;
-                    }
-                    let total = evaluation.total_doubt;
-                    if total < best_total - TIE {
-                        best_total = total;
-                        best.clear();
-                    }
-                    if total <= best_total + TIE {
-                        best.push(Candidate {
-                            left: left.to_vec(),
-                            right: right.to_vec(),
-                            evaluation,
-                            breaks,
-                            partner,
-                        });
-                    }
-                    true
+            let mut consider = |fuser: &Self,
+                                local: &mut Local,
+                                left: &[u32],
+                                right: &[u32],
+                                breaks: &[MatchId],
+                                mut partner: Option<RegionRef>,
+                                local_ceiling: f64,
+                                adding: Option<Adding>| {
+                // A change must beat every match it breaks (the common condition), and its
+                // total doubt in the current context is a lower bound of its doubt after the
+                // change (breaking a match never lowers a contextual doubt): a bound.
+                let below_breaks = fuser.least_total(breaks) - TIE;
+                let bounds = Bounds {
+                    local: local_ceiling,
+                    total: bounds.total.min(below_breaks),
                 };
+                // A hypothesis that adds nothing to a match is R_u's 1-to-1 with q, kept
+                // in `q`'s slot of R_u's opposing regions.
+                let one_to_one = adding.is_none().then_some(slot);
+                let Ok(evaluation) = fuser.eval(local, left, right, bounds, adding, one_to_one)
+                else {
+                    return false;
+                };
+                let Some(evaluation) = evaluation else {
+                    return true;
+                };
+                if evaluation.total_doubt >= below_breaks {
+                    return true;
+                }
+                let mut breaks = breaks.to_vec();
+                let disordered = fuser.disordered_with(&evaluation, &breaks);
+                if !disordered.is_empty() {
+                    if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
+                        return true;
+                    }
+                    breaks.extend(disordered);
+                    partner = None;
+                }
+                if !breaks.is_empty() && !fuser.breakable(left, right, &evaluation, &breaks) {
+                    return true;
+                }
+                let total = evaluation.total_doubt;
+                if total < best_total - TIE {
+                    best_total = total;
+                    best.clear();
+                }
+                if total <= best_total + TIE {
+                    best.push(Candidate {
+                        left: left.to_vec(),
+                        right: right.to_vec(),
+                        evaluation,
+                        breaks,
+                        partner,
+                    });
+                }
+                true
+            };
             let (left, right) = if r.side == Side::Left {
                 ([r.region], [q])
             } else {
@@ -1028,23 +1035,13 @@ impl<'a> Fuser<'a> {
                         partner,
                         f64::INFINITY,
                         None,
-                        slot,
                     );
                 }
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
                     if !o.impossible {
-                        o.impossible = !consider(
-                            self,
-                            local,
-                            &left,
-                            &right,
-                            &[m],
-                            None,
-                            f64::INFINITY,
-                            None,
-                            slot,
-                        );
+                        o.impossible =
+                            !consider(self, local, &left, &right, &[m], None, f64::INFINITY, None);
                     }
                     if o.hopeless_expansion_of == Some(m) {
                         continue;
@@ -1066,7 +1063,6 @@ impl<'a> Fuser<'a> {
                         None,
                         ceiling,
                         Some(adding),
-                        None,
                     ) {
                         o.hopeless_expansion_of = Some(m);
                     }
