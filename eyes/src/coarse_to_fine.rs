@@ -44,8 +44,20 @@ pub fn fuse_levels(
             }
             None => prior.cloned(),
         };
+        let start = std::time::Instant::now();
         let fusion = fuse_with_prior(left, right, level_params, known.as_ref())?;
         let s = fusion.stats;
+        tracing::debug!(
+            block = block(left),
+            regions_left = left.network.regions.len(),
+            regions_right = right.network.regions.len(),
+            ms = start.elapsed().as_secs_f64() * 1e3,
+            evaluations = s.evaluations,
+            growth_evaluations = s.growth_evaluations,
+            made = s.made,
+            broken = s.broken,
+            "level fused"
+        );
         stats.evaluations += s.evaluations;
         stats.remembered += s.remembered;
         stats.growth_evaluations += s.growth_evaluations;

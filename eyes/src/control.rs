@@ -44,8 +44,9 @@
 //!   changed their lines.
 
 use crate::evaluate::{
-    contextual_doubt, evaluate_alone_expanding, extent, Alone, AloneEvaluation, Bounds, Context,
-    Evaluated, EvaluatorParams, Expansion, Hypothesis, LineCache, MatchId,
+    contextual_doubt, evaluate_alone_deferring, evaluate_alone_expanding, extent, Alone,
+    AloneEvaluation, Bounds, Context, Evaluated, EvaluatorParams, Expansion, Hypothesis, KeptSums,
+    LineCache, MatchId,
 };
 use crate::memo::Memo;
 use crate::pool::Pool;
@@ -55,7 +56,7 @@ use crate::unfused::{Positions, RegionRef, UnfusedList};
 use crate::view::View;
 use protocol::Side;
 use std::collections::BTreeSet;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Whether the intermatch disparity smoothness test is on unless asked otherwise (chosen by
 /// measurement: ARCHITECTURE.md, "EYES").
@@ -210,6 +211,7 @@ struct Doubts<'e> {
     minimum_disparity: u32,
     pairs: &'e [crate::evaluate::NeighborPair],
     excuses: &'e [crate::evaluate::OcclusionExcuse],
+    shares: &'e [(u32, f64)],
     facings: &'e [crate::evaluate::Facing],
     points: &'e [crate::evaluate::FusedPoint],
 }
@@ -221,6 +223,7 @@ impl<'e> Doubts<'e> {
             minimum_disparity: e.minimum_disparity(),
             pairs: e.neighbor_pairs(),
             excuses: e.occlusion_excuses(),
+            shares: e.occlusion_shares(),
             facings: e.facings(),
             points: e.points(),
         }
@@ -302,6 +305,9 @@ pub struct Fuser<'a> {
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
     line_caches: Vec<std::sync::OnceLock<LineCache>>,
+    /// Per alive match, once asked for: its contextual doubt's terms line by line, in the
+    /// context of the clock's time given, from which its deferred expansions' doubts are found.
+    kept_sums: Vec<KeptSlot>,
     /// Per image, region and opposing region (as in `opposing`): the context-free evaluation
     /// of their 1-to-1 match once it was found possible. It never changes (III D), and the
     /// match finder asks for it at every attempt of the region: kept here, it is not looked up
@@ -319,6 +325,9 @@ pub struct Fuser<'a> {
     /// The threads the match finder's and the grower's evaluations are made on.
     pool: Pool,
 }
+
+/// A match's [`KeptSums`] and the time of the clock they were made at.
+type KeptSlot = Mutex<Option<(u64, Arc<KeptSums>)>>;
 
 /// An opposing region of an unfused region R_u, and which of R_u's possible matches with it
 /// are known to be hopeless whatever the context: the evaluator's verdicts on them are
@@ -410,6 +419,7 @@ impl<'a> Fuser<'a> {
             memo: Memo::default(),
             growable: Vec::new(),
             line_caches: Vec::new(),
+            kept_sums: Vec::new(),
             one_to_one: [Vec::new(), Vec::new()],
             one_to_one_bytes: 0,
             one_to_one_full: false,
@@ -577,7 +587,19 @@ impl<'a> Fuser<'a> {
         }
         let hypothesis = Hypothesis { left, right };
         Memo::key_of(hypothesis, &mut local.key);
-        let alone = match self.memo.peek(&local.key, bounds.local) {
+        // A deferred answer serves only the expansion it was made for: the match of the key's
+        // parts but the added region, growing by that region.
+        let serves = |alone: &Alone| match alone {
+            Alone::Possible(a) => a
+                .deferred_region()
+                .is_none_or(|r| adding.is_some_and(|x| (x.side, x.region) == r)),
+            Alone::Impossible | Alone::Exceeds(_) => true,
+        };
+        let alone = match self
+            .memo
+            .peek(&local.key, bounds.local)
+            .filter(|(known, _)| serves(known))
+        {
             Some((known, older)) => {
                 local.hits += 1;
                 if older {
@@ -592,14 +614,24 @@ impl<'a> Fuser<'a> {
                     side: a.side,
                     region: a.region,
                 });
-                let alone = evaluate_alone_expanding(
-                    self.left,
-                    self.right,
-                    hypothesis,
-                    params,
-                    bounds.local,
-                    expansion,
-                );
+                let alone = match expansion {
+                    Some(e) => evaluate_alone_deferring(
+                        self.left,
+                        self.right,
+                        hypothesis,
+                        params,
+                        bounds.local,
+                        e,
+                    ),
+                    None => evaluate_alone_expanding(
+                        self.left,
+                        self.right,
+                        hypothesis,
+                        params,
+                        bounds.local,
+                        None,
+                    ),
+                };
                 local.learned.push((local.key.clone(), alone.clone()));
                 alone
             }
@@ -611,7 +643,12 @@ impl<'a> Fuser<'a> {
         }
         match alone {
             Alone::Possible(alone) if alone.least_local_bound() <= bounds.local => {
-                Ok(alone.in_context(&self.net, bounds))
+                Ok(match (alone.deferred_region(), adding) {
+                    (Some(_), Some(a)) => {
+                        alone.in_context_kept(&self.net, bounds, || self.kept_sums(a.of))
+                    }
+                    _ => alone.in_context(&self.net, bounds),
+                })
             }
             Alone::Possible(_) | Alone::Impossible | Alone::Exceeds(_) => Err(Hopeless),
         }
@@ -659,6 +696,7 @@ impl<'a> Fuser<'a> {
         let n = self.net.steregions.len();
         if self.line_caches.len() < n {
             self.line_caches.resize_with(n, std::sync::OnceLock::new);
+            self.kept_sums.resize_with(n, Default::default);
         }
     }
 
@@ -667,6 +705,79 @@ impl<'a> Fuser<'a> {
         if let Some(cache) = self.line_caches.get_mut(m.0 as usize) {
             *cache = std::sync::OnceLock::new();
         }
+        if let Some(sums) = self.kept_sums.get_mut(m.0 as usize) {
+            *sums = Mutex::new(None);
+        }
+    }
+
+    /// The contextual doubt's terms of alive match `m`'s lines in the current context, made
+    /// once per time of the clock (every make and break moves it: they are all the context
+    /// reads). [`Fuser::lines_ready`] must have run since `m` was made.
+    fn kept_sums(&self, m: MatchId) -> Arc<KeptSums> {
+        let mut slot = self.kept_sums[m.0 as usize]
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        match &*slot {
+            Some((time, sums)) if *time == self.net.now => Arc::clone(sums),
+            _ => {
+                let sums = Arc::new(KeptSums::new(self.lines_of(m), &self.net));
+                *slot = Some((self.net.now, Arc::clone(&sums)));
+                sums
+            }
+        }
+    }
+
+    /// A candidate's lists, when its evaluation deferred them (an expansion from its match's
+    /// lines): the hypothesis evaluated again from those lines, in full. The full evaluation is
+    /// put in `learned`, for the memo: a candidate that fails the checks after it (the common
+    /// condition) is weighed again when its context changes.
+    fn complete(
+        &self,
+        evaluation: Evaluated,
+        left: &[u32],
+        right: &[u32],
+        adding: Option<Adding>,
+        learned: &mut Vec<(Vec<u32>, Alone)>,
+    ) -> Evaluated {
+        if !evaluation.is_deferred() {
+            return evaluation;
+        }
+        let a = adding.expect("a deferred evaluation is an expansion");
+        let expansion = Expansion {
+            lines: self.lines_of(a.of),
+            side: a.side,
+            region: a.region,
+        };
+        let hypothesis = Hypothesis { left, right };
+        let params = self.evaluator();
+        let full = evaluate_alone_expanding(
+            self.left,
+            self.right,
+            hypothesis,
+            params,
+            f64::INFINITY,
+            Some(expansion),
+        );
+        let Alone::Possible(full) = full else {
+            unreachable!("a possible hypothesis is possible again")
+        };
+        let mut key = Vec::new();
+        Memo::key_of(hypothesis, &mut key);
+        learned.push((key, Alone::Possible(Arc::clone(&full))));
+        let evaluation = evaluation.with_lists(full);
+        debug_assert_eq!(
+            contextual_doubt(
+                evaluation.neighbor_pairs(),
+                evaluation.occlusion_excuses(),
+                evaluation.occlusion_shares(),
+                evaluation.facings(),
+                evaluation.minimum_disparity(),
+                &self.net,
+            ),
+            evaluation.contextual_doubt,
+            "a deferred expansion's contextual doubt differs from its lists'"
+        );
+        evaluation
     }
 
     /// Runs the process until it halts.
@@ -856,6 +967,7 @@ impl<'a> Fuser<'a> {
                 + contextual_doubt(
                     &s.neighbor_pairs,
                     &s.occlusion_excuses,
+                    &s.occlusion_shares,
                     &s.facings,
                     s.minimum_disparity,
                     &after,
@@ -889,6 +1001,7 @@ impl<'a> Fuser<'a> {
             + contextual_doubt(
                 evaluation.pairs,
                 evaluation.excuses,
+                evaluation.shares,
                 evaluation.facings,
                 evaluation.minimum_disparity,
                 &after,
@@ -980,6 +1093,8 @@ impl<'a> Fuser<'a> {
                 if evaluation.total_doubt >= below_breaks {
                     return true;
                 }
+                let evaluation =
+                    fuser.complete(evaluation, left, right, adding, &mut local.learned);
                 let mut breaks = breaks.to_vec();
                 let disordered = fuser.disordered_with(&evaluation, &breaks);
                 if !disordered.is_empty() {
@@ -1339,6 +1454,7 @@ impl<'a> Fuser<'a> {
                 minimum_disparity: s.minimum_disparity,
                 pairs: &s.neighbor_pairs,
                 excuses: &s.occlusion_excuses,
+                shares: &s.occlusion_shares,
                 facings: &s.facings,
                 points: &s.points,
             };
@@ -1463,7 +1579,7 @@ impl<'a> Fuser<'a> {
         let mut best: Option<Candidate> = None;
         let mut best_added = (Side::Left, 0);
         let mut local_improves = false;
-        let mut total_bound = if s.needs == Needs::Exists {
+        let total_bound = if s.needs == Needs::Exists {
             s.total_doubt
         } else {
             f64::INFINITY
@@ -1502,6 +1618,8 @@ impl<'a> Fuser<'a> {
         // threads) under the loosest total bound, then weighed in order as one by one: the
         // bound only narrows, and an evaluation past it is what the narrower bound cuts off.
         let evaluated = self.expansions_of(m, &tried, local_bound, total_bound);
+        // Those that would lower the match's total doubt, in the order tried.
+        let mut standing = Vec::new();
         for (((side, q), left, right), evaluation) in tried.into_iter().zip(evaluated) {
             self.stats.growth_evaluations += 1;
             // Local doubt is context-free: an expansion that does not lower it now never
@@ -1519,6 +1637,29 @@ impl<'a> Fuser<'a> {
             local_improves = true;
             if evaluation.total_doubt >= s.total_doubt - TIE {
                 continue;
+            }
+            standing.push(((side, q), left, right, evaluation));
+        }
+        // Weighed one by one in the order tried, each under the total doubt of the last that
+        // passed the checks below, the best is the least total doubt among those that pass
+        // them (of equal ones, the last tried). So they are checked best first, until one
+        // passes: the same choice, and only its lists made (most are deferred).
+        let order = |i: usize, e: &Evaluated| (e.total_doubt, std::cmp::Reverse(i));
+        let mut ranked: Vec<_> = standing.into_iter().enumerate().collect();
+        ranked.sort_by(|(i, a), (j, b)| {
+            let (x, y) = (order(*i, &a.3), order(*j, &b.3));
+            x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
+        });
+        for (_, ((side, q), left, right, evaluation)) in ranked {
+            let adding = Adding {
+                of: m,
+                side,
+                region: q,
+            };
+            let mut learned = Vec::new();
+            let evaluation = self.complete(evaluation, &left, &right, Some(adding), &mut learned);
+            for (key, alone) in learned {
+                self.memo.learn(key, alone);
             }
             let mut breaks = vec![m];
             if let Some(other) = self.net.bound[side_index(side)][q as usize] {
@@ -1538,7 +1679,6 @@ impl<'a> Fuser<'a> {
             if !free && !self.breakable(&left, &right, &evaluation, &breaks) {
                 continue;
             }
-            total_bound = evaluation.total_doubt;
             best_added = (side, q);
             best = Some(Candidate {
                 left,
@@ -1547,6 +1687,7 @@ impl<'a> Fuser<'a> {
                 breaks,
                 partner: None,
             });
+            break;
         }
         if self.growable.len() <= m.0 as usize {
             self.growable.resize(m.0 as usize + 1, None);

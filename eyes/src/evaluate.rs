@@ -190,6 +190,11 @@ pub struct Evaluation {
     pub minimum_disparity: u32,
     pub neighbor_pairs: Vec<NeighborPair>,
     pub occlusion_excuses: Vec<OcclusionExcuse>,
+    /// Each search for occluders: the excuse it found (its index in `occlusion_excuses`) and its
+    /// share of the match's height, those of one excuse together, in the excuses' order. An
+    /// excuse's doubt factor is the sum of its searches' shares; the contextual doubt weighs
+    /// each search.
+    pub occlusion_shares: Vec<(u32, f64)>,
     /// Where the boundary faces a pair, line by line (empty unless smoothness is tested).
     pub facings: Vec<Facing>,
     /// Fused boundary points, by line then west to east.
@@ -420,6 +425,13 @@ pub struct LineCache {
     scans: Vec<Scan>,
     scan_starts: Vec<u32>,
     found: Vec<u32>,
+    /// The match's minimum disparity, at which its lines were searched (`None`: no line is
+    /// possible, and nothing was searched).
+    minimum_disparity: Option<u32>,
+    /// The match's fused boundaries, line by line (`facing_starts`), each with the regions
+    /// beyond it: with the searches, a line's whole context (when smoothness is tested).
+    facings: Vec<(Pair, Facing)>,
+    facing_starts: Vec<u32>,
     /// The match's composites, left and right.
     composites: [Composite; 2],
 }
@@ -429,7 +441,40 @@ pub struct LineCache {
 struct Scan {
     side: Side,
     range: (i64, i64),
+    share: f64,
     found: std::ops::Range<u32>,
+}
+
+/// A match's contextual doubt line by line in one context, summed from its first line:
+/// `0[k]` is the sum of its terms on the lines above its `k`th (exact, in the units of
+/// [`exact`]), so that any run of its lines sums in two reads.
+#[derive(Debug)]
+pub struct KeptSums(Vec<i64>);
+
+impl KeptSums {
+    /// The terms of `lines`' match in `context`, line by line.
+    pub fn new(lines: &LineCache, context: &impl Context) -> Self {
+        let md = lines.minimum_disparity.unwrap_or(0);
+        let mut sums = Vec::with_capacity(lines.lines.len() + 1);
+        let mut sum = 0i64;
+        sums.push(sum);
+        for k in 0..lines.lines.len() {
+            let (f0, f1) = (lines.facing_starts[k], lines.facing_starts[k + 1]);
+            for (beyond, f) in &lines.facings[f0 as usize..f1 as usize] {
+                sum += facing_term(f, *beyond, context);
+            }
+            if let (Some(&s0), Some(&s1)) = (lines.scan_starts.get(k), lines.scan_starts.get(k + 1))
+            {
+                for scan in &lines.scans[s0 as usize..s1 as usize] {
+                    let occluders =
+                        &lines.found[scan.found.start as usize..scan.found.end as usize];
+                    sum += scan_term(scan.side, occluders, scan.share, md, context);
+                }
+            }
+            sums.push(sum);
+        }
+        KeptSums(sums)
+    }
 }
 
 impl LineCache {
@@ -459,32 +504,51 @@ impl LineCache {
             scans: Vec::new(),
             scan_starts: vec![0],
             found: Vec::new(),
+            minimum_disparity: None,
+            facings: Vec::new(),
+            facing_starts: vec![0],
             composites: [
                 Composite::of(left, Parts::new(hypothesis.left)),
                 Composite::of(right, Parts::new(hypothesis.right)),
             ],
         };
         // Without a minimum disparity (no possible line) no expansion keeps a line's excuses.
-        if let Some(d) = minimum_disparity(cache.lines.iter()) {
+        cache.minimum_disparity = minimum_disparity(cache.lines.iter());
+        if let Some(d) = cache.minimum_disparity {
             let parts = [Parts::new(hypothesis.left), Parts::new(hypothesis.right)];
             let whole = 1.0 / (bottom - top + 1) as f64;
+            let last_column = left.width() - 1;
             let mut found = Vec::new();
             for line in &cache.lines {
-                excuse_scans(line, d as i64, max_d, whole, |side, range, _| {
-                    let (view, parts) = match side {
-                        Side::Left => (left, parts[0]),
-                        Side::Right => (right, parts[1]),
-                    };
-                    occluders_into(view, parts, line.y, range, &mut found);
-                    let from = cache.found.len() as u32;
-                    cache.found.extend_from_slice(&found);
-                    cache.scans.push(Scan {
-                        side,
-                        range,
-                        found: from..cache.found.len() as u32,
-                    });
-                });
+                line_context(
+                    line,
+                    (left, right),
+                    (d as i64, max_d, whole),
+                    |side, range, share| {
+                        let (view, parts) = match side {
+                            Side::Left => (left, parts[0]),
+                            Side::Right => (right, parts[1]),
+                        };
+                        occluders_into(view, parts, line.y, range, &mut found);
+                        let from = cache.found.len() as u32;
+                        cache.found.extend_from_slice(&found);
+                        cache.scans.push(Scan {
+                            side,
+                            range,
+                            share,
+                            found: from..cache.found.len() as u32,
+                        });
+                    },
+                    |b| {
+                        if params.smoothness {
+                            cache
+                                .facings
+                                .push((b.beyond, b.facing(line.y, 0, last_column)));
+                        }
+                    },
+                );
                 cache.scan_starts.push(cache.scans.len() as u32);
+                cache.facing_starts.push(cache.facings.len() as u32);
             }
         }
         cache
@@ -873,7 +937,40 @@ pub struct AloneEvaluation {
     /// stops at a local bound below it, or below the local doubt.
     geometric: f64,
     /// `contextual_doubt` is 0 and `total_doubt` the local doubt until [`Self::in_context`].
+    /// Its lists are empty when it is `deferred`.
     evaluation: Evaluation,
+    /// For an expansion evaluated from its match's lines: the context of its fresh lines only
+    /// (see [`Deferred`]).
+    deferred: Option<Box<Deferred>>,
+}
+
+/// The context of an expansion's fresh lines (those of the region added to its match), whose
+/// other lines' context is its match's: its contextual doubt is its match's terms over those
+/// lines ([`KeptSums`]) plus these lines' terms, and its lists are made only for a candidate
+/// that stands ([`evaluate_alone_expanding`] with its match's lines).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Deferred {
+    /// The region added to the match, its image and identifier.
+    side: Side,
+    region: u32,
+    /// The match's first line, and the added region's first and last lines.
+    top: u32,
+    rows: (u32, u32),
+    /// The fresh lines' fused boundaries, each with the regions beyond it.
+    facings: Vec<(Pair, Facing)>,
+    /// The fresh lines' searches for occluders: image, share, and what it found in `found`.
+    scans: Vec<(Side, f64, std::ops::Range<u32>)>,
+    found: Vec<u32>,
+}
+
+impl Deferred {
+    /// An estimate of the heap it holds.
+    pub(crate) fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + std::mem::size_of_val(self.facings.as_slice())
+            + std::mem::size_of_val(self.scans.as_slice())
+            + std::mem::size_of_val(self.found.as_slice())
+    }
 }
 
 impl AloneEvaluation {
@@ -887,24 +984,79 @@ impl AloneEvaluation {
         &self.evaluation
     }
 
-    /// The full evaluation in `context`, exactly as [`evaluate`] gives it under `bounds`.
+    /// An estimate of the heap its deferred context holds (0 when its lists are made).
+    pub(crate) fn deferred_bytes(&self) -> usize {
+        self.deferred.as_ref().map_or(0, |d| d.bytes())
+    }
+
+    /// The added region (image and identifier) of an expansion whose lists are deferred.
+    pub fn deferred_region(&self) -> Option<(Side, u32)> {
+        self.deferred.as_ref().map(|d| (d.side, d.region))
+    }
+
+    /// The full evaluation in `context`, exactly as [`evaluate`] gives it under `bounds`. Not
+    /// for a deferred evaluation (see [`Self::in_context_kept`]).
     pub fn in_context(
         self: &Arc<Self>,
         context: &impl Context,
         bounds: Bounds,
+    ) -> Option<Evaluated> {
+        debug_assert!(
+            self.deferred.is_none(),
+            "a deferred evaluation without its match"
+        );
+        let e = &self.evaluation;
+        self.weighed(bounds, || {
+            contextual_doubt(
+                &e.neighbor_pairs,
+                &e.occlusion_excuses,
+                &e.occlusion_shares,
+                &e.facings,
+                e.minimum_disparity,
+                context,
+            )
+        })
+    }
+
+    /// [`Self::in_context`] of a deferred expansion, with `kept` its match's terms in
+    /// `context` ([`KeptSums`]): the same doubt, from the fresh lines' terms alone.
+    pub fn in_context_kept<K: std::ops::Deref<Target = KeptSums>>(
+        self: &Arc<Self>,
+        context: &impl Context,
+        bounds: Bounds,
+        kept: impl FnOnce() -> K,
+    ) -> Option<Evaluated> {
+        let d = self.deferred.as_ref().expect("a deferred evaluation");
+        let md = self.evaluation.minimum_disparity;
+        self.weighed(bounds, || {
+            let (a, b) = ((d.rows.0 - d.top) as usize, (d.rows.1 - d.top) as usize + 1);
+            let kept = kept();
+            let p = &kept.0;
+            let mut sum = p[a] + (p[p.len() - 1] - p[b]);
+            for (beyond, f) in &d.facings {
+                sum += facing_term(f, *beyond, context);
+            }
+            for (side, share, found) in &d.scans {
+                let occluders = &d.found[found.start as usize..found.end as usize];
+                sum += scan_term(*side, occluders, *share, md, context);
+            }
+            inexact(sum).min(MAX_DOUBT)
+        })
+    }
+
+    /// The evaluation with the contextual doubt `contextual` (found only when the bounds let
+    /// it count).
+    fn weighed(
+        self: &Arc<Self>,
+        bounds: Bounds,
+        contextual: impl FnOnce() -> f64,
     ) -> Option<Evaluated> {
         let e = &self.evaluation;
         // Contextual doubt is never negative: past the total bound already.
         if bounds.local < self.least_local_bound() || e.local_doubt > bounds.total {
             return None;
         }
-        let contextual = contextual_doubt(
-            &e.neighbor_pairs,
-            &e.occlusion_excuses,
-            &e.facings,
-            e.minimum_disparity,
-            context,
-        );
+        let contextual = contextual();
         let total_doubt = e.local_doubt + contextual;
         if total_doubt > bounds.total {
             return None;
@@ -927,6 +1079,23 @@ pub struct Evaluated {
 }
 
 impl Evaluated {
+    /// Whether its lists are deferred (an expansion from its match's lines; see
+    /// [`Self::with_lists`]).
+    pub fn is_deferred(&self) -> bool {
+        self.alone.deferred.is_some()
+    }
+
+    /// The same evaluation with the lists of `alone`, the same hypothesis evaluated in full.
+    pub fn with_lists(self, alone: Arc<AloneEvaluation>) -> Evaluated {
+        debug_assert!(
+            alone.deferred.is_none()
+                && alone.evaluation.local_doubt == self.alone.evaluation.local_doubt
+                && alone.evaluation.minimum_disparity == self.alone.evaluation.minimum_disparity,
+            "lists of another hypothesis"
+        );
+        Evaluated { alone, ..self }
+    }
+
     pub fn local_doubt(&self) -> f64 {
         self.alone.evaluation.local_doubt
     }
@@ -938,6 +1107,9 @@ impl Evaluated {
     }
     pub fn occlusion_excuses(&self) -> &[OcclusionExcuse] {
         &self.alone.evaluation.occlusion_excuses
+    }
+    pub fn occlusion_shares(&self) -> &[(u32, f64)] {
+        &self.alone.evaluation.occlusion_shares
     }
     pub fn facings(&self) -> &[Facing] {
         &self.alone.evaluation.facings
@@ -980,10 +1152,56 @@ pub fn evaluate_alone_expanding(
     local_bound: f64,
     expansion: Option<Expansion>,
 ) -> Alone {
-    let alone = evaluate_lines(left, right, hypothesis, params, local_bound, expansion);
+    let alone = evaluate_lines(
+        left,
+        right,
+        hypothesis,
+        params,
+        local_bound,
+        expansion,
+        false,
+    );
     debug_assert!(
         expansion.is_none()
-            || alone == evaluate_lines(left, right, hypothesis, params, local_bound, None),
+            || alone == evaluate_lines(left, right, hypothesis, params, local_bound, None, false),
+        "an expansion evaluated from its match's lines differs from its full evaluation"
+    );
+    alone
+}
+
+/// [`evaluate_alone_expanding`] of an expansion, its lists deferred where its match's lines
+/// hold their context (see [`Deferred`]): the same doubts, and its contextual doubt from
+/// [`AloneEvaluation::in_context_kept`].
+pub fn evaluate_alone_deferring(
+    left: &View,
+    right: &View,
+    hypothesis: Hypothesis,
+    params: EvaluatorParams,
+    local_bound: f64,
+    expansion: Expansion,
+) -> Alone {
+    let alone = evaluate_lines(
+        left,
+        right,
+        hypothesis,
+        params,
+        local_bound,
+        Some(expansion),
+        true,
+    );
+    debug_assert!(
+        {
+            let full = evaluate_lines(left, right, hypothesis, params, local_bound, None, false);
+            match (&alone, &full) {
+                (Alone::Possible(a), Alone::Possible(b)) if a.deferred.is_some() => {
+                    a.geometric == b.geometric
+                        && a.evaluation.local_doubt == b.evaluation.local_doubt
+                        && a.evaluation.minimum_disparity == b.evaluation.minimum_disparity
+                        && a.evaluation.height == b.evaluation.height
+                }
+                _ => alone == full,
+            }
+        },
         "an expansion evaluated from its match's lines differs from its full evaluation"
     );
     alone
@@ -996,6 +1214,7 @@ fn evaluate_lines(
     params: EvaluatorParams,
     local_bound: f64,
     expansion: Option<Expansion>,
+    defer: bool,
 ) -> Alone {
     if hypothesis.left.is_empty() || hypothesis.right.is_empty() {
         return Alone::Impossible;
@@ -1217,10 +1436,82 @@ fn evaluate_lines(
     }
 
     // The context: neighbour pairs on fusible sides, occlusion excuses elsewhere.
+    let d = minimum_disparity as i64;
+    let whole = 1.0 / height as f64;
+    let last_column = left.width() - 1;
+    // An expansion whose match's lines searched for occluders at its own minimum disparity
+    // finds on those lines what its match found there: only its fresh lines' context is
+    // listed, and its contextual doubt adds their terms to the match's (`KeptSums`).
+    if let LineSource::Expansion {
+        cache,
+        side,
+        region,
+        rows,
+        ..
+    } = &source
+    {
+        if defer && params.smoothness && cache.minimum_disparity == Some(minimum_disparity) {
+            let mut deferred = Deferred {
+                side: if *side == 0 { Side::Left } else { Side::Right },
+                region: *region,
+                top,
+                rows: (*rows.start(), *rows.end()),
+                facings: Vec::new(),
+                scans: Vec::new(),
+                found: Vec::new(),
+            };
+            let mut found = Vec::new();
+            let (above, below) = (
+                (*rows.start() - top) as usize,
+                (*rows.end() - top) as usize + 1,
+            );
+            for &line in &lines[above..below] {
+                line_context(
+                    line,
+                    (left, right),
+                    (d, max_d, whole),
+                    |side, range, share| {
+                        let parts = match side {
+                            Side::Left => left_parts,
+                            Side::Right => right_parts,
+                        };
+                        let view = if side == Side::Left { left } else { right };
+                        occluders_into(view, parts, line.y, range, &mut found);
+                        let from = deferred.found.len() as u32;
+                        deferred.found.extend_from_slice(&found);
+                        deferred
+                            .scans
+                            .push((side, share, from..deferred.found.len() as u32));
+                    },
+                    |b| {
+                        deferred
+                            .facings
+                            .push((b.beyond, b.facing(line.y, 0, last_column)))
+                    },
+                );
+            }
+            return Alone::Possible(Arc::new(AloneEvaluation {
+                geometric,
+                evaluation: Evaluation {
+                    local_doubt,
+                    contextual_doubt: 0.0,
+                    total_doubt: local_doubt,
+                    minimum_disparity,
+                    neighbor_pairs: Vec::new(),
+                    occlusion_excuses: Vec::new(),
+                    occlusion_shares: Vec::new(),
+                    facings: Vec::new(),
+                    points: Vec::new(),
+                    height,
+                },
+                deferred: Some(Box::new(deferred)),
+            }));
+        }
+    }
     // (left neighbour, right neighbour) with its doubt factor.
-    type Pair = (Option<u32>, Option<u32>);
     let mut pairs: Vec<(Pair, f64)> = Vec::new();
     let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
+    let mut shares: Vec<(u32, f64)> = Vec::new();
     // Keys are unique in their list, so searching from its end finds the same entry, soonest:
     // a line's neighbours are mostly the line above's.
     fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
@@ -1250,89 +1541,59 @@ fn evaluate_lines(
     // the excuse is new (most repeat one of an earlier line). An expansion's kept lines search
     // what its match's lines searched, and find what they found (see [`LineCache`]).
     let mut found: Vec<u32> = Vec::new();
-    let d = minimum_disparity as i64;
-    let whole = 1.0 / height as f64;
     let mut points = Vec::with_capacity(fused_boundaries);
     for (k, &line) in lines.iter().enumerate() {
         let y = line.y;
-        let yi = y as i64;
         let kept = match &source {
             LineSource::Expansion { cache, rows, .. } if !rows.contains(&y) => Some(*cache),
             _ => None,
         };
         let mut scan = 0;
-        excuse_scans(line, d, max_d, whole, |side, range, factor| {
-            let known = kept.and_then(|c| c.occluders(k, scan, side, range));
-            scan += 1;
-            let occluders = match known {
-                Some(known) => known,
-                None => {
-                    let (view, parts) = match side {
-                        Side::Left => (left, left_parts),
-                        Side::Right => (right, right_parts),
-                    };
-                    occluders_into(view, parts, y, range, &mut found);
-                    found.as_slice()
+        line_context(
+            line,
+            (left, right),
+            (d, max_d, whole),
+            |side, range, share| {
+                let known = kept.and_then(|c| c.occluders(k, scan, side, range));
+                scan += 1;
+                let occluders = match known {
+                    Some(known) => known,
+                    None => {
+                        let (view, parts) = match side {
+                            Side::Left => (left, left_parts),
+                            Side::Right => (right, right_parts),
+                        };
+                        occluders_into(view, parts, y, range, &mut found);
+                        found.as_slice()
+                    }
+                };
+                let at = match excuses
+                    .iter()
+                    .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
+                {
+                    Some(k) => {
+                        excuses[k].1 += share;
+                        k
+                    }
+                    None => {
+                        excuses.push(((side, occluders.to_vec()), share));
+                        excuses.len() - 1
+                    }
+                };
+                shares.push((at as u32, share));
+            },
+            |b| {
+                let pair = add(&mut pairs, b.beyond, b.share);
+                if params.smoothness {
+                    facings.push(b.facing(y, pair, last_column));
                 }
-            };
-            match excuses
-                .iter()
-                .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
-            {
-                Some(k) => excuses[k].1 += factor,
-                None => excuses.push(((side, occluders.to_vec()), factor)),
-            }
-        });
-        if line.groups.is_empty() {
-            continue;
-        }
-        let half = whole / (2.0 * line.groups.len() as f64);
-        // A fused boundary (column and disparity) facing the regions `beyond` it: its
-        // neighbour pair, its facing for the smoothness test, its fused point.
-        let mut fused = |beyond: (Option<u32>, Option<u32>),
-                         (column, d): (i64, i64),
-                         other: Option<(i64, i64)>,
-                         east: bool| {
-            let pair = add(&mut pairs, beyond, half);
-            if params.smoothness {
-                facings.push(Facing {
-                    line: y,
-                    east,
-                    column: column as u32,
-                    disparity: d as u32,
-                    other: other.map(|(x, d)| (x as u32, d as u32)),
-                    pair,
-                    weight: half,
-                    last_column: left.width() - 1,
-                });
-            }
-            points.push(FusedPoint {
-                line: y,
-                column_left: column as u32,
-                column_right: (column - d) as u32,
-                east,
-            });
-        };
-        for g in line.groups.iter() {
-            let (l, r) = (g.left, g.right);
-            if let Some(dw) = g.west {
-                let beyond = (
-                    left.region_at(yi, l.west - 1),
-                    right.region_at(yi, r.west - 1),
-                );
-                let other = g.east.map(|de| (l.east, de));
-                fused(beyond, (l.west, dw), other, false);
-            }
-            if let Some(de) = g.east {
-                let beyond = (
-                    left.region_at(yi, l.east + 1),
-                    right.region_at(yi, r.east + 1),
-                );
-                let other = g.west.map(|dw| (l.west, dw));
-                fused(beyond, (l.east, de), other, true);
-            }
-        }
+                points.push(b.point(y));
+            },
+        );
     }
+    // Each excuse's searches together, so that the contextual doubt finds its occluders'
+    // best match once for all of them (its terms are exact: their order does not matter).
+    shares.sort_by_key(|&(e, _)| e);
     let neighbor_pairs: Vec<NeighborPair> = pairs
         .into_iter()
         .map(|((left, right), doubt_factor)| NeighborPair {
@@ -1358,11 +1619,101 @@ fn evaluate_lines(
             minimum_disparity,
             neighbor_pairs,
             occlusion_excuses,
+            occlusion_shares: shares,
             facings,
             points,
             height,
         },
+        deferred: None,
     }))
+}
+
+/// A neighbour pair's regions: the left and right neighbours beyond a fused boundary.
+type Pair = (Option<u32>, Option<u32>);
+
+/// One fused boundary of a line's group, as [`line_context`] finds it.
+struct Boundary {
+    /// The regions just beyond it in both images.
+    beyond: Pair,
+    /// Its column in the left image and its disparity.
+    column: i64,
+    disparity: i64,
+    /// The group's opposite boundary, if fused.
+    other: Option<(i64, i64)>,
+    east: bool,
+    /// Its share of the match's vertical boundaries.
+    share: f64,
+}
+
+impl Boundary {
+    fn facing(&self, line: u32, pair: u32, last_column: u32) -> Facing {
+        Facing {
+            line,
+            east: self.east,
+            column: self.column as u32,
+            disparity: self.disparity as u32,
+            other: self.other.map(|(x, d)| (x as u32, d as u32)),
+            pair,
+            weight: self.share,
+            last_column,
+        }
+    }
+
+    fn point(&self, line: u32) -> FusedPoint {
+        FusedPoint {
+            line,
+            column_left: self.column as u32,
+            column_right: (self.column - self.disparity) as u32,
+            east: self.east,
+        }
+    }
+}
+
+/// A line's context, in the order the evaluator lists it: its searches for occluders
+/// ([`excuse_scans`], at the minimum disparity `d`, each with its share of the match's height
+/// `whole`), then its groups' fused boundaries west to east, each facing the regions beyond it.
+fn line_context(
+    line: &Line,
+    (left, right): (&View, &View),
+    (d, max_d, whole): (i64, i64, f64),
+    scan: impl FnMut(Side, (i64, i64), f64),
+    mut boundary: impl FnMut(Boundary),
+) {
+    excuse_scans(line, d, max_d, whole, scan);
+    if line.groups.is_empty() {
+        return;
+    }
+    let yi = line.y as i64;
+    let share = whole / (2.0 * line.groups.len() as f64);
+    for g in line.groups.iter() {
+        let (l, r) = (g.left, g.right);
+        if let Some(dw) = g.west {
+            boundary(Boundary {
+                beyond: (
+                    left.region_at(yi, l.west - 1),
+                    right.region_at(yi, r.west - 1),
+                ),
+                column: l.west,
+                disparity: dw,
+                other: g.east.map(|de| (l.east, de)),
+                east: false,
+                share,
+            });
+        }
+        if let Some(de) = g.east {
+            boundary(Boundary {
+                beyond: (
+                    left.region_at(yi, l.east + 1),
+                    right.region_at(yi, r.east + 1),
+                ),
+                column: l.east,
+                disparity: de,
+                other: g.west.map(|dw| (l.west, dw)),
+                east: true,
+                share,
+            });
+        }
+    }
 }
 
 /// A hypothesis's parts in one image, with a membership test that searches them when they are
@@ -1580,11 +1931,63 @@ impl Composite {
 pub fn contextual_doubt(
     pairs: &[NeighborPair],
     excuses: &[OcclusionExcuse],
+    shares: &[(u32, f64)],
     facings: &[Facing],
     minimum_disparity: u32,
     context: &impl Context,
 ) -> f64 {
-    let cohesive = |pair: &NeighborPair| match (pair.left, pair.right) {
+    let cohesion: i64 = if facings.is_empty() {
+        pairs
+            .iter()
+            .map(|pair| {
+                let bound =
+                    cohesive((pair.left, pair.right), context).map(|m| context.local_doubt(m));
+                exact(pair.doubt_factor * bound.unwrap_or(MAX_DOUBT))
+            })
+            .sum()
+    } else {
+        facings
+            .iter()
+            .map(|f| {
+                let pair = &pairs[f.pair as usize];
+                facing_term(f, (pair.left, pair.right), context)
+            })
+            .sum()
+    };
+    // Shares of one excuse are together (see `occlusion_shares`): its best match found once.
+    let mut occlusion: i64 = 0;
+    let mut best = (u32::MAX, MAX_DOUBT);
+    for &(e, share) in shares {
+        if best.0 != e {
+            let excuse = &excuses[e as usize];
+            best = (
+                e,
+                occlusion_bound(excuse.side, &excuse.occluders, minimum_disparity, context),
+            );
+        }
+        occlusion += exact(share * best.1);
+    }
+    inexact(cohesion + occlusion).min(MAX_DOUBT)
+}
+
+/// Contextual doubt sums its terms exactly, each rounded once to 2⁻⁴⁰ (terms are at most 10 and
+/// never negative, so a sum of a hundred thousand fits), so that the terms of some lines plus
+/// those of the others are the terms of all, in any order: an expansion's contextual doubt is
+/// its match's terms on the lines it shares ([`KeptSums`]) plus its fresh lines'.
+const EXACT: f64 = (1u64 << 40) as f64;
+
+fn exact(x: f64) -> i64 {
+    // Nearest, for a term that is never negative.
+    (x * EXACT + 0.5) as i64
+}
+
+fn inexact(sum: i64) -> f64 {
+    sum as f64 / EXACT
+}
+
+/// The match both neighbours of a pair are bound to, if one.
+fn cohesive((left, right): Pair, context: &impl Context) -> Option<MatchId> {
+    match (left, right) {
         (Some(l), Some(r)) => match (
             context.match_of(Side::Left, l),
             context.match_of(Side::Right, r),
@@ -1593,43 +1996,48 @@ pub fn contextual_doubt(
             _ => None,
         },
         _ => None,
-    };
-    let cohesion: f64 = if facings.is_empty() {
-        pairs
-            .iter()
-            .map(|pair| {
-                let bound = cohesive(pair).map(|m| context.local_doubt(m));
-                pair.doubt_factor * bound.unwrap_or(MAX_DOUBT)
-            })
-            .sum()
-    } else {
-        facings
-            .iter()
-            .map(|f| {
-                let doubt = cohesive(&pairs[f.pair as usize]).map(|m| {
-                    let trend = roughness(f, context.points_on(m, f.line));
-                    (context.local_doubt(m) + MAX_DOUBT * trend).min(MAX_DOUBT)
-                });
-                f.weight * doubt.unwrap_or(MAX_DOUBT)
-            })
-            .sum()
-    };
-    let occlusion: f64 = excuses
+    }
+}
+
+/// One facing's term: its weight times its cohesive neighbour's local doubt plus the
+/// roughness of the trend across it (never more than an unmatched neighbour), or the most.
+fn facing_term(f: &Facing, beyond: Pair, context: &impl Context) -> i64 {
+    let doubt = cohesive(beyond, context).map(|m| {
+        let trend = roughness(f, context.points_on(m, f.line));
+        (context.local_doubt(m) + MAX_DOUBT * trend).min(MAX_DOUBT)
+    });
+    exact(f.weight * doubt.unwrap_or(MAX_DOUBT))
+}
+
+/// One search for occluders' term: its share times the least local doubt of a match of its
+/// occluders at least as near as the match (minimum disparity), or the most.
+fn scan_term(
+    side: Side,
+    occluders: &[u32],
+    share: f64,
+    minimum_disparity: u32,
+    context: &impl Context,
+) -> i64 {
+    exact(share * occlusion_bound(side, occluders, minimum_disparity, context))
+}
+
+/// The least local doubt of a match of `occluders` at least as near as a match of this minimum
+/// disparity, or the most.
+fn occlusion_bound(
+    side: Side,
+    occluders: &[u32],
+    minimum_disparity: u32,
+    context: &impl Context,
+) -> f64 {
+    occluders
         .iter()
-        .map(|excuse| {
-            let best = excuse
-                .occluders
-                .iter()
-                .filter_map(|&q| context.match_of(excuse.side, q))
-                .filter(|&m| context.minimum_disparity(m) >= minimum_disparity)
-                .map(|m| context.local_doubt(m))
-                .fold(None, |best: Option<f64>, l| {
-                    Some(best.map_or(l, |b| b.min(l)))
-                });
-            excuse.doubt_factor * best.unwrap_or(MAX_DOUBT)
+        .filter_map(|&q| context.match_of(side, q))
+        .filter(|&m| context.minimum_disparity(m) >= minimum_disparity)
+        .map(|m| context.local_doubt(m))
+        .fold(None, |best: Option<f64>, l| {
+            Some(best.map_or(l, |b| b.min(l)))
         })
-        .sum();
-    (cohesion + occlusion).min(MAX_DOUBT)
+        .unwrap_or(MAX_DOUBT)
 }
 
 /// The roughness of the disparity trend across one facing, in [0, 1]: the trend runs along the

@@ -184,6 +184,8 @@ pub(crate) fn evaluation_bytes(a: &AloneEvaluation) -> usize {
         + std::mem::size_of_val(e.points.as_slice())
         + std::mem::size_of_val(e.neighbor_pairs.as_slice())
         + std::mem::size_of_val(e.facings.as_slice())
+        + std::mem::size_of_val(e.occlusion_shares.as_slice())
+        + a.deferred_bytes()
         + e.occlusion_excuses
             .iter()
             .map(|x: &OcclusionExcuse| {

@@ -92,6 +92,7 @@ impl SuperNetwork {
         let contextual = contextual_doubt(
             &s.neighbor_pairs,
             &s.occlusion_excuses,
+            &s.occlusion_shares,
             &s.facings,
             s.minimum_disparity,
             self,

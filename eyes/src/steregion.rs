@@ -26,6 +26,8 @@ pub struct Steregion {
     pub minimum_disparity: u32,
     pub neighbor_pairs: Vec<NeighborPair>,
     pub occlusion_excuses: Vec<OcclusionExcuse>,
+    /// Each search for occluders: its excuse (index) and share (see [`Evaluation`]).
+    pub occlusion_shares: Vec<(u32, f64)>,
     /// Where the boundary faces a neighbour pair (the smoothness test; empty when it is off).
     pub facings: Vec<Facing>,
     pub needs: Needs,
@@ -45,6 +47,7 @@ impl Steregion {
             minimum_disparity: evaluation.minimum_disparity,
             neighbor_pairs: evaluation.neighbor_pairs,
             occlusion_excuses: evaluation.occlusion_excuses,
+            occlusion_shares: evaluation.occlusion_shares,
             facings: evaluation.facings,
             needs: Needs::Unknown,
             points: evaluation.points,

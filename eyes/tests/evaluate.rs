@@ -544,7 +544,7 @@ fn a_rough_context_is_more_doubtful_than_a_smooth_one() {
         last_column: 39,
     }];
     let doubt = |points: Vec<eyes::FusedPoint>| {
-        eyes::contextual_doubt(&pairs, &[], &facings, 0, &Neighbour { points })
+        eyes::contextual_doubt(&pairs, &[], &[], &facings, 0, &Neighbour { points })
     };
     // The neighbour from column 10 (disparity 2) to 14 (3): deviations 0.2 at 14 and 1/6 at 15,
     // over the trend's 11 columns: 1 + 10 · 0.367 / 11.
@@ -571,6 +571,6 @@ fn a_rough_context_is_more_doubtful_than_a_smooth_one() {
     ]);
     assert!(close(framed, 1.0 + 10.0 / 6.0 / 7.0), "{framed}");
     // Unmatched, the neighbour is the worst context.
-    let alone = eyes::contextual_doubt(&pairs, &[], &facings, 0, &NoContext);
+    let alone = eyes::contextual_doubt(&pairs, &[], &[], &facings, 0, &NoContext);
     assert!(close(alone, MAX_DOUBT));
 }
