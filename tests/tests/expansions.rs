@@ -105,3 +105,104 @@ fn extent(left: &View, right: &View, h: Hypothesis) -> (u32, u32) {
     let ((lt, lb), (rt, rb)) = (lines(left, h.left), lines(right, h.right));
     (lt.min(rt), lb.max(rb))
 }
+
+/// What lets EYES weigh an expansion without its lists (`eyes::evaluate::Deferred`): in the
+/// context of the real Teddy fusion at block 4, every expansion of its matches by an exterior
+/// neighbour that defers its lists has the contextual doubt, to the bit, of its full
+/// evaluation's lists, from its fresh lines' terms and its match's kept sums.
+#[test]
+fn a_deferred_expansion_weighs_as_its_full_evaluation() {
+    use eyes::evaluate::{evaluate_alone_deferring, Alone, Bounds, KeptSums};
+    use eyes::state::SuperNetwork;
+    let (left, right) = (block4("teddy", "im2.png"), block4("teddy", "im6.png"));
+    let max_disparity = left.width() / 4;
+    let (ln, rn) = tests::networks(&left, &right);
+    let fusion = tests::fuse_networks(&ln, &rn, max_disparity, eyes::DEFAULT_SMOOTHNESS);
+    let (lv, rv) = (View::new(&ln), View::new(&rn));
+    // The fusion as a context, every match alive.
+    let mut net = SuperNetwork::new(ln.regions.len(), rn.regions.len());
+    for s in &fusion.steregions {
+        net.make(s.clone());
+    }
+    let params = EvaluatorParams {
+        max_disparity,
+        intensity: IntensityComparison::Correlation,
+        smoothness: true,
+        photometric: true,
+    };
+    let mut deferred = 0;
+    for s in &fusion.steregions {
+        let parent = Hypothesis {
+            left: &s.left_parts,
+            right: &s.right_parts,
+        };
+        let lines = LineCache::new(&lv, &rv, parent, params);
+        let kept = KeptSums::new(&lines, &net);
+        for (side, view, parts) in [
+            (Side::Left, &lv, &s.left_parts),
+            (Side::Right, &rv, &s.right_parts),
+        ] {
+            let mut exterior: Vec<u32> = parts
+                .iter()
+                .flat_map(|&p| {
+                    view.network
+                        .outsiders_of(p as usize)
+                        .iter()
+                        .map(|o| o.region)
+                })
+                .filter(|q| parts.binary_search(q).is_err())
+                .collect();
+            exterior.sort_unstable();
+            exterior.dedup();
+            for q in exterior {
+                let mut grown = parts.clone();
+                grown.insert(grown.partition_point(|&p| p < q), q);
+                let hypothesis = if side == Side::Left {
+                    Hypothesis {
+                        left: &grown,
+                        right: &s.right_parts,
+                    }
+                } else {
+                    Hypothesis {
+                        left: &s.left_parts,
+                        right: &grown,
+                    }
+                };
+                let expansion = Expansion {
+                    lines: &lines,
+                    side,
+                    region: q,
+                };
+                let bound = f64::INFINITY;
+                let Alone::Possible(lazy) =
+                    evaluate_alone_deferring(&lv, &rv, hypothesis, params, bound, expansion)
+                else {
+                    continue;
+                };
+                let Alone::Possible(full) = evaluate_alone(&lv, &rv, hypothesis, params, bound)
+                else {
+                    panic!("a possible expansion is impossible in full");
+                };
+                let from_lists = full.in_context(&net, Bounds::NONE).expect("no bound");
+                let weighed = match lazy.deferred_region() {
+                    Some(added) => {
+                        assert_eq!(added, (side, q));
+                        deferred += 1;
+                        lazy.in_context_kept(&net, Bounds::NONE, || &kept)
+                    }
+                    None => lazy.in_context(&net, Bounds::NONE),
+                }
+                .expect("no bound");
+                assert_eq!(
+                    weighed.contextual_doubt.to_bits(),
+                    from_lists.contextual_doubt.to_bits(),
+                    "match {:?}/{:?} with {side:?} region {q}",
+                    s.left_parts,
+                    s.right_parts
+                );
+                assert_eq!(weighed.local_doubt(), from_lists.local_doubt());
+            }
+        }
+    }
+    assert!(deferred > 500, "only {deferred} deferred expansions");
+}
