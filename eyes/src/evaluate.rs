@@ -434,6 +434,228 @@ pub struct LineCache {
     facing_starts: Vec<u32>,
     /// The match's composites, left and right.
     composites: [Composite; 2],
+    /// What the match's lines add to its local doubt, summed from its first line:
+    /// `prefix[k]` over the lines above its `k`th.
+    prefix: Vec<Totals>,
+    /// The least fused and least possible disparities of the lines above the `k`th
+    /// (`least_above[k]`) and of the `k`th and below (`least_below[k]`).
+    least_above: Vec<(i64, i64)>,
+    least_below: Vec<(i64, i64)>,
+}
+
+/// What a line adds to a hypothesis's local doubt (III D), each doubt in the exact units of
+/// [`exact`], so that the lines' sums do not depend on their order: an expansion's sums are its
+/// match's with its fresh lines' terms (and their neighbours', whose smoothness they change)
+/// put in place of the match's there.
+#[derive(Debug, Clone, Copy)]
+struct LineTerms {
+    /// The geometric doubt, and the doubt with the line's disparity smoothness.
+    geometric: i64,
+    shape: i64,
+    /// 1 for a fusible line (a possible group); 1 for one with a fused boundary inside both
+    /// images (see "No evidence, no match").
+    possible: u32,
+    seen: u32,
+    /// A fusible line's intensity difference, the mean over its possible groups (INT_DIF line
+    /// by line).
+    intensity: i64,
+    /// 1 for a fusible line whose census sees texture, and its share of census bits that
+    /// differ.
+    textured: u32,
+    photo: i64,
+    /// The least disparity of its fused boundaries, and of its possible groups (`i64::MAX`:
+    /// none).
+    least_fused: i64,
+    least_possible: i64,
+}
+
+impl LineTerms {
+    /// The terms of `line`, between `prev` and `next` (the smoothness test needs both);
+    /// `widths` of the images.
+    fn of(
+        prev: Option<&Line>,
+        line: &Line,
+        next: Option<&Line>,
+        per_line: f64,
+        pixels: bool,
+        (width_left, width_right): (i64, i64),
+    ) -> Self {
+        let possible = line.possible();
+        let mut shape = line.doubt;
+        if let (Some(prev), Some(next)) = (prev, next) {
+            // Disparity smoothness along the outer vertical boundaries.
+            let trend = |side: fn(&Line) -> Option<i64>| -> f64 {
+                match (side(prev), side(line), side(next)) {
+                    (Some(a), Some(b), Some(c)) => ((a + c) as f64 / 2.0 - b as f64).abs(),
+                    _ => 0.0,
+                }
+            };
+            let dif = trend(Line::west) + trend(Line::east);
+            if dif != 0.0 {
+                let wl: i64 = line.groups.iter().map(|g| g.virtual_width.0).sum();
+                let wr: i64 = line.groups.iter().map(|g| g.virtual_width.1).sum();
+                let fl = wl - line.groups.iter().map(|g| g.occluded.0).sum::<i64>();
+                let fr = wr - line.groups.iter().map(|g| g.occluded.1).sum::<i64>();
+                let rough = per_line
+                    * ((dif / 2.0).min(fl as f64) / wl as f64
+                        + (dif / 2.0).min(fr as f64) / wr as f64);
+                shape = (shape + rough).min(per_line);
+            }
+        }
+        let seen = line.groups.iter().any(|g| {
+            (g.west.is_some() && g.left.west > 0 && g.right.west > 0)
+                || (g.east.is_some()
+                    && g.left.east < width_left - 1
+                    && g.right.east < width_right - 1)
+        });
+        // Each line with fusible groups weighs equally; within a line, each group.
+        let intensity = if possible {
+            let groups = line.groups.iter().filter(|g| g.possible);
+            let sum: f64 = groups
+                .clone()
+                .map(|g| {
+                    let mean = (g.left.light / g.left.covered as f64
+                        - g.right.light / g.right.covered as f64)
+                        .abs();
+                    if !pixels {
+                        return mean;
+                    }
+                    // The west-to-east trends: the difference of the slopes, as the intensity
+                    // it makes at the group's ends.
+                    let n = g.left.covered.min(g.right.covered) as f64;
+                    mean + (g.left.slope() - g.right.slope()).abs() * (n - 1.0) / 2.0
+                })
+                .sum();
+            exact(sum / groups.count() as f64)
+        } else {
+            0
+        };
+        let textured = possible && line.photo[1] > 0;
+        LineTerms {
+            geometric: exact(line.doubt),
+            shape: exact(shape),
+            possible: possible as u32,
+            seen: seen as u32,
+            intensity,
+            textured: textured as u32,
+            photo: if textured {
+                exact(line.photo[0] as f64 / line.photo[1] as f64)
+            } else {
+                0
+            },
+            least_fused: line
+                .groups
+                .iter()
+                .flat_map(|g| [g.west, g.east])
+                .flatten()
+                .min()
+                .unwrap_or(i64::MAX),
+            least_possible: line
+                .groups
+                .iter()
+                .filter(|g| g.possible)
+                .map(|g| (g.left.west - g.right.east).max(0))
+                .min()
+                .unwrap_or(i64::MAX),
+        }
+    }
+}
+
+/// The sums of lines' [`LineTerms`] (and their least disparities).
+#[derive(Debug, Clone, Copy)]
+struct Totals {
+    geometric: i64,
+    shape: i64,
+    possible: u32,
+    seen: u32,
+    intensity: i64,
+    textured: u32,
+    photo: i64,
+    least_fused: i64,
+    least_possible: i64,
+}
+
+impl Default for Totals {
+    fn default() -> Self {
+        Totals {
+            geometric: 0,
+            shape: 0,
+            possible: 0,
+            seen: 0,
+            intensity: 0,
+            textured: 0,
+            photo: 0,
+            least_fused: i64::MAX,
+            least_possible: i64::MAX,
+        }
+    }
+}
+
+impl Totals {
+    fn add(&mut self, t: &LineTerms) {
+        self.geometric += t.geometric;
+        self.shape += t.shape;
+        self.possible += t.possible;
+        self.seen += t.seen;
+        self.intensity += t.intensity;
+        self.textured += t.textured;
+        self.photo += t.photo;
+        self.least_fused = self.least_fused.min(t.least_fused);
+        self.least_possible = self.least_possible.min(t.least_possible);
+    }
+
+    /// These sums plus `other`'s (the least disparities left out).
+    fn sum(&self, other: &Totals) -> Totals {
+        Totals {
+            geometric: self.geometric + other.geometric,
+            shape: self.shape + other.shape,
+            possible: self.possible + other.possible,
+            seen: self.seen + other.seen,
+            intensity: self.intensity + other.intensity,
+            textured: self.textured + other.textured,
+            photo: self.photo + other.photo,
+            ..Totals::default()
+        }
+    }
+
+    /// These sums less `other`'s, which they include (the least disparities left out).
+    fn less(&self, other: &Totals) -> Totals {
+        Totals {
+            geometric: self.geometric - other.geometric,
+            shape: self.shape - other.shape,
+            possible: self.possible - other.possible,
+            seen: self.seen - other.seen,
+            intensity: self.intensity - other.intensity,
+            textured: self.textured - other.textured,
+            photo: self.photo - other.photo,
+            ..Totals::default()
+        }
+    }
+
+    /// The least disparity among the fused boundaries, or, with none fused, the least of the
+    /// possible groups (there is one).
+    fn minimum_disparity(&self) -> u32 {
+        if self.least_fused < i64::MAX {
+            self.least_fused as u32
+        } else {
+            self.least_possible as u32
+        }
+    }
+
+    /// The photometric doubt in [0, 10]: per fusible line where anything is textured, the share
+    /// of census bits that differ among those set in either image, averaged over those lines
+    /// (each line weighs equally, as III D normalises by H); and the evidence, the share of the
+    /// fusible lines that are textured (0 and 0 without any).
+    fn photometric_doubt(&self) -> (f64, f64) {
+        if self.textured == 0 {
+            (0.0, 0.0)
+        } else {
+            (
+                MAX_DOUBT * inexact(self.photo) / self.textured as f64,
+                self.textured as f64 / self.possible as f64,
+            )
+        }
+    }
 }
 
 /// One search for occluders of a match's line, and where in [`LineCache::found`] its answer is.
@@ -507,12 +729,48 @@ impl LineCache {
             minimum_disparity: None,
             facings: Vec::new(),
             facing_starts: vec![0],
+            prefix: Vec::new(),
+            least_above: Vec::new(),
+            least_below: Vec::new(),
             composites: [
                 Composite::of(left, Parts::new(hypothesis.left)),
                 Composite::of(right, Parts::new(hypothesis.right)),
             ],
         };
         // Without a minimum disparity (no possible line) no expansion keeps a line's excuses.
+        let h = cache.lines.len();
+        let widths = (left.width() as i64, right.width() as i64);
+        let mut sum = Totals::default();
+        cache.prefix.reserve(h + 1);
+        cache.least_above.reserve(h + 1);
+        for k in 0..h {
+            cache.prefix.push(sum.sum(&Totals::default()));
+            cache
+                .least_above
+                .push((sum.least_fused, sum.least_possible));
+            let (prev, next) = (k.checked_sub(1), (k + 1 < h).then_some(k + 1));
+            let line = &cache.lines;
+            sum.add(&LineTerms::of(
+                prev.map(|j| &line[j]),
+                &line[k],
+                next.map(|j| &line[j]),
+                per_line,
+                pixels,
+                widths,
+            ));
+        }
+        cache.prefix.push(sum.sum(&Totals::default()));
+        cache
+            .least_above
+            .push((sum.least_fused, sum.least_possible));
+        let mut below = Totals::default();
+        cache.least_below = vec![(i64::MAX, i64::MAX); h + 1];
+        for k in (0..h).rev() {
+            let line = &cache.lines[k];
+            // Only the least disparities, which do not depend on the neighbours.
+            below.add(&LineTerms::of(None, line, None, per_line, false, widths));
+            cache.least_below[k] = (below.least_fused, below.least_possible);
+        }
         cache.minimum_disparity = minimum_disparity(cache.lines.iter());
         if let Some(d) = cache.minimum_disparity {
             let parts = [Parts::new(hypothesis.left), Parts::new(hypothesis.right)];
@@ -552,6 +810,26 @@ impl LineCache {
             }
         }
         cache
+    }
+
+    /// Where the geometric doubt of the match's lines `lines` (from its first), summed in
+    /// order after `offset` (exact units), first passes `bound`: the sum there.
+    fn exceeds(&self, lines: std::ops::Range<usize>, offset: i64, bound: f64) -> Option<f64> {
+        let past = |k: usize| inexact(offset + self.prefix[k].geometric) > bound;
+        if lines.is_empty() || !past(lines.end) {
+            return None;
+        }
+        // The sums only grow: the first line past the bound, by bisection.
+        let (mut lo, mut hi) = (lines.start + 1, lines.end);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if past(mid) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        Some(inexact(offset + self.prefix[lo].geometric))
     }
 
     /// What the match's `i`th search for occluders on its line `k` found, if it searched
@@ -877,29 +1155,6 @@ fn compare_stretched(g: &Group, (left, right): (&[u128], &[u128])) -> [u32; 2] {
     [differ, set]
 }
 
-/// The photometric doubt of a match's lines, in [0, 10]: per fusible line where anything is
-/// textured, the share of census bits that differ among those set in either image, averaged
-/// over those lines (each line weighs equally, as III D normalises by H); and the evidence,
-/// the share of the fusible lines that are textured (0 and 0 without any).
-fn photometric_doubt(lines: &[&Line]) -> (f64, f64) {
-    let (mut sum, mut count, mut fusible) = (0.0, 0usize, 0usize);
-    for l in lines.iter().filter(|l| l.possible()) {
-        fusible += 1;
-        if l.photo[1] > 0 {
-            sum += l.photo[0] as f64 / l.photo[1] as f64;
-            count += 1;
-        }
-    }
-    if count == 0 {
-        (0.0, 0.0)
-    } else {
-        (
-            MAX_DOUBT * sum / count as f64,
-            count as f64 / fusible as f64,
-        )
-    }
-}
-
 /// Evaluates the hypothetical match `hypothesis` in `context`; `None` if it is impossible or
 /// exceeds `bounds`.
 pub fn evaluate(
@@ -1219,7 +1474,19 @@ fn evaluate_lines(
     if hypothesis.left.is_empty() || hypothesis.right.is_empty() {
         return Alone::Impossible;
     }
-    let (top, bottom) = extent(left, right, hypothesis);
+    // An expansion's extent is its match's and its region's (its parts are theirs).
+    let (top, bottom) = match expansion {
+        Some(e) => {
+            let view = if e.side == Side::Left { left } else { right };
+            let region = view.region(e.region);
+            (
+                e.lines.top.min(region.location.line),
+                e.lines.bottom.max(region.bottom),
+            )
+        }
+        None => extent(left, right, hypothesis),
+    };
+    debug_assert_eq!((top, bottom), extent(left, right, hypothesis));
     let height = bottom - top + 1;
     let per_line = MAX_DOUBT / height as f64;
     let max_d = params.max_disparity as i64;
@@ -1245,40 +1512,48 @@ fn evaluate_lines(
         ),
     };
 
-    // Geometric invariance, line by line, with early termination. An expansion's kept lines
-    // are summed where they lie and copied only once the bound is passed (most expansions
-    // stop early); the region's rows, computed afresh, are one block.
-    let mut lines = Vec::with_capacity(match &source {
+    // Geometric invariance, line by line, with early termination: the geometric doubt summed
+    // exactly in line order, and the first line past the bound stops it. An expansion's kept
+    // lines are summed where they lie ([`LineCache::exceeds`]); the region's rows, computed
+    // afresh, are one block.
+    let mut fresh: Vec<Line> = Vec::with_capacity(match &source {
         LineSource::Expansion { rows, .. } => rows.clone().count(),
         LineSource::Spans(..) => height as usize,
     });
-    let mut geometric = 0.0;
-    let mut scratch = [Vec::new(), Vec::new()];
-    for y in top..=bottom {
-        let k = (y - top) as usize;
-        let line = match &source {
-            LineSource::Spans(l, r) => geometry(
-                l.on(k),
-                r.on(k),
-                y,
-                max_d,
-                per_line,
-                census_rows(left, right, y, params),
-            ),
-            LineSource::Expansion { cache, rows, .. } if !rows.contains(&y) => {
-                geometric += cache.lines[k].doubt;
-                if geometric > local_bound {
-                    return Alone::Exceeds(geometric);
+    let mut geometric: i64 = 0;
+    // The hypothesis's lines `a..b` (from `top`) are `fresh`; the others its match's.
+    let (a, b) = match &source {
+        LineSource::Spans(l, r) => {
+            for y in top..=bottom {
+                let k = (y - top) as usize;
+                let census = census_rows(left, right, y, params);
+                let line = geometry(l.on(k), r.on(k), y, max_d, per_line, census);
+                geometric += exact(line.doubt);
+                if inexact(geometric) > local_bound {
+                    return Alone::Exceeds(inexact(geometric));
                 }
-                continue;
+                fresh.push(line);
             }
-            LineSource::Expansion {
-                cache,
-                side,
-                rows,
-                added,
-                ..
-            } => {
+            (0, height as usize)
+        }
+        LineSource::Expansion {
+            cache,
+            side,
+            rows,
+            added,
+            ..
+        } => {
+            let (a, b) = (
+                (rows.start() - top) as usize,
+                (rows.end() - top) as usize + 1,
+            );
+            if let Some(past) = cache.exceeds(0..a, 0, local_bound) {
+                return Alone::Exceeds(past);
+            }
+            geometric = cache.prefix[a].geometric;
+            let mut scratch = [Vec::new(), Vec::new()];
+            for y in rows.clone() {
+                let k = (y - top) as usize;
                 // The line's spans as the whole hypothesis would give them: the match's and
                 // the region's intervals west to east, then merged.
                 for (image, row) in scratch.iter_mut().enumerate() {
@@ -1293,34 +1568,70 @@ fn evaluate_lines(
                     row.truncate(n);
                 }
                 let census = census_rows(left, right, y, params);
-                geometry(&scratch[0], &scratch[1], y, max_d, per_line, census)
+                let line = geometry(&scratch[0], &scratch[1], y, max_d, per_line, census);
+                geometric += exact(line.doubt);
+                if inexact(geometric) > local_bound {
+                    return Alone::Exceeds(inexact(geometric));
+                }
+                fresh.push(line);
             }
-        };
-        geometric += line.doubt;
-        if geometric > local_bound {
-            return Alone::Exceeds(geometric);
+            let offset = geometric - cache.prefix[b].geometric;
+            if let Some(past) = cache.exceeds(b..height as usize, offset, local_bound) {
+                return Alone::Exceeds(past);
+            }
+            geometric = offset + cache.prefix[height as usize].geometric;
+            (a, b)
         }
-        lines.push(line);
-    }
-    // The hypothesis's lines: for an expansion, the kept lines above and below the region's
-    // rows around the fresh ones, borrowed (a line is a few hundred bytes, a match has hundreds
-    // of lines and growth evaluates hundreds of expansions of it).
-    let fresh = lines;
-    let lines: Vec<&Line> = match &source {
-        LineSource::Expansion { cache, rows, .. } => {
-            let above = ((*rows.start()).clamp(top, bottom + 1) - top) as usize;
-            let below = ((rows.end() + 1).clamp(top, bottom + 1) - top) as usize;
-            let mut all = Vec::with_capacity(height as usize);
-            all.extend(&cache.lines[..above]);
-            all.extend(&fresh);
-            all.extend(&cache.lines[below..]);
-            all
-        }
-        LineSource::Spans(..) => fresh.iter().collect(),
     };
-    // Each line's doubt, geometric and then with its smoothness.
-    let mut doubts: Vec<f64> = lines.iter().map(|l| l.doubt).collect();
-    if !lines.iter().any(|l| l.possible()) {
+    let geometric = inexact(geometric);
+    let kept = match &source {
+        LineSource::Expansion { cache, .. } => Some(*cache),
+        LineSource::Spans(..) => None,
+    };
+    let line_at = |k: usize| -> &Line {
+        if (a..b).contains(&k) {
+            &fresh[k - a]
+        } else {
+            &kept.expect("a kept line").lines[k]
+        }
+    };
+    // What the lines add to the local doubt: an expansion's lines but the fresh ones and their
+    // neighbours (whose smoothness they change) are its match's ([`LineCache::prefix`]).
+    let h = height as usize;
+    let widths = (left.width() as i64, right.width() as i64);
+    let (from, to) = match kept {
+        Some(_) => (a.saturating_sub(1), (b + 1).min(h)),
+        None => (0, h),
+    };
+    let mut totals = match kept {
+        Some(cache) => cache.prefix[from]
+            .sum(&cache.prefix[h])
+            .less(&cache.prefix[to]),
+        None => Totals::default(),
+    };
+    for k in from..to {
+        let prev = k.checked_sub(1).map(line_at);
+        let next = (k + 1 < h).then(|| line_at(k + 1));
+        totals.add(&LineTerms::of(
+            prev,
+            line_at(k),
+            next,
+            per_line,
+            pixels,
+            widths,
+        ));
+    }
+    if let Some(cache) = kept {
+        totals.least_fused = totals
+            .least_fused
+            .min(cache.least_above[from].0)
+            .min(cache.least_below[to].0);
+        totals.least_possible = totals
+            .least_possible
+            .min(cache.least_above[from].1)
+            .min(cache.least_below[to].1);
+    }
+    if totals.possible == 0 {
         return Alone::Impossible;
     }
     // No evidence, no match (issue 17): a match's disparity is told by its fused boundaries,
@@ -1328,39 +1639,13 @@ fn evaluate_lines(
     // the scene. A match none of whose fused boundaries lies inside both images (a whole-image
     // region of a covered lens, of a uniform grey) has nothing that tells one disparity from
     // another.
-    let (last_left, last_right) = (left.width() as i64 - 1, right.width() as i64 - 1);
-    let seen = lines.iter().flat_map(|l| l.groups.iter()).any(|g| {
-        (g.west.is_some() && g.left.west > 0 && g.right.west > 0)
-            || (g.east.is_some() && g.left.east < last_left && g.right.east < last_right)
-    });
-    if !seen {
+    if totals.seen == 0 {
         return Alone::Impossible;
     }
-    let minimum_disparity = minimum_disparity(lines.iter().copied()).expect("a possible line");
-
-    // Disparity smoothness along the outer vertical boundaries.
-    for i in 1..lines.len().saturating_sub(1) {
-        let trend = |side: fn(&Line) -> Option<i64>| -> f64 {
-            match (side(lines[i - 1]), side(lines[i]), side(lines[i + 1])) {
-                (Some(a), Some(b), Some(c)) => ((a + c) as f64 / 2.0 - b as f64).abs(),
-                _ => 0.0,
-            }
-        };
-        let dif = trend(Line::west) + trend(Line::east);
-        if dif == 0.0 {
-            continue;
-        }
-        let line = lines[i];
-        let wl: i64 = line.groups.iter().map(|g| g.virtual_width.0).sum();
-        let wr: i64 = line.groups.iter().map(|g| g.virtual_width.1).sum();
-        let fl = wl - line.groups.iter().map(|g| g.occluded.0).sum::<i64>();
-        let fr = wr - line.groups.iter().map(|g| g.occluded.1).sum::<i64>();
-        let rough = per_line
-            * ((dif / 2.0).min(fl as f64) / wl as f64 + (dif / 2.0).min(fr as f64) / wr as f64);
-        doubts[i] = (doubts[i] + rough).min(per_line);
-    }
-    let shape_doubt: f64 = doubts.iter().sum();
-    let p = doubts.iter().map(|d| 1.0 - d / per_line).sum::<f64>() / lines.len() as f64;
+    let minimum_disparity = totals.minimum_disparity();
+    let shape_doubt = inexact(totals.shape);
+    // The mean over lines of the fraction of 10/H the line's doubt leaves.
+    let p = 1.0 - shape_doubt / MAX_DOUBT;
 
     let (left_parts, right_parts) = (Parts::new(hypothesis.left), Parts::new(hypothesis.right));
     // Tie breakers: average intensity and shade vectors, area to area.
@@ -1395,37 +1680,14 @@ fn evaluate_lines(
     let int_dif = match params.intensity {
         IntensityComparison::AreaToArea => (il - ir).abs() * MAX_DOUBT / 255.0,
         IntensityComparison::LineByLine | IntensityComparison::Correlation => {
-            // Each line with fusible groups weighs equally; within a line, each group.
-            let fusible = lines.iter().filter(|l| l.groups.iter().any(|g| g.possible));
-            let sum: f64 = fusible
-                .clone()
-                .map(|l| {
-                    let groups = l.groups.iter().filter(|g| g.possible);
-                    groups
-                        .clone()
-                        .map(|g| {
-                            let mean = (g.left.light / g.left.covered as f64
-                                - g.right.light / g.right.covered as f64)
-                                .abs();
-                            if !pixels {
-                                return mean;
-                            }
-                            // The west-to-east trends: the difference of the slopes, as the
-                            // intensity it makes at the group's ends.
-                            let n = g.left.covered.min(g.right.covered) as f64;
-                            mean + (g.left.slope() - g.right.slope()).abs() * (n - 1.0) / 2.0
-                        })
-                        .sum::<f64>()
-                        / groups.count() as f64
-                })
-                .sum();
-            sum / fusible.count() as f64 * MAX_DOUBT / 255.0
+            // Each line with fusible groups weighs equally ([`LineTerms::intensity`]).
+            inexact(totals.intensity) / totals.possible as f64 * MAX_DOUBT / 255.0
         }
     };
     let arrows_per_pixel: f64 = (0..4).map(|k| sl[k].0 + sr[k].0).sum::<f64>() / total_area;
     let tie_breakers = (shade_dif + int_dif * (1.0 - arrows_per_pixel / 4.0)).clamp(0.0, MAX_DOUBT);
     let intensity_doubt = if params.photometric && left.has_intensity() && right.has_intensity() {
-        let (photo, evidence) = photometric_doubt(&lines);
+        let (photo, evidence) = totals.photometric_doubt();
         (1.0 - evidence) * tie_breakers + evidence * photo
     } else {
         tie_breakers
@@ -1461,11 +1723,7 @@ fn evaluate_lines(
                 found: Vec::new(),
             };
             let mut found = Vec::new();
-            let (above, below) = (
-                (*rows.start() - top) as usize,
-                (*rows.end() - top) as usize + 1,
-            );
-            for &line in &lines[above..below] {
+            for line in &fresh {
                 line_context(
                     line,
                     (left, right),
@@ -1508,6 +1766,7 @@ fn evaluate_lines(
             }));
         }
     }
+    let lines: Vec<&Line> = (0..h).map(line_at).collect();
     // (left neighbour, right neighbour) with its doubt factor.
     let mut pairs: Vec<(Pair, f64)> = Vec::new();
     let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();

@@ -153,7 +153,13 @@ impl Memo {
         }
         self.bytes += size;
         if self.bytes > self.budget / 2 {
-            self.older = std::mem::take(&mut self.entries);
+            // The new generation will hold about as many: sized at once, not grown (each
+            // growth rehashes the table).
+            let capacity = self.entries.len();
+            self.older = std::mem::replace(
+                &mut self.entries,
+                HashMap::with_capacity_and_hasher(capacity, Default::default()),
+            );
             self.bytes = 0;
             self.resets += 1;
         }
