@@ -743,24 +743,25 @@ impl<'a> Fuser<'a> {
             return evaluation;
         }
         let a = adding.expect("a deferred evaluation is an expansion");
-        let expansion = Expansion {
-            lines: self.lines_of(a.of),
-            side: a.side,
-            region: a.region,
-        };
+        let lines = self.lines_of(a.of);
         let hypothesis = Hypothesis { left, right };
-        let params = self.evaluator();
-        let full = evaluate_alone_expanding(
-            self.left,
-            self.right,
-            hypothesis,
-            params,
-            f64::INFINITY,
-            Some(expansion),
+        let full = evaluation.alone().with_lists_from(lines);
+        debug_assert!(
+            Alone::Possible(Arc::clone(&full))
+                == evaluate_alone_expanding(
+                    self.left,
+                    self.right,
+                    hypothesis,
+                    self.evaluator(),
+                    f64::INFINITY,
+                    Some(Expansion {
+                        lines,
+                        side: a.side,
+                        region: a.region,
+                    }),
+                ),
+            "a deferred expansion's lists differ from its evaluation's"
         );
-        let Alone::Possible(full) = full else {
-            unreachable!("a possible hypothesis is possible again")
-        };
         let mut key = Vec::new();
         Memo::key_of(hypothesis, &mut key);
         learned.push((key, Alone::Possible(Arc::clone(&full))));
@@ -1711,6 +1712,11 @@ impl<'a> Fuser<'a> {
             self.absorbed[side_index(side)][q as usize] += 1;
         }
         self.net.break_match(m);
+        // The grown match's lines are made from the match's (only the region's rows afresh).
+        let parent = self
+            .line_caches
+            .get_mut(m.0 as usize)
+            .and_then(std::sync::OnceLock::take);
         self.forget_lines(m);
         self.index_lines(m, false);
         self.stats.broken += 1;
@@ -1719,6 +1725,17 @@ impl<'a> Fuser<'a> {
             candidate.right,
             candidate.evaluation.into_evaluation(),
         ));
+        if let Some(parent) = parent {
+            self.lines_ready();
+            let g = self.net.get(grown);
+            let hypothesis = Hypothesis {
+                left: &g.left_parts,
+                right: &g.right_parts,
+            };
+            let (side, q) = best_added;
+            let lines = parent.grown(self.left, self.right, hypothesis, self.evaluator(), side, q);
+            self.line_caches[grown.0 as usize] = std::sync::OnceLock::from(lines);
+        }
         self.index_lines(grown, true);
         if self.params.carried_growth {
             let extent = extent(

@@ -208,7 +208,7 @@ pub const MAX_DISTRIBUTION: usize = 256;
 
 /// A run of part pixels in one image: west-most and east-most pixel, and how many part pixels
 /// lie between them.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Span {
     west: i64,
     east: i64,
@@ -248,7 +248,7 @@ impl Span {
 /// merged: `spans[starts[k]..starts[k + 1]]` is line `top + k`. One pass over the parts'
 /// intervals, rather than a search per part and line (a match of many parts spans many lines
 /// that most of its parts do not reach).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 struct LineSpans {
     spans: Vec<Span>,
     starts: Vec<usize>,
@@ -411,7 +411,7 @@ fn merge_touching(spans: &mut [Span]) -> usize {
 /// evaluates every exterior neighbour of a match, and the match finder every unfused region
 /// opposite one of its parts) compute only the lines that region lies on. A line's geometry
 /// depends on that line's spans alone, so the other lines are the match's own, bit for bit.
-#[derive(Debug)]
+#[derive(Debug, PartialEq)]
 pub struct LineCache {
     top: u32,
     bottom: u32,
@@ -562,7 +562,7 @@ impl LineTerms {
 }
 
 /// The sums of lines' [`LineTerms`] (and their least disparities).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Totals {
     geometric: i64,
     shape: i64,
@@ -632,6 +632,16 @@ impl Totals {
         }
     }
 
+    /// The least disparity of lines whose least disparities are `least` (fused, possible):
+    /// the least fused one, or, with none fused, the least of the possible groups; `None`
+    /// with neither.
+    fn minimum_disparity_of(&(fused, possible): &(i64, i64)) -> Option<u32> {
+        [fused, possible]
+            .into_iter()
+            .find(|&d| d < i64::MAX)
+            .map(|d| d as u32)
+    }
+
     /// The least disparity among the fused boundaries, or, with none fused, the least of the
     /// possible groups (there is one).
     fn minimum_disparity(&self) -> u32 {
@@ -659,7 +669,7 @@ impl Totals {
 }
 
 /// One search for occluders of a match's line, and where in [`LineCache::found`] its answer is.
-#[derive(Debug)]
+#[derive(Debug, PartialEq)]
 struct Scan {
     side: Side,
     range: (i64, i64),
@@ -718,6 +728,121 @@ impl LineCache {
                 geometry(l.on(k), r.on(k), y, max_d, per_line, census)
             })
             .collect();
+        let composites = [
+            Composite::of(left, Parts::new(hypothesis.left)),
+            Composite::of(right, Parts::new(hypothesis.right)),
+        ];
+        LineCache::finished(
+            (left, right),
+            hypothesis,
+            params,
+            (top, bottom),
+            unmerged,
+            lines,
+            composites,
+            None,
+        )
+    }
+
+    /// The lines of `hypothesis`, which is this match with `region` of image `side` added: its
+    /// lines but the region's rows are this match's, and where the minimum disparity stays, so
+    /// are their searches for occluders and fused boundaries. The same as [`LineCache::new`].
+    pub fn grown(
+        &self,
+        left: &View,
+        right: &View,
+        hypothesis: Hypothesis,
+        params: EvaluatorParams,
+        side: Side,
+        region: u32,
+    ) -> Self {
+        let view = if side == Side::Left { left } else { right };
+        let r = view.region(region);
+        let (from, to) = (r.location.line, r.bottom);
+        if from < self.top || to > self.bottom {
+            return LineCache::new(left, right, hypothesis, params);
+        }
+        let (top, bottom) = (self.top, self.bottom);
+        let pixels = correlates(left, right, params);
+        let per_line = MAX_DOUBT / (bottom - top + 1) as f64;
+        let max_d = params.max_disparity as i64;
+        let s = crate::state::side_index(side);
+        let (a, b) = ((from - top) as usize, (to - top) as usize + 1);
+        let added = LineSpans::unmerged(view, &[region], from, to, pixels);
+        // The image's spans with the region's merged into its rows, west to east.
+        let mut unmerged = [self.unmerged[0].clone(), self.unmerged[1].clone()];
+        let known = &self.unmerged[s];
+        let mut spans = Vec::with_capacity(known.spans.len() + added.spans.len());
+        let mut starts = Vec::with_capacity(known.starts.len());
+        for k in 0..self.lines.len() {
+            starts.push(spans.len());
+            if (a..b).contains(&k) {
+                merge_by_west(known.on(k), added.on(k - a), &mut spans);
+            } else {
+                spans.extend_from_slice(known.on(k));
+            }
+        }
+        starts.push(spans.len());
+        unmerged[s] = LineSpans { spans, starts };
+        let mut scratch = [Vec::new(), Vec::new()];
+        let lines: Vec<Line> = (0..self.lines.len())
+            .map(|k| {
+                if !(a..b).contains(&k) {
+                    return self.lines[k].clone();
+                }
+                for (image, row) in scratch.iter_mut().enumerate() {
+                    row.clear();
+                    row.extend_from_slice(unmerged[image].on(k));
+                    let n = merge_touching(row);
+                    row.truncate(n);
+                }
+                let y = top + k as u32;
+                let census = census_rows(left, right, y, params);
+                geometry(&scratch[0], &scratch[1], y, max_d, per_line, census)
+            })
+            .collect();
+        let mut composites = self.composites;
+        let parts = Parts::new(if side == Side::Left {
+            hypothesis.left
+        } else {
+            hypothesis.right
+        });
+        // (The region itself is never asked of the parts.)
+        composites[s].add(view, parts, region);
+        let cache = LineCache::finished(
+            (left, right),
+            hypothesis,
+            params,
+            (top, bottom),
+            unmerged,
+            lines,
+            composites,
+            Some((self, a..b)),
+        );
+        debug_assert!(
+            cache == LineCache::new(left, right, hypothesis, params),
+            "a grown match's lines differ from its lines made afresh"
+        );
+        cache
+    }
+
+    /// A match's lines with what is made of them: the sums of their terms, the searches for
+    /// occluders and the fused boundaries. A `parent` (the match without the region added, and
+    /// the region's rows) gives its lines' searches and boundaries where they are the same.
+    #[allow(clippy::too_many_arguments)]
+    fn finished(
+        (left, right): (&View, &View),
+        hypothesis: Hypothesis,
+        params: EvaluatorParams,
+        (top, bottom): (u32, u32),
+        unmerged: [LineSpans; 2],
+        lines: Vec<Line>,
+        composites: [Composite; 2],
+        parent: Option<(&LineCache, std::ops::Range<usize>)>,
+    ) -> Self {
+        let pixels = correlates(left, right, params);
+        let per_line = MAX_DOUBT / (bottom - top + 1) as f64;
+        let max_d = params.max_disparity as i64;
         let mut cache = LineCache {
             top,
             bottom,
@@ -732,12 +857,8 @@ impl LineCache {
             prefix: Vec::new(),
             least_above: Vec::new(),
             least_below: Vec::new(),
-            composites: [
-                Composite::of(left, Parts::new(hypothesis.left)),
-                Composite::of(right, Parts::new(hypothesis.right)),
-            ],
+            composites,
         };
-        // Without a minimum disparity (no possible line) no expansion keeps a line's excuses.
         let h = cache.lines.len();
         let widths = (left.width() as i64, right.width() as i64);
         let mut sum = Totals::default();
@@ -771,14 +892,35 @@ impl LineCache {
             below.add(&LineTerms::of(None, line, None, per_line, false, widths));
             cache.least_below[k] = (below.least_fused, below.least_possible);
         }
-        cache.minimum_disparity = minimum_disparity(cache.lines.iter());
-        if let Some(d) = cache.minimum_disparity {
-            let parts = [Parts::new(hypothesis.left), Parts::new(hypothesis.right)];
-            let whole = 1.0 / (bottom - top + 1) as f64;
-            let last_column = left.width() - 1;
-            let mut found = Vec::new();
-            for line in &cache.lines {
-                line_context(
+        cache.minimum_disparity = Totals::minimum_disparity_of(&cache.least_above[h]);
+        // Without a minimum disparity (no possible line) no expansion keeps a line's excuses.
+        let Some(d) = cache.minimum_disparity else {
+            return cache;
+        };
+        // A parent searched its lines at the same disparity: theirs are these lines' own.
+        let parent = parent.filter(|(p, _)| p.minimum_disparity == Some(d));
+        let parts = [Parts::new(hypothesis.left), Parts::new(hypothesis.right)];
+        let whole = 1.0 / (bottom - top + 1) as f64;
+        let last_column = left.width() - 1;
+        let mut found = Vec::new();
+        for (k, line) in cache.lines.iter().enumerate() {
+            match &parent {
+                Some((p, fresh)) if !fresh.contains(&k) => {
+                    let (s0, s1) = (p.scan_starts[k] as usize, p.scan_starts[k + 1] as usize);
+                    for scan in &p.scans[s0..s1] {
+                        let from = cache.found.len() as u32;
+                        cache.found.extend_from_slice(
+                            &p.found[scan.found.start as usize..scan.found.end as usize],
+                        );
+                        cache.scans.push(Scan {
+                            found: from..cache.found.len() as u32,
+                            ..*scan
+                        });
+                    }
+                    let (f0, f1) = (p.facing_starts[k] as usize, p.facing_starts[k + 1] as usize);
+                    cache.facings.extend_from_slice(&p.facings[f0..f1]);
+                }
+                _ => line_context(
                     line,
                     (left, right),
                     (d as i64, max_d, whole),
@@ -804,10 +946,10 @@ impl LineCache {
                                 .push((b.beyond, b.facing(line.y, 0, last_column)));
                         }
                     },
-                );
-                cache.scan_starts.push(cache.scans.len() as u32);
-                cache.facing_starts.push(cache.facings.len() as u32);
+                ),
             }
+            cache.scan_starts.push(cache.scans.len() as u32);
+            cache.facing_starts.push(cache.facings.len() as u32);
         }
         cache
     }
@@ -879,7 +1021,7 @@ fn correlates(left: &View, right: &View, params: EvaluatorParams) -> bool {
 }
 
 /// One group of a line's distribution: a left span against a right span.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Group {
     left: Span,
     right: Span,
@@ -997,7 +1139,7 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Groups {
 }
 
 /// A line's groups: nearly always one, kept inline (no allocation per line and evaluation).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 enum Groups {
     None,
     One(Group),
@@ -1017,7 +1159,7 @@ impl std::ops::Deref for Groups {
 }
 
 /// The geometry of one line of the match.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 struct Line {
     y: u32,
     /// Present in the left / right image.
@@ -1244,6 +1386,112 @@ impl AloneEvaluation {
         self.deferred.as_ref().map_or(0, |d| d.bytes())
     }
 
+    /// A deferred expansion with its lists, made from the lines of its match (`lines`, those
+    /// it was evaluated from) and its fresh lines' context: what [`evaluate_alone_expanding`]
+    /// gives it, without evaluating it again. The lists are in the order the evaluator makes
+    /// them: searches and boundaries line by line, each list's entries in order of first
+    /// appearance.
+    pub fn with_lists_from(&self, lines: &LineCache) -> Arc<AloneEvaluation> {
+        let d = self.deferred.as_ref().expect("a deferred evaluation");
+        let (a, b) = ((d.rows.0 - d.top) as usize, (d.rows.1 - d.top) as usize + 1);
+        let h = lines.lines.len();
+        let cached = |k: usize| lines.scan_starts[k] as usize;
+        let kept_scans = lines.scans[..cached(a)].iter().map(|s| {
+            (
+                s.side,
+                s.share,
+                &lines.found[s.found.start as usize..s.found.end as usize],
+            )
+        });
+        let fresh_scans = d
+            .scans
+            .iter()
+            .map(|(side, share, f)| (*side, *share, &d.found[f.start as usize..f.end as usize]));
+        let below_scans = lines.scans[cached(b)..cached(h)].iter().map(|s| {
+            (
+                s.side,
+                s.share,
+                &lines.found[s.found.start as usize..s.found.end as usize],
+            )
+        });
+        let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
+        let mut shares: Vec<(u32, f64)> = Vec::new();
+        for (side, share, occluders) in kept_scans.chain(fresh_scans).chain(below_scans) {
+            let at = match excuses
+                .iter()
+                .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
+            {
+                Some(k) => {
+                    excuses[k].1 += share;
+                    k
+                }
+                None => {
+                    excuses.push(((side, occluders.to_vec()), share));
+                    excuses.len() - 1
+                }
+            };
+            shares.push((at as u32, share));
+        }
+        shares.sort_by_key(|&(e, _)| e);
+        let faced = |k: usize| lines.facing_starts[k] as usize;
+        let boundaries = lines.facings[..faced(a)]
+            .iter()
+            .chain(&d.facings)
+            .chain(&lines.facings[faced(b)..faced(h)]);
+        let mut pairs: Vec<(Pair, f64)> = Vec::new();
+        let mut facings = Vec::with_capacity(faced(h) + d.facings.len());
+        let mut points = Vec::with_capacity(facings.capacity());
+        for (beyond, f) in boundaries {
+            let pair = match pairs.iter().rposition(|(k, _)| k == beyond) {
+                Some(k) => {
+                    pairs[k].1 += f.weight;
+                    k
+                }
+                None => {
+                    pairs.push((*beyond, f.weight));
+                    pairs.len() - 1
+                }
+            };
+            facings.push(Facing {
+                pair: pair as u32,
+                ..*f
+            });
+            points.push(FusedPoint {
+                line: f.line,
+                column_left: f.column,
+                column_right: f.column - f.disparity,
+                east: f.east,
+            });
+        }
+        let e = &self.evaluation;
+        Arc::new(AloneEvaluation {
+            geometric: self.geometric,
+            evaluation: Evaluation {
+                neighbor_pairs: pairs
+                    .into_iter()
+                    .map(|((left, right), doubt_factor)| NeighborPair {
+                        left,
+                        right,
+                        doubt_factor,
+                    })
+                    .collect(),
+                occlusion_excuses: excuses
+                    .into_iter()
+                    .map(|((side, occluders), doubt_factor)| OcclusionExcuse {
+                        side,
+                        occluders,
+                        doubt_factor,
+                    })
+                    .collect(),
+                occlusion_shares: shares,
+                facings,
+                points,
+                ..e.clone()
+            },
+            deferred: None,
+        })
+    }
+
     /// The added region (image and identifier) of an expansion whose lists are deferred.
     pub fn deferred_region(&self) -> Option<(Side, u32)> {
         self.deferred.as_ref().map(|d| (d.side, d.region))
@@ -1338,6 +1586,11 @@ impl Evaluated {
     /// [`Self::with_lists`]).
     pub fn is_deferred(&self) -> bool {
         self.alone.deferred.is_some()
+    }
+
+    /// Its context-free part.
+    pub fn alone(&self) -> &Arc<AloneEvaluation> {
+        &self.alone
     }
 
     /// The same evaluation with the lists of `alone`, the same hypothesis evaluated in full.
@@ -1998,23 +2251,6 @@ impl<'p> Parts<'p> {
             self.ids.contains(&q)
         }
     }
-}
-
-/// The least disparity among the fusible boundaries of `lines`, or, with none fused, the
-/// least of their possible groups; `None` without a possible line.
-fn minimum_disparity<'l>(lines: impl Iterator<Item = &'l Line> + Clone) -> Option<u32> {
-    lines
-        .clone()
-        .flat_map(|l| l.groups.iter().flat_map(|g| [g.west, g.east]))
-        .flatten()
-        .min()
-        .or_else(|| {
-            lines
-                .flat_map(|l| l.groups.iter().filter(|g| g.possible))
-                .map(|g| (g.left.west - g.right.east).max(0))
-                .min()
-        })
-        .map(|d| d as u32)
 }
 
 /// The searches for occluders that a line's occlusion excuses make, in the order the
