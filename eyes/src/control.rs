@@ -728,16 +728,16 @@ impl<'a> Fuser<'a> {
     }
 
     /// A candidate's lists, when its evaluation deferred them (an expansion from its match's
-    /// lines): the hypothesis evaluated again from those lines, in full. The full evaluation is
-    /// put in `learned`, for the memo: a candidate that fails the checks after it (the common
-    /// condition) is weighed again when its context changes.
+    /// lines): made from those lines and its fresh lines' context. They are not put in the
+    /// memo: a match of hundreds of lines has lists of tens of kilobytes, and at full size a
+    /// few hundred of them turned the memo's generation (measured: ARCHITECTURE.md, session
+    /// 21).
     fn complete(
         &self,
         evaluation: Evaluated,
         left: &[u32],
         right: &[u32],
         adding: Option<Adding>,
-        learned: &mut Vec<(Vec<u32>, Alone)>,
     ) -> Evaluated {
         if !evaluation.is_deferred() {
             return evaluation;
@@ -762,9 +762,6 @@ impl<'a> Fuser<'a> {
                 ),
             "a deferred expansion's lists differ from its evaluation's"
         );
-        let mut key = Vec::new();
-        Memo::key_of(hypothesis, &mut key);
-        learned.push((key, Alone::Possible(Arc::clone(&full))));
         let evaluation = evaluation.with_lists(full);
         debug_assert_eq!(
             contextual_doubt(
@@ -1094,8 +1091,7 @@ impl<'a> Fuser<'a> {
                 if evaluation.total_doubt >= below_breaks {
                     return true;
                 }
-                let evaluation =
-                    fuser.complete(evaluation, left, right, adding, &mut local.learned);
+                let evaluation = fuser.complete(evaluation, left, right, adding);
                 let mut breaks = breaks.to_vec();
                 let disordered = fuser.disordered_with(&evaluation, &breaks);
                 if !disordered.is_empty() {
@@ -1657,11 +1653,7 @@ impl<'a> Fuser<'a> {
                 side,
                 region: q,
             };
-            let mut learned = Vec::new();
-            let evaluation = self.complete(evaluation, &left, &right, Some(adding), &mut learned);
-            for (key, alone) in learned {
-                self.memo.learn(key, alone);
-            }
+            let evaluation = self.complete(evaluation, &left, &right, Some(adding));
             let mut breaks = vec![m];
             if let Some(other) = self.net.bound[side_index(side)][q as usize] {
                 breaks.push(other);
