@@ -443,36 +443,10 @@ pub struct LineCache {
     least_below: Vec<(i64, i64)>,
 }
 
-/// What a line adds to a hypothesis's local doubt (III D), each doubt in the exact units of
-/// [`exact`], so that the lines' sums do not depend on their order: an expansion's sums are its
-/// match's with its fresh lines' terms (and their neighbours', whose smoothness they change)
-/// put in place of the match's there.
-#[derive(Debug, Clone, Copy)]
-struct LineTerms {
-    /// The geometric doubt, and the doubt with the line's disparity smoothness.
-    geometric: i64,
-    shape: i64,
-    /// 1 for a fusible line (a possible group); 1 for one with a fused boundary inside both
-    /// images (see "No evidence, no match").
-    possible: u32,
-    seen: u32,
-    /// A fusible line's intensity difference, the mean over its possible groups (INT_DIF line
-    /// by line).
-    intensity: i64,
-    /// 1 for a fusible line whose census sees texture, and its share of census bits that
-    /// differ.
-    textured: u32,
-    photo: i64,
-    /// The least disparity of its fused boundaries, and of its possible groups (`i64::MAX`:
-    /// none).
-    least_fused: i64,
-    least_possible: i64,
-}
-
-impl LineTerms {
+impl Totals {
     /// The terms of `line`, between `prev` and `next` (the smoothness test needs both);
     /// `widths` of the images.
-    fn of(
+    fn of_line(
         prev: Option<&Line>,
         line: &Line,
         next: Option<&Line>,
@@ -531,7 +505,7 @@ impl LineTerms {
             0
         };
         let textured = possible && line.photo[1] > 0;
-        LineTerms {
+        Totals {
             geometric: exact(line.doubt),
             shape: exact(shape),
             possible: possible as u32,
@@ -561,16 +535,28 @@ impl LineTerms {
     }
 }
 
-/// The sums of lines' [`LineTerms`] (and their least disparities).
+/// What lines add to a hypothesis's local doubt (III D), summed: each doubt in the exact units
+/// of [`exact`], so that the sums do not depend on the lines' order. An expansion's sums are
+/// its match's with its fresh lines' terms (and their neighbours', whose smoothness they
+/// change) put in place of the match's there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Totals {
+    /// The geometric doubt, and the doubt with the lines' disparity smoothness.
     geometric: i64,
     shape: i64,
+    /// Fusible lines (with a possible group), and lines with a fused boundary inside both
+    /// images (see "No evidence, no match").
     possible: u32,
     seen: u32,
+    /// Over the fusible lines, each line's intensity difference, the mean over its possible
+    /// groups (INT_DIF line by line).
     intensity: i64,
+    /// Fusible lines whose census sees texture, and the sum of their shares of census bits
+    /// that differ.
     textured: u32,
     photo: i64,
+    /// The least disparity of the fused boundaries, and of the possible groups (`i64::MAX`:
+    /// none).
     least_fused: i64,
     least_possible: i64,
 }
@@ -592,7 +578,7 @@ impl Default for Totals {
 }
 
 impl Totals {
-    fn add(&mut self, t: &LineTerms) {
+    fn add(&mut self, t: &Totals) {
         self.geometric += t.geometric;
         self.shape += t.shape;
         self.possible += t.possible;
@@ -871,7 +857,7 @@ impl LineCache {
                 .push((sum.least_fused, sum.least_possible));
             let (prev, next) = (k.checked_sub(1), (k + 1 < h).then_some(k + 1));
             let line = &cache.lines;
-            sum.add(&LineTerms::of(
+            sum.add(&Totals::of_line(
                 prev.map(|j| &line[j]),
                 &line[k],
                 next.map(|j| &line[j]),
@@ -889,7 +875,7 @@ impl LineCache {
         for k in (0..h).rev() {
             let line = &cache.lines[k];
             // Only the least disparities, which do not depend on the neighbours.
-            below.add(&LineTerms::of(None, line, None, per_line, false, widths));
+            below.add(&Totals::of_line(None, line, None, per_line, false, widths));
             cache.least_below[k] = (below.least_fused, below.least_possible);
         }
         cache.minimum_disparity = Totals::minimum_disparity_of(&cache.least_above[h]);
@@ -1865,7 +1851,7 @@ fn evaluate_lines(
     for k in from..to {
         let prev = k.checked_sub(1).map(line_at);
         let next = (k + 1 < h).then(|| line_at(k + 1));
-        totals.add(&LineTerms::of(
+        totals.add(&Totals::of_line(
             prev,
             line_at(k),
             next,
@@ -1933,7 +1919,7 @@ fn evaluate_lines(
     let int_dif = match params.intensity {
         IntensityComparison::AreaToArea => (il - ir).abs() * MAX_DOUBT / 255.0,
         IntensityComparison::LineByLine | IntensityComparison::Correlation => {
-            // Each line with fusible groups weighs equally ([`LineTerms::intensity`]).
+            // Each line with fusible groups weighs equally ([`Totals::intensity`]).
             inexact(totals.intensity) / totals.possible as f64 * MAX_DOUBT / 255.0
         }
     };

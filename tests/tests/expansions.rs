@@ -40,32 +40,9 @@ fn an_expansion_from_its_matchs_lines_is_its_full_evaluation() {
                 (Side::Left, &lv, &s.left_parts),
                 (Side::Right, &rv, &s.right_parts),
             ] {
-                let mut exterior: Vec<u32> = parts
-                    .iter()
-                    .flat_map(|&p| {
-                        view.network
-                            .outsiders_of(p as usize)
-                            .iter()
-                            .map(|o| o.region)
-                    })
-                    .filter(|q| parts.binary_search(q).is_err())
-                    .collect();
-                exterior.sort_unstable();
-                exterior.dedup();
-                for q in exterior {
-                    let mut grown = parts.clone();
-                    grown.insert(grown.partition_point(|&p| p < q), q);
-                    let hypothesis = if side == Side::Left {
-                        Hypothesis {
-                            left: &grown,
-                            right: &s.right_parts,
-                        }
-                    } else {
-                        Hypothesis {
-                            left: &s.left_parts,
-                            right: &grown,
-                        }
-                    };
+                for q in exterior(view, parts) {
+                    let grown = with(parts, q);
+                    let hypothesis = expanded(s, side, &grown);
                     let region = view.region(q);
                     from_lines += (region.location.line >= top && region.bottom <= bottom) as u32;
                     let expansion = Expansion {
@@ -142,32 +119,9 @@ fn a_deferred_expansion_weighs_as_its_full_evaluation() {
             (Side::Left, &lv, &s.left_parts),
             (Side::Right, &rv, &s.right_parts),
         ] {
-            let mut exterior: Vec<u32> = parts
-                .iter()
-                .flat_map(|&p| {
-                    view.network
-                        .outsiders_of(p as usize)
-                        .iter()
-                        .map(|o| o.region)
-                })
-                .filter(|q| parts.binary_search(q).is_err())
-                .collect();
-            exterior.sort_unstable();
-            exterior.dedup();
-            for q in exterior {
-                let mut grown = parts.clone();
-                grown.insert(grown.partition_point(|&p| p < q), q);
-                let hypothesis = if side == Side::Left {
-                    Hypothesis {
-                        left: &grown,
-                        right: &s.right_parts,
-                    }
-                } else {
-                    Hypothesis {
-                        left: &s.left_parts,
-                        right: &grown,
-                    }
-                };
+            for q in exterior(view, parts) {
+                let grown = with(parts, q);
+                let hypothesis = expanded(s, side, &grown);
                 let expansion = Expansion {
                     lines: &lines,
                     side,
@@ -205,4 +159,44 @@ fn a_deferred_expansion_weighs_as_its_full_evaluation() {
         }
     }
     assert!(deferred > 500, "only {deferred} deferred expansions");
+}
+
+/// The exterior neighbours of a match's parts in one image (their outsiders not among them),
+/// ascending: the regions growth may add.
+fn exterior(view: &View, parts: &[u32]) -> Vec<u32> {
+    let mut exterior: Vec<u32> = parts
+        .iter()
+        .flat_map(|&p| {
+            view.network
+                .outsiders_of(p as usize)
+                .iter()
+                .map(|o| o.region)
+        })
+        .filter(|q| parts.binary_search(q).is_err())
+        .collect();
+    exterior.sort_unstable();
+    exterior.dedup();
+    exterior
+}
+
+/// `parts` with `q` added, ascending.
+fn with(parts: &[u32], q: u32) -> Vec<u32> {
+    let mut grown = parts.to_vec();
+    grown.insert(grown.partition_point(|&p| p < q), q);
+    grown
+}
+
+/// The match `s` with its parts in image `side` replaced by `grown`.
+fn expanded<'h>(s: &'h eyes::Steregion, side: Side, grown: &'h [u32]) -> Hypothesis<'h> {
+    if side == Side::Left {
+        Hypothesis {
+            left: grown,
+            right: &s.right_parts,
+        }
+    } else {
+        Hypothesis {
+            left: &s.left_parts,
+            right: grown,
+        }
+    }
 }
