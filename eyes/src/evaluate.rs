@@ -677,9 +677,13 @@ impl KeptSums {
         let mut sum = 0i64;
         sums.push(sum);
         for k in 0..lines.lines.len() {
-            let (f0, f1) = (lines.facing_starts[k], lines.facing_starts[k + 1]);
-            for (beyond, f) in &lines.facings[f0 as usize..f1 as usize] {
-                sum += facing_term(f, *beyond, context);
+            // (Lines with no minimum disparity, no possible line, list nothing.)
+            if let (Some(&f0), Some(&f1)) =
+                (lines.facing_starts.get(k), lines.facing_starts.get(k + 1))
+            {
+                for (beyond, f) in &lines.facings[f0 as usize..f1 as usize] {
+                    sum += facing_term(f, *beyond, context);
+                }
             }
             if let (Some(&s0), Some(&s1)) = (lines.scan_starts.get(k), lines.scan_starts.get(k + 1))
             {
