@@ -1407,20 +1407,7 @@ impl AloneEvaluation {
         let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
         let mut shares: Vec<(u32, f64)> = Vec::new();
         for (side, share, occluders) in kept_scans.chain(fresh_scans).chain(below_scans) {
-            let at = match excuses
-                .iter()
-                .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
-            {
-                Some(k) => {
-                    excuses[k].1 += share;
-                    k
-                }
-                None => {
-                    excuses.push(((side, occluders.to_vec()), share));
-                    excuses.len() - 1
-                }
-            };
-            shares.push((at as u32, share));
+            add_excuse(&mut excuses, &mut shares, side, occluders, share);
         }
         shares.sort_by_key(|&(e, _)| e);
         let faced = |k: usize| lines.facing_starts[k] as usize;
@@ -1432,20 +1419,8 @@ impl AloneEvaluation {
         let mut facings = Vec::with_capacity(faced(h) + d.facings.len());
         let mut points = Vec::with_capacity(facings.capacity());
         for (beyond, f) in boundaries {
-            let pair = match pairs.iter().rposition(|(k, _)| k == beyond) {
-                Some(k) => {
-                    pairs[k].1 += f.weight;
-                    k
-                }
-                None => {
-                    pairs.push((*beyond, f.weight));
-                    pairs.len() - 1
-                }
-            };
-            facings.push(Facing {
-                pair: pair as u32,
-                ..*f
-            });
+            let pair = add(&mut pairs, *beyond, f.weight);
+            facings.push(Facing { pair, ..*f });
             points.push(FusedPoint {
                 line: f.line,
                 column_left: f.column,
@@ -2014,20 +1989,6 @@ fn evaluate_lines(
     let mut pairs: Vec<(Pair, f64)> = Vec::new();
     let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
     let mut shares: Vec<(u32, f64)> = Vec::new();
-    // Keys are unique in their list, so searching from its end finds the same entry, soonest:
-    // a line's neighbours are mostly the line above's.
-    fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
-        match list.iter().rposition(|(k, _)| *k == key) {
-            Some(k) => {
-                list[k].1 += factor;
-                k as u32
-            }
-            None => {
-                list.push((key, factor));
-                list.len() as u32 - 1
-            }
-        }
-    }
     // A fused point (and a facing) for every fusible boundary of a group: sized at once.
     let fused_boundaries: usize = lines
         .iter()
@@ -2069,20 +2030,7 @@ fn evaluate_lines(
                         found.as_slice()
                     }
                 };
-                let at = match excuses
-                    .iter()
-                    .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
-                {
-                    Some(k) => {
-                        excuses[k].1 += share;
-                        k
-                    }
-                    None => {
-                        excuses.push(((side, occluders.to_vec()), share));
-                        excuses.len() - 1
-                    }
-                };
-                shares.push((at as u32, share));
+                add_excuse(&mut excuses, &mut shares, side, occluders, share);
             },
             |b| {
                 let pair = add(&mut pairs, b.beyond, b.share);
@@ -2128,6 +2076,47 @@ fn evaluate_lines(
         },
         deferred: None,
     }))
+}
+
+/// Adds `factor` to the entry of `key` in `list`, appending it if new; its index. Keys are
+/// unique in their list, so searching from its end finds the same entry, soonest: a line's
+/// neighbours are mostly the line above's.
+fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
+    match list.iter().rposition(|(k, _)| *k == key) {
+        Some(k) => {
+            list[k].1 += factor;
+            k as u32
+        }
+        None => {
+            list.push((key, factor));
+            list.len() as u32 - 1
+        }
+    }
+}
+
+/// Adds one search for occluders (its image, what it found, its share) to the excuses, one per
+/// image and occluders in order of first appearance, and to the searches' shares.
+fn add_excuse(
+    excuses: &mut Vec<((Side, Vec<u32>), f64)>,
+    shares: &mut Vec<(u32, f64)>,
+    side: Side,
+    occluders: &[u32],
+    share: f64,
+) {
+    let at = match excuses
+        .iter()
+        .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
+    {
+        Some(k) => {
+            excuses[k].1 += share;
+            k
+        }
+        None => {
+            excuses.push(((side, occluders.to_vec()), share));
+            excuses.len() - 1
+        }
+    };
+    shares.push((at as u32, share));
 }
 
 /// A neighbour pair's regions: the left and right neighbours beyond a fused boundary.
