@@ -177,6 +177,18 @@ pub struct Facing {
     pub last_column: u32,
 }
 
+impl Facing {
+    /// The fused boundary point it stands on.
+    pub fn point(&self) -> FusedPoint {
+        FusedPoint {
+            line: self.line,
+            column_left: self.column,
+            column_right: self.column - self.disparity,
+            east: self.east,
+        }
+    }
+}
+
 /// One fused boundary point (the wire type: EYES's points go to 3-BUILD as they are).
 pub use protocol::FusedPoint;
 
@@ -385,6 +397,15 @@ fn merge_by_west(a: &[Span], b: &[Span], out: &mut Vec<Span>) {
     }
 }
 
+/// The spans of `a` and of `b` (each west to east, none overlapping) into `row`, west to east
+/// and the touching ones merged: a line's spans as a hypothesis gives them.
+fn merged_row(a: &[Span], b: &[Span], row: &mut Vec<Span>) {
+    row.clear();
+    merge_by_west(a, b, row);
+    let n = merge_touching(row);
+    row.truncate(n);
+}
+
 /// Merges the touching spans of one line (west to east) in place; returns how many remain,
 /// at the front.
 fn merge_touching(spans: &mut [Span]) -> usize {
@@ -435,11 +456,9 @@ pub struct LineCache {
     /// The match's composites, left and right.
     composites: [Composite; 2],
     /// What the match's lines add to its local doubt, summed from its first line:
-    /// `prefix[k]` over the lines above its `k`th.
+    /// `prefix[k]` over the lines above its `k`th (with their least disparities).
     prefix: Vec<Totals>,
-    /// The least fused and least possible disparities of the lines above the `k`th
-    /// (`least_above[k]`) and of the `k`th and below (`least_below[k]`).
-    least_above: Vec<(i64, i64)>,
+    /// The least fused and least possible disparities of the `k`th line and below.
     least_below: Vec<(i64, i64)>,
 }
 
@@ -781,10 +800,7 @@ impl LineCache {
                     return self.lines[k].clone();
                 }
                 for (image, row) in scratch.iter_mut().enumerate() {
-                    row.clear();
-                    row.extend_from_slice(unmerged[image].on(k));
-                    let n = merge_touching(row);
-                    row.truncate(n);
+                    merged_row(unmerged[image].on(k), &[], row);
                 }
                 let y = top + k as u32;
                 let census = census_rows(left, right, y, params);
@@ -845,7 +861,6 @@ impl LineCache {
             facings: Vec::new(),
             facing_starts: vec![0],
             prefix: Vec::new(),
-            least_above: Vec::new(),
             least_below: Vec::new(),
             composites,
         };
@@ -853,36 +868,31 @@ impl LineCache {
         let widths = (left.width() as i64, right.width() as i64);
         let mut sum = Totals::default();
         cache.prefix.reserve(h + 1);
-        cache.least_above.reserve(h + 1);
+        // Each line's own least disparities, for the sums from below.
+        let mut least = Vec::with_capacity(h);
         for k in 0..h {
-            cache.prefix.push(sum.sum(&Totals::default()));
-            cache
-                .least_above
-                .push((sum.least_fused, sum.least_possible));
+            cache.prefix.push(sum);
             let (prev, next) = (k.checked_sub(1), (k + 1 < h).then_some(k + 1));
             let line = &cache.lines;
-            sum.add(&Totals::of_line(
+            let terms = Totals::of_line(
                 prev.map(|j| &line[j]),
                 &line[k],
                 next.map(|j| &line[j]),
                 per_line,
                 pixels,
                 widths,
-            ));
+            );
+            least.push((terms.least_fused, terms.least_possible));
+            sum.add(&terms);
         }
-        cache.prefix.push(sum.sum(&Totals::default()));
-        cache
-            .least_above
-            .push((sum.least_fused, sum.least_possible));
-        let mut below = Totals::default();
+        cache.prefix.push(sum);
         cache.least_below = vec![(i64::MAX, i64::MAX); h + 1];
         for k in (0..h).rev() {
-            let line = &cache.lines[k];
-            // Only the least disparities, which do not depend on the neighbours.
-            below.add(&Totals::of_line(None, line, None, per_line, false, widths));
-            cache.least_below[k] = (below.least_fused, below.least_possible);
+            let (below, here) = (cache.least_below[k + 1], least[k]);
+            cache.least_below[k] = (below.0.min(here.0), below.1.min(here.1));
         }
-        cache.minimum_disparity = Totals::minimum_disparity_of(&cache.least_above[h]);
+        cache.minimum_disparity =
+            Totals::minimum_disparity_of(&(sum.least_fused, sum.least_possible));
         // Without a minimum disparity (no possible line) no expansion keeps a line's excuses.
         let Some(d) = cache.minimum_disparity else {
             return cache;
@@ -1421,12 +1431,7 @@ impl AloneEvaluation {
         for (beyond, f) in boundaries {
             let pair = add(&mut pairs, *beyond, f.weight);
             facings.push(Facing { pair, ..*f });
-            points.push(FusedPoint {
-                line: f.line,
-                column_left: f.column,
-                column_right: f.column - f.disparity,
-                east: f.east,
-            });
+            points.push(f.point());
         }
         let e = &self.evaluation;
         Arc::new(AloneEvaluation {
@@ -1775,15 +1780,12 @@ fn evaluate_lines(
                 // The line's spans as the whole hypothesis would give them: the match's and
                 // the region's intervals west to east, then merged.
                 for (image, row) in scratch.iter_mut().enumerate() {
-                    row.clear();
-                    let known = cache.unmerged[image].on(k);
-                    if image == *side {
-                        merge_by_west(known, added.on((y - rows.start()) as usize), row);
+                    let region = if image == *side {
+                        added.on((y - rows.start()) as usize)
                     } else {
-                        row.extend_from_slice(known);
-                    }
-                    let n = merge_touching(row);
-                    row.truncate(n);
+                        &[]
+                    };
+                    merged_row(cache.unmerged[image].on(k), region, row);
                 }
                 let census = census_rows(left, right, y, params);
                 let line = geometry(&scratch[0], &scratch[1], y, max_d, per_line, census);
@@ -1840,14 +1842,9 @@ fn evaluate_lines(
         ));
     }
     if let Some(cache) = kept {
-        totals.least_fused = totals
-            .least_fused
-            .min(cache.least_above[from].0)
-            .min(cache.least_below[to].0);
-        totals.least_possible = totals
-            .least_possible
-            .min(cache.least_above[from].1)
-            .min(cache.least_below[to].1);
+        let (above, below) = (&cache.prefix[from], cache.least_below[to]);
+        totals.least_fused = totals.least_fused.min(above.least_fused).min(below.0);
+        totals.least_possible = totals.least_possible.min(above.least_possible).min(below.1);
     }
     if totals.possible == 0 {
         return Alone::Impossible;
@@ -2034,10 +2031,11 @@ fn evaluate_lines(
             },
             |b| {
                 let pair = add(&mut pairs, b.beyond, b.share);
+                let facing = b.facing(y, pair, last_column);
+                points.push(facing.point());
                 if params.smoothness {
-                    facings.push(b.facing(y, pair, last_column));
+                    facings.push(facing);
                 }
-                points.push(b.point(y));
             },
         );
     }
@@ -2147,15 +2145,6 @@ impl Boundary {
             pair,
             weight: self.share,
             last_column,
-        }
-    }
-
-    fn point(&self, line: u32) -> FusedPoint {
-        FusedPoint {
-            line,
-            column_left: self.column as u32,
-            column_right: (self.column - self.disparity) as u32,
-            east: self.east,
         }
     }
 }
