@@ -16,6 +16,8 @@ fn main() {
         },
     )
     .expect("a decodable image");
+    // As l_eye and the bench do: a frame's buffers are kept for the next.
+    protocol::process::keep_freed_memory();
     let params = features::default_params();
     let mut regions = 0;
     let start = std::time::Instant::now();

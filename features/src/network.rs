@@ -210,8 +210,13 @@ pub fn outsiders_into(
     for (i, &(x, y)) in positions.iter().enumerate() {
         let at = padded.index(x, y);
         let i = i as u32;
-        // West, east, north, south; the frame (`u32::MAX`) has no slot.
-        for step in four {
+        // West, east, north, south (Freeman 4, 0, 2, 6), those of another label only; the
+        // frame (`u32::MAX`) has no slot.
+        let alike = padded.alike(at);
+        for (step, bit) in four.into_iter().zip([4, 0, 2, 6]) {
+            if alike & (1 << bit) != 0 {
+                continue;
+            }
             let label = padded.at(at.wrapping_add_signed(step));
             let Some(&k) = scratch.slot.get(label as usize) else {
                 continue;

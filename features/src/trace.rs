@@ -48,12 +48,41 @@ const SCAN: [[u8; 8]; 8] = {
     table
 };
 
+/// Per direction of arrival and 8-neighbour mask (bit d: the neighbour in Freeman direction d
+/// is of the same region), the Moore scan's next move: the first direction of [`SCAN`] whose
+/// neighbour is of the region, or 8 if none is (a point).
+const NEXT: [[u8; 256]; 8] = {
+    let mut table = [[8u8; 256]; 8];
+    let mut arrived = 0;
+    while arrived < 8 {
+        let mut mask = 0;
+        while mask < 256 {
+            let mut k = 0;
+            while k < 8 {
+                let d = SCAN[arrived][k];
+                if mask & (1 << d) != 0 {
+                    table[arrived][mask] = d;
+                    break;
+                }
+                k += 1;
+            }
+            mask += 1;
+        }
+        arrived += 1;
+    }
+    table
+};
+
 /// The labels with a one-cell frame of "no region" (`u32::MAX`) around them, so that the
 /// 8-neighbour scan of tracing, and the 4-neighbour walk of the interfaces, need no bounds
-/// checks.
+/// checks; and per cell, which of its 8 neighbours share its label, so that a step of the
+/// trace is one table read.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Padded {
     cells: Vec<u32>,
+    /// Per cell, bit d: the neighbour in Freeman direction d has the cell's label (never on
+    /// or across the frame).
+    alike: Vec<u8>,
     stride: usize,
     /// Offset of the neighbour in each Freeman direction.
     step: [isize; 8],
@@ -71,11 +100,33 @@ impl Padded {
             let (dy, dx) = d.delta();
             dy as isize * stride as isize + dx as isize
         });
+        // A line and direction at a time, over equal-length slices, so that the comparisons
+        // vectorise. The frame's cells stay 0: no label is `u32::MAX`.
+        let mut alike = vec![0u8; cells.len()];
+        for y in 1..=height {
+            let row = y * stride + 1;
+            let here = &cells[row..row + width];
+            let out = &mut alike[row..row + width];
+            for (d, &offset) in step.iter().enumerate() {
+                let from = row.wrapping_add_signed(offset);
+                let there = &cells[from..from + width];
+                for ((m, a), b) in out.iter_mut().zip(here).zip(there) {
+                    *m |= ((a == b) as u8) << d;
+                }
+            }
+        }
         Padded {
             cells,
+            alike,
             stride,
             step,
         }
+    }
+
+    /// The 8-neighbour mask of the cell at an index (bit d: the neighbour in Freeman direction
+    /// d has its label).
+    pub fn alike(&self, index: usize) -> u8 {
+        self.alike[index]
     }
 
     /// The index of pixel (x, y).
@@ -102,35 +153,34 @@ impl Padded {
         codes: &mut Vec<u8>,
         positions: &mut Vec<(u32, u32)>,
     ) {
-        let next = |at: usize, arrived: u8| -> Option<u8> {
-            SCAN[arrived as usize]
-                .iter()
-                .copied()
-                .find(|&d| self.cells[at.wrapping_add_signed(self.step[d as usize])] == label)
-        };
+        // Every cell the trace stands on is of the region, so "the neighbour is of the region"
+        // is "the neighbour shares the cell's label": the cell's mask.
+        let next = |at: usize, arrived: u8| NEXT[arrived as usize][self.alike[at] as usize];
         let codes_start = codes.len();
         positions.push(start);
         let origin = self.index(start.0, start.1);
+        debug_assert_eq!(self.cells[origin], label);
         // At LOCATION the west, north-west, north and north-east cells are outside: scan as if
         // LOCATION had been entered by a move north.
-        let Some(first_move) = next(origin, ChainDirection::North as u8) else {
+        let first_move = next(origin, ChainDirection::North as u8);
+        if first_move == 8 {
             return;
-        };
+        }
         let (mut at, mut arrived) = (origin, ChainDirection::North as u8);
-        let (mut x, mut y) = (start.0 as i64, start.1 as i64);
+        let (mut x, mut y) = (start.0, start.1);
         loop {
-            let d = next(at, arrived)
-                .expect("a region of more than one cell has a next boundary pixel");
+            // Never 8: a cell of a region of more than one cell has a neighbour in it.
+            let d = next(at, arrived);
             if at == origin && codes.len() > codes_start && d == first_move {
                 break;
             }
             let (dy, dx) = ChainDirection::ALL[d as usize].delta();
-            x += dx as i64;
-            y += dy as i64;
-            at = (at as isize + self.step[d as usize]) as usize;
+            x = x.wrapping_add_signed(dx);
+            y = y.wrapping_add_signed(dy);
+            at = at.wrapping_add_signed(self.step[d as usize]);
             arrived = d;
             codes.push(d);
-            positions.push((x as u32, y as u32));
+            positions.push((x, y));
         }
         // The last position is LOCATION again; positions hold each pixel of the loop once.
         positions.pop();
