@@ -68,6 +68,8 @@ pub fn characterize(
     // Per region and direction: (count, sum of gradients).
     let mut shade = vec![[(0u32, 0u64); 4]; n];
     let runs = &grouping.runs;
+    let cells = &arrows.cells;
+    let (east, south) = (ArrowDirection::East, ArrowDirection::South);
     for run in runs {
         let (y, start, end, r) = (
             run.line as usize,
@@ -75,7 +77,8 @@ pub fn characterize(
             run.end as usize,
             run.label as usize,
         );
-        sums[r] += px[y * w + start..=y * w + end]
+        let row = y * w;
+        sums[r] += px[row + start..=row + end]
             .iter()
             .map(|&v| v as u64)
             .sum::<u64>();
@@ -88,28 +91,27 @@ pub fn characterize(
         bottom[r] = y as u32;
         runs_per_region[r] += 1;
         area[r] += (end - start + 1) as u32;
-    }
-    // Internal arrows, each once: across the east and the south edge of its cell.
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let cell = arrows.cells[i];
-            if cell.is_arrowless() {
-                continue;
-            }
-            let r = labels[i] as usize;
-            for (edge, j, exists) in [
-                (ArrowDirection::East, i + 1, x + 1 < w),
-                (ArrowDirection::South, i + w, y + 1 < h),
-            ] {
-                if !exists || !cell.has_arrow(edge) || labels[j] as usize != r {
-                    continue;
-                }
-                let points_out = cell.0 & ArrowCell::out_bit(edge) != 0;
-                let direction = if points_out { edge } else { edge.opposite() };
-                let entry = &mut shade[r][direction as usize];
-                entry.0 += 1;
-                entry.1 += (px[i] as i64 - px[j] as i64).unsigned_abs();
+        // Internal arrows, each once: across the east edge of a cell whose east neighbour is
+        // in the run, and across the south edge of a cell whose south neighbour has the run's
+        // label. Branch-free: an edge without an internal arrow adds nothing. Directions are
+        // indexed north 0, east 1, south 2, west 3; an arrow pointing out of the cell points
+        // across its edge, else the opposite way.
+        let entry = &mut shade[r];
+        for i in row + start..row + end {
+            let (cell, has) = (cells[i].0, cells[i].has_arrow(east) as u32);
+            let out = (cell & ArrowCell::out_bit(east) != 0) as usize;
+            let d = &mut entry[3 - 2 * out];
+            d.0 += has;
+            d.1 += has as u64 * px[i].abs_diff(px[i + 1]) as u64;
+        }
+        if y + 1 < h {
+            for i in row + start..=row + end {
+                let cell = cells[i].0;
+                let has = (cells[i].has_arrow(south) & (labels[i + w] as usize == r)) as u32;
+                let out = (cell & ArrowCell::out_bit(south) != 0) as usize;
+                let d = &mut entry[2 * out];
+                d.0 += has;
+                d.1 += has as u64 * px[i].abs_diff(px[i + w]) as u64;
             }
         }
     }
