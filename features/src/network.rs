@@ -104,67 +104,63 @@ impl Adjacency {
 /// For every region, its innermost encloser (`None` if nothing encloses it).
 pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
     let n = adjacency.len();
-    // Node 0 is the world beyond the border; region r is node r + 1.
-    let border: Vec<usize> = (0..n)
-        .filter(|&r| adjacency.border[r])
-        .map(|r| r + 1)
+    // Node 0 is the world beyond the border; region r is node r + 1. A node's neighbours are
+    // the world (first, if it touches the border) and then its regions, ascending; the world's
+    // are the border regions, ascending.
+    let border: Vec<u32> = (0..n as u32)
+        .filter(|&r| adjacency.border[r as usize])
         .collect();
-    // The k-th neighbour of node v, if it has one (a region's first is the world, if it
-    // touches the border).
-    let neighbour = |v: usize, k: usize| -> Option<Option<usize>> {
-        if v == 0 {
-            return border.get(k).map(|&u| Some(u));
-        }
-        let r = v - 1;
-        if k == 0 {
-            return Some(adjacency.border[r].then_some(0));
-        }
-        adjacency
-            .of(r as u32)
-            .get(k - 1)
-            .map(|&q| Some(q as usize + 1))
-    };
     const UNSEEN: u32 = u32::MAX;
     let mut disc = vec![UNSEEN; n + 1];
     let mut low = vec![0u32; n + 1];
-    let mut parent = vec![usize::MAX; n + 1];
-    let mut preorder = Vec::with_capacity(n + 1);
-    // (node, index of its next neighbour to visit)
-    let mut stack: Vec<(usize, usize)> = vec![(0, 0)];
+    let mut parent = vec![u32::MAX; n + 1];
+    let mut preorder: Vec<u32> = Vec::with_capacity(n + 1);
+    // (node, the next and the end of its neighbour regions, as indices into `targets`, or
+    // into `border` for the world); the world as a neighbour is taken when the node is entered.
+    let targets = &adjacency.targets;
+    let mut stack: Vec<(u32, u32, u32)> = vec![(0, 0, border.len() as u32)];
     disc[0] = 0;
     preorder.push(0);
-    while let Some(&mut (v, ref mut k)) = stack.last_mut() {
-        let next = neighbour(v, *k);
-        *k += 1;
-        match next {
-            Some(None) => {}
-            Some(Some(u)) if disc[u] == UNSEEN => {
-                disc[u] = preorder.len() as u32;
-                low[u] = disc[u];
-                parent[u] = v;
-                preorder.push(u);
-                stack.push((u, 0));
+    while let Some(&mut (v, ref mut next, end)) = stack.last_mut() {
+        if *next == end {
+            stack.pop();
+            if let Some(&(p, _, _)) = stack.last() {
+                low[p as usize] = low[p as usize].min(low[v as usize]);
             }
-            Some(Some(u)) => {
-                if u != parent[v] {
-                    low[v] = low[v].min(disc[u]);
-                }
+            continue;
+        }
+        let r = if v == 0 {
+            border[*next as usize]
+        } else {
+            targets[*next as usize]
+        };
+        *next += 1;
+        let u = r as usize + 1;
+        if disc[u] == UNSEEN {
+            disc[u] = preorder.len() as u32;
+            low[u] = disc[u];
+            parent[u] = v;
+            preorder.push(u as u32);
+            // The world, a neighbour of every border region, was seen first of all.
+            if adjacency.border[r as usize] && v != 0 {
+                low[u] = 0;
             }
-            None => {
-                stack.pop();
-                if let Some(&(p, _)) = stack.last() {
-                    low[p] = low[p].min(low[v]);
-                }
-            }
+            let (from, to) = (
+                adjacency.offsets[r as usize],
+                adjacency.offsets[r as usize + 1],
+            );
+            stack.push((u as u32, from, to));
+        } else if u as u32 != parent[v as usize] {
+            low[v as usize] = low[v as usize].min(disc[u]);
         }
     }
     let mut encloser: Vec<Option<u32>> = vec![None; n + 1];
     for &v in preorder.iter().skip(1) {
-        let p = parent[v];
-        encloser[v] = if p != 0 && low[v] >= disc[p] {
-            Some((p - 1) as u32)
+        let p = parent[v as usize];
+        encloser[v as usize] = if p != 0 && low[v as usize] >= disc[p as usize] {
+            Some(p - 1)
         } else {
-            encloser[p]
+            encloser[p as usize]
         };
     }
     encloser.remove(0);
