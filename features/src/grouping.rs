@@ -133,7 +133,9 @@ pub fn group(image: &GrayImage, arrows: &GradientArrows, params: GroupingParams)
 fn runs(cells: &Cells, contrast: i16) -> Runs {
     let (w, h) = (cells.w, cells.h);
     let mut run_of = vec![0u32; w * h];
-    let mut start: Vec<u32> = Vec::with_capacity(w * h / 2 + 1);
+    // One entry per cell at most, and one past the last run for the unconditional write.
+    let mut start: Vec<u32> = vec![0; w * h + 1];
+    let mut runs = 0;
     let mut link = vec![false; w];
     for y in 0..h {
         let row = y * w..(y + 1) * w;
@@ -145,13 +147,16 @@ fn runs(cells: &Cells, contrast: i16) -> Runs {
             &cells.claimed[row.clone()],
             contrast,
         );
+        // Branch-free (runs are a few cells long, so a branch on the link is a coin toss):
+        // every cell writes itself as the next run's start, and only an unlinked one keeps it.
         for (x, i) in row.enumerate() {
-            if !link[x] {
-                start.push(i as u32);
-            }
-            run_of[i] = (start.len() - 1) as u32;
+            let opens = !link[x] as usize;
+            start[runs] = i as u32;
+            runs += opens;
+            run_of[i] = (runs - 1) as u32;
         }
     }
+    start.truncate(runs);
     start.push((w * h) as u32);
     Runs { run_of, start }
 }
