@@ -262,22 +262,25 @@ fn number(
 ) -> Grouping {
     let count = sets.len();
     let roots = sets.roots();
+    // Branch-free: a run that is its own root opens the next region (an unconditional write
+    // that only a root keeps), any other takes its root's label.
     let mut label_of = vec![0u32; count];
-    let mut uniform = Vec::new();
-    let mut labels = vec![0u32; w * h];
+    let mut uniform = vec![false; count + 1];
+    let mut regions = 0u32;
+    for r in 0..count {
+        let root = roots[r] as usize;
+        let opens = root == r;
+        uniform[regions as usize] = uniform_root[r];
+        label_of[r] = if opens { regions } else { label_of[root] };
+        regions += opens as u32;
+    }
+    uniform.truncate(regions as usize);
+    let labels: Vec<u32> = runs.run_of.iter().map(|&r| label_of[r as usize]).collect();
     let mut merged: Vec<Run> = Vec::with_capacity(count);
     let mut line = 0;
     for r in 0..count {
-        let root = roots[r] as usize;
-        let label = if root == r {
-            uniform.push(uniform_root[r]);
-            (uniform.len() - 1) as u32
-        } else {
-            label_of[root]
-        };
-        label_of[r] = label;
+        let label = label_of[r];
         let (from, to) = (runs.start[r] as usize, runs.start[r + 1] as usize);
-        labels[from..to].fill(label);
         // Runs never cross a line's end: a run that starts at a line's first cell opens it.
         let row = line * w;
         if from == row + w {
@@ -296,6 +299,7 @@ fn number(
             }
         }
     }
+    debug_assert_eq!(labels.len(), w * h);
     Grouping {
         width: w,
         height: h,
