@@ -278,9 +278,8 @@ fn number(
     let labels: Vec<u32> = runs.run_of.iter().map(|&r| label_of[r as usize]).collect();
     let mut merged: Vec<Run> = Vec::with_capacity(count);
     let mut line = 0;
-    for r in 0..count {
-        let label = label_of[r];
-        let (from, to) = (runs.start[r] as usize, runs.start[r + 1] as usize);
+    for (&label, bounds) in label_of.iter().zip(runs.start.windows(2)) {
+        let (from, to) = (bounds[0] as usize, bounds[1] as usize);
         // Runs never cross a line's end: a run that starts at a line's first cell opens it.
         let row = line * w;
         if from == row + w {
@@ -501,48 +500,67 @@ fn consume(
 ) {
     let (w, h, px, code, claimed) = (cells.w, cells.h, cells.px, cells.code, &cells.claimed);
     let (run_of, run_start) = (&runs.run_of, &runs.start);
-    // A dot (arrows on all four edges, all out or all in) is a feature at the resolution, not
-    // a trendless gradient: it keeps its identity.
-    // Points, as runs (a point is a run of one cell that is a set of its own).
-    let mut points: Vec<u32> = (0..sets.len() as u32)
-        .filter(|&r| {
+    let limit = consume_gradient;
+    // Points (a point is a run of one cell that is a set of its own), with their candidate
+    // edges. A dot (arrows on all four edges, all out or all in) is a feature at the
+    // resolution, not a trendless gradient: it keeps its identity.
+    let mut points: Vec<Point> = Vec::new();
+    for y in 0..h {
+        let row = y * w;
+        for r in run_of[row]..=run_of[row + w - 1] {
             let i = run_start[r as usize] as usize;
-            sets.is_singleton(r) && code[i].0 != 0x55 && code[i].0 != 0xAA
-        })
-        .collect();
-    let limit = consume_gradient as i16;
-    // (point, the neighbour cell's run, the neighbour's root when the round began)
-    let mut joins: Vec<(u32, u32, u32)> = Vec::new();
-    for _ in 0..CONSUMPTION_ROUNDS {
-        joins.clear();
-        // The joins wait until the scan is over: finds within the scan see the round's start.
-        for &p in &points {
-            let i = run_start[p as usize] as usize;
-            let (x, y) = (i % w, i / w);
-            // The weakest edge to a neighbouring region of more than one cell.
-            let mut best: Option<(i16, usize, u32)> = None;
-            for (step, q) in [
+            let c = code[i].0;
+            if !sets.is_singleton(r) || c == 0x55 || c == 0xAA {
+                continue;
+            }
+            let x = i - row;
+            let mut point = Point {
+                run: r,
+                cell: i as u32,
+                candidates: [u64::MAX; 4],
+            };
+            // The edges a point may be consumed across, in the thesis's order of preference
+            // among equal gradients (north, east, south, west), each keyed by gradient first:
+            // the weakest edge to a region of more than one cell wins, ties to the earlier.
+            for (order, (step, q)) in [
                 (ArrowDirection::North, (y > 0).then(|| i - w)),
                 (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
                 (ArrowDirection::South, (y + 1 < h).then(|| i + w)),
                 (ArrowDirection::West, (x > 0).then(|| i - 1)),
-            ] {
+            ]
+            .into_iter()
+            .enumerate()
+            {
                 let Some(q) = q else { continue };
                 // Into a uniform region only across an arrowless edge.
                 if claimed[q] && code[i].has_arrow(step) {
                     continue;
                 }
-                let gradient = (px[i] as i16 - px[q] as i16).abs();
-                if gradient > limit || best.is_some_and(|(g, _, _)| gradient >= g) {
-                    continue;
-                }
-                let root = sets.find(run_of[q]);
-                if sets.size_of_root(root) >= 2 {
-                    best = Some((gradient, q, root));
+                let gradient = px[i].abs_diff(px[q]);
+                if gradient <= limit {
+                    point.candidates[order] =
+                        ((gradient as u64) << 2 | order as u64) << 32 | (q + w - i) as u64;
                 }
             }
-            if let Some((_, q, root)) = best {
-                joins.push((p, run_of[q], root));
+            point.candidates.sort_unstable();
+            if point.candidates[0] != u64::MAX {
+                points.push(point);
+            }
+        }
+    }
+    // (point, the neighbour cell's run, the neighbour's root when the round began)
+    let mut joins: Vec<(u32, u32, u32)> = Vec::new();
+    for _ in 0..CONSUMPTION_ROUNDS {
+        joins.clear();
+        // The joins wait until the scan is over: finds within the scan see the round's start.
+        for point in &points {
+            for &key in point.candidates.iter().take_while(|&&key| key != u64::MAX) {
+                let q = point.cell as usize + (key as u32) as usize - w;
+                let root = sets.find(run_of[q]);
+                if sets.size_of_root(root) >= 2 {
+                    joins.push((point.run, run_of[q], root));
+                    break;
+                }
             }
         }
         if joins.is_empty() {
@@ -554,6 +572,16 @@ fn consume(
                 uniform_root[root as usize] = target_uniform;
             }
         }
-        points.retain(|&p| sets.is_singleton(p));
+        points.retain(|point| sets.is_singleton(point.run));
     }
+}
+
+/// A point that consumption may join to a neighbour: its run and cell, and its candidate edges,
+/// best first. Each key holds the edge's gradient and order of preference (the high word) and
+/// the neighbour's offset from the cell plus the line width (the low word); `u64::MAX` for
+/// none.
+struct Point {
+    run: u32,
+    cell: u32,
+    candidates: [u64; 4],
 }
