@@ -214,6 +214,7 @@ fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
     // at once, branch-free, so that only the blocks that pass need the union-find.
     let mut main = vec![false; w];
     let mut anti = vec![false; w];
+    let mut passing = vec![0u32; w];
     for y in 0..h.saturating_sub(1) {
         let (upper, lower) = (y * w..(y + 1) * w, (y + 1) * w..(y + 2) * w);
         let (ku, kl) = (&code[upper.clone()], &code[lower.clone()]);
@@ -226,10 +227,15 @@ fn diagonals(cells: &Cells, runs: &Runs, sets: &mut UnionFind) {
             main[x] = !ca[x] & !cd[x] & ka[x].alike(kd[x]);
             anti[x] = !cb[x] & !cc[x] & kb[x].alike(kc[x]);
         }
+        // The blocks where a diagonal passes, gathered branch-free (a branch per block would
+        // be a coin toss).
+        let mut blocks = 0;
         for x in 0..n {
-            if !(main[x] | anti[x]) {
-                continue;
-            }
+            passing[blocks] = x as u32;
+            blocks += (main[x] | anti[x]) as usize;
+        }
+        for &x in &passing[..blocks] {
+            let x = x as usize;
             let (a, b) = (y * w + x, y * w + x + 1);
             let (c, d) = (a + w, b + w);
             let mut apart = |p: usize, q: usize| sets.find(run_of[p]) != sets.find(run_of[q]);
@@ -476,9 +482,7 @@ fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
             }
         }
         for (c, cell) in out.iter_mut().zip(cells) {
-            if cell.0 == 0 {
-                *c = ARROWLESS;
-            }
+            *c = if cell.0 == 0 { ARROWLESS } else { *c };
         }
     }
     claim
