@@ -243,13 +243,17 @@ impl Context for Hypothetical<'_> {
         } else {
             self.right
         };
-        // Parts are ascending, as a steregion's are.
-        if parts.binary_search(&region).is_ok() {
-            return Some(NEW);
+        // A change breaks every match that holds a part of the new match, so a region of a
+        // match that stays is none of its parts: asked first, the base spares most lookups the
+        // search of the new match's parts (hundreds, at full size). Parts are ascending, as a
+        // steregion's are.
+        match self.base.match_of(side, region) {
+            Some(m) if !self.removed.contains(&m) => {
+                debug_assert!(parts.binary_search(&region).is_err());
+                Some(m)
+            }
+            _ => parts.binary_search(&region).is_ok().then_some(NEW),
         }
-        self.base
-            .match_of(side, region)
-            .filter(|m| !self.removed.contains(m))
     }
     fn local_doubt(&self, m: MatchId) -> f64 {
         if m == NEW {

@@ -32,8 +32,11 @@
 //!   disparity, as implemented in the thesis; a line present in one image only is placed in the
 //!   other image at that disparity to find its possible occluders.
 
+use crate::memo::FxHasher;
 use crate::view::View;
 use protocol::Side;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
 /// The upper bound of local and of contextual doubt; total doubt lies in [0, 2 × MAX_DOUBT].
@@ -1414,12 +1417,11 @@ impl AloneEvaluation {
                 &lines.found[s.found.start as usize..s.found.end as usize],
             )
         });
-        let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
-        let mut shares: Vec<(u32, f64)> = Vec::new();
+        let mut excuses = Excuses::default();
         for (side, share, occluders) in kept_scans.chain(fresh_scans).chain(below_scans) {
-            add_excuse(&mut excuses, &mut shares, side, occluders, share);
+            excuses.add(side, occluders, share);
         }
-        shares.sort_by_key(|&(e, _)| e);
+        let (occlusion_excuses, occlusion_shares) = excuses.finish();
         let faced = |k: usize| lines.facing_starts[k] as usize;
         let boundaries = lines.facings[..faced(a)]
             .iter()
@@ -1445,15 +1447,8 @@ impl AloneEvaluation {
                         doubt_factor,
                     })
                     .collect(),
-                occlusion_excuses: excuses
-                    .into_iter()
-                    .map(|((side, occluders), doubt_factor)| OcclusionExcuse {
-                        side,
-                        occluders,
-                        doubt_factor,
-                    })
-                    .collect(),
-                occlusion_shares: shares,
+                occlusion_excuses,
+                occlusion_shares,
                 facings,
                 points,
                 ..e.clone()
@@ -1984,8 +1979,7 @@ fn evaluate_lines(
     let lines: Vec<&Line> = (0..h).map(line_at).collect();
     // (left neighbour, right neighbour) with its doubt factor.
     let mut pairs: Vec<(Pair, f64)> = Vec::new();
-    let mut excuses: Vec<((Side, Vec<u32>), f64)> = Vec::new();
-    let mut shares: Vec<(u32, f64)> = Vec::new();
+    let mut excuses = Excuses::default();
     // A fused point (and a facing) for every fusible boundary of a group: sized at once.
     let fused_boundaries: usize = lines
         .iter()
@@ -2027,7 +2021,7 @@ fn evaluate_lines(
                         found.as_slice()
                     }
                 };
-                add_excuse(&mut excuses, &mut shares, side, occluders, share);
+                excuses.add(side, occluders, share);
             },
             |b| {
                 let pair = add(&mut pairs, b.beyond, b.share);
@@ -2039,22 +2033,12 @@ fn evaluate_lines(
             },
         );
     }
-    // Each excuse's searches together, so that the contextual doubt finds its occluders'
-    // best match once for all of them (its terms are exact: their order does not matter).
-    shares.sort_by_key(|&(e, _)| e);
+    let (occlusion_excuses, occlusion_shares) = excuses.finish();
     let neighbor_pairs: Vec<NeighborPair> = pairs
         .into_iter()
         .map(|((left, right), doubt_factor)| NeighborPair {
             left,
             right,
-            doubt_factor,
-        })
-        .collect();
-    let occlusion_excuses: Vec<OcclusionExcuse> = excuses
-        .into_iter()
-        .map(|((side, occluders), doubt_factor)| OcclusionExcuse {
-            side,
-            occluders,
             doubt_factor,
         })
         .collect();
@@ -2067,7 +2051,7 @@ fn evaluate_lines(
             minimum_disparity,
             neighbor_pairs,
             occlusion_excuses,
-            occlusion_shares: shares,
+            occlusion_shares,
             facings,
             points,
             height,
@@ -2092,29 +2076,101 @@ fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
     }
 }
 
-/// Adds one search for occluders (its image, what it found, its share) to the excuses, one per
-/// image and occluders in order of first appearance, and to the searches' shares.
-fn add_excuse(
-    excuses: &mut Vec<((Side, Vec<u32>), f64)>,
-    shares: &mut Vec<(u32, f64)>,
-    side: Side,
-    occluders: &[u32],
-    share: f64,
-) {
-    let at = match excuses
-        .iter()
-        .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
-    {
-        Some(k) => {
-            excuses[k].1 += share;
-            k
+/// The occlusion excuses of an evaluation as its searches are added: one per image and
+/// occluders, in order of first appearance, with the searches' shares. A large match makes
+/// thousands of distinct excuses, so past [`Excuses::INDEXED`] of them each is found through
+/// a hash of its key instead of by a search of the list (which made building a large match's
+/// lists quadratic: 15 % of a 224×187 crop's fusion at full size). Keys are unique, so either
+/// way finds the same entry.
+#[derive(Default)]
+struct Excuses {
+    list: Vec<((Side, Vec<u32>), f64)>,
+    shares: Vec<(u32, f64)>,
+    /// Once indexed: the last excuse of each hash, and per excuse the previous one of the same
+    /// hash (plus one; 0 for none).
+    index: HashMap<u64, u32, BuildHasherDefault<FxHasher>>,
+    same_hash: Vec<u32>,
+}
+
+impl Excuses {
+    /// Below this many excuses a search from the list's end is quicker than a hash (most
+    /// repeat the line above's).
+    const INDEXED: usize = 32;
+
+    fn hash(side: Side, occluders: &[u32]) -> u64 {
+        let mut h = FxHasher::default();
+        h.write_u32(side as u32);
+        for &o in occluders {
+            h.write_u32(o);
         }
-        None => {
-            excuses.push(((side, occluders.to_vec()), share));
-            excuses.len() - 1
-        }
-    };
-    shares.push((at as u32, share));
+        h.finish()
+    }
+
+    /// Adds one search for occluders (its image, what it found, its share).
+    fn add(&mut self, side: Side, occluders: &[u32], share: f64) {
+        let indexed = !self.same_hash.is_empty();
+        let found = if indexed {
+            let hash = Excuses::hash(side, occluders);
+            let mut entry = self.index.get(&hash).map_or(0, |&k| k + 1);
+            while entry != 0 {
+                let ((s, o), _) = &self.list[entry as usize - 1];
+                if *s == side && o.as_slice() == occluders {
+                    break;
+                }
+                entry = self.same_hash[entry as usize - 1];
+            }
+            entry.checked_sub(1).map(|k| k as usize)
+        } else {
+            self.list
+                .iter()
+                .rposition(|((s, o), _)| *s == side && o.as_slice() == occluders)
+        };
+        let at = match found {
+            Some(k) => {
+                self.list[k].1 += share;
+                k
+            }
+            None => {
+                self.list.push(((side, occluders.to_vec()), share));
+                let k = self.list.len() - 1;
+                if indexed {
+                    self.index(k);
+                } else if self.list.len() == Excuses::INDEXED {
+                    for k in 0..self.list.len() {
+                        self.index(k);
+                    }
+                }
+                k
+            }
+        };
+        self.shares.push((at as u32, share));
+    }
+
+    /// Indexes the list's excuse `k` (excuses are indexed in order).
+    fn index(&mut self, k: usize) {
+        let ((side, ref occluders), _) = self.list[k];
+        let hash = Excuses::hash(side, occluders);
+        let previous = self.index.insert(hash, k as u32);
+        self.same_hash.push(previous.map_or(0, |p| p + 1));
+    }
+
+    /// The excuses, and the searches' shares with each excuse's together (so that the
+    /// contextual doubt finds its occluders' best match once for all of them; its terms are
+    /// exact, so their order does not matter).
+    fn finish(self) -> (Vec<OcclusionExcuse>, Vec<(u32, f64)>) {
+        let mut shares = self.shares;
+        shares.sort_by_key(|&(e, _)| e);
+        let excuses = self
+            .list
+            .into_iter()
+            .map(|((side, occluders), doubt_factor)| OcclusionExcuse {
+                side,
+                occluders,
+                doubt_factor,
+            })
+            .collect();
+        (excuses, shares)
+    }
 }
 
 /// A neighbour pair's regions: the left and right neighbours beyond a fused boundary.
