@@ -505,6 +505,9 @@ fn consume(
     let (w, h, px, code, claimed) = (cells.w, cells.h, cells.px, cells.code, &cells.claimed);
     let (run_of, run_start) = (&runs.run_of, &runs.start);
     let limit = consume_gradient;
+    if w == 0 {
+        return;
+    }
     // Points (a point is a run of one cell that is a set of its own), with their candidate
     // edges. A dot (arrows on all four edges, all out or all in) is a feature at the
     // resolution, not a trendless gradient: it keeps its identity.
@@ -523,9 +526,9 @@ fn consume(
                 cell: i as u32,
                 candidates: [u64::MAX; 4],
             };
-            // The edges a point may be consumed across, in the thesis's order of preference
-            // among equal gradients (north, east, south, west), each keyed by gradient first:
-            // the weakest edge to a region of more than one cell wins, ties to the earlier.
+            // The edges a point may be consumed across, keyed by gradient and then by the
+            // order the scan weighs them in (north, east, south, west): the weakest edge to a
+            // region of more than one cell wins, ties to the earlier.
             for (order, (step, q)) in [
                 (ArrowDirection::North, (y > 0).then(|| i - w)),
                 (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
