@@ -1399,24 +1399,19 @@ impl AloneEvaluation {
         let (a, b) = ((d.rows.0 - d.top) as usize, (d.rows.1 - d.top) as usize + 1);
         let h = lines.lines.len();
         let cached = |k: usize| lines.scan_starts[k] as usize;
-        let kept_scans = lines.scans[..cached(a)].iter().map(|s| {
+        let cached_scan = |s: &Scan| {
             (
                 s.side,
                 s.share,
                 &lines.found[s.found.start as usize..s.found.end as usize],
             )
-        });
+        };
+        let kept_scans = lines.scans[..cached(a)].iter().map(cached_scan);
         let fresh_scans = d
             .scans
             .iter()
             .map(|(side, share, f)| (*side, *share, &d.found[f.start as usize..f.end as usize]));
-        let below_scans = lines.scans[cached(b)..cached(h)].iter().map(|s| {
-            (
-                s.side,
-                s.share,
-                &lines.found[s.found.start as usize..s.found.end as usize],
-            )
-        });
+        let below_scans = lines.scans[cached(b)..cached(h)].iter().map(cached_scan);
         let mut excuses = Excuses::default();
         for (side, share, occluders) in kept_scans.chain(fresh_scans).chain(below_scans) {
             excuses.add(side, occluders, share);
