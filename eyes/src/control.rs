@@ -1346,14 +1346,13 @@ impl<'a> Fuser<'a> {
         if !self.net.get(m).alive {
             return;
         }
-        let (left, right) = {
-            let s = self.net.get(m);
-            (s.left_parts.clone(), s.right_parts.clone())
-        };
-        self.net.break_match(m);
+        self.index_lines(m, false);
+        let (left, right) = self.net.break_match(m);
         self.forget_lines(m);
         self.deactivate(m);
-        self.index_lines(m, false);
+        if let Some(growable) = self.growable.get_mut(m.0 as usize) {
+            *growable = None;
+        }
         self.stats.broken += 1;
         self.unsettle_parts(&left, &right);
     }
@@ -1707,6 +1706,7 @@ impl<'a> Fuser<'a> {
             let (side, q) = best_added;
             self.absorbed[side_index(side)][q as usize] += 1;
         }
+        self.index_lines(m, false);
         self.net.break_match(m);
         // The grown match's lines are made from the match's (only the region's rows afresh).
         let parent = self
@@ -1714,7 +1714,6 @@ impl<'a> Fuser<'a> {
             .get_mut(m.0 as usize)
             .and_then(std::sync::OnceLock::take);
         self.forget_lines(m);
-        self.index_lines(m, false);
         self.stats.broken += 1;
         let grown = self.net.make(Steregion::new(
             candidate.left,

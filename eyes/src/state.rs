@@ -72,8 +72,14 @@ impl SuperNetwork {
         m
     }
 
-    /// Breaks a match, unbinding its parts.
-    pub fn break_match(&mut self, m: MatchId) {
+    /// Breaks a match, unbinding its parts, and returns them (left, right).
+    ///
+    /// A broken match is never read again (every reader asks for a bound match, or skips the
+    /// dead), and identifiers are not reused, so its lists are freed here: at full size nearly
+    /// every match made is broken again, and keeping them all grew the fusion's memory with
+    /// its churn (issue 13: full-size Cones passed 6 GB). Callers index the match's points
+    /// out of the per-line lists before they break it.
+    pub fn break_match(&mut self, m: MatchId) -> (Vec<u32>, Vec<u32>) {
         let s = &mut self.steregions[m.0 as usize];
         debug_assert!(s.alive, "match {m:?} broken twice");
         s.alive = false;
@@ -84,6 +90,15 @@ impl SuperNetwork {
             self.bound[1][r as usize] = None;
         }
         self.now += 1;
+        s.neighbor_pairs = Vec::new();
+        s.occlusion_excuses = Vec::new();
+        s.occlusion_shares = Vec::new();
+        s.facings = Vec::new();
+        s.points = Vec::new();
+        (
+            std::mem::take(&mut s.left_parts),
+            std::mem::take(&mut s.right_parts),
+        )
     }
 
     /// Re-evaluates the contextual doubt of `m` in the current context.
