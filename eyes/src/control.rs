@@ -383,6 +383,9 @@ struct Local {
     key: Vec<u32>,
 }
 
+/// An expansion's evaluation ([`Fuser::eval`]) with its parts, left and right.
+type Expanded = (Result<Option<Evaluated>, Hopeless>, Vec<u32>, Vec<u32>);
+
 /// Adds `region` on `side` to the match `of`.
 #[derive(Clone, Copy)]
 struct Adding {
@@ -1520,38 +1523,41 @@ impl<'a> Fuser<'a> {
         found
     }
 
-    /// The evaluations of the expansions `tried` of match `m` in the current context, as
-    /// [`Fuser::eval`] gives them under `local` and `total` bounds, in order, made on the pool's
-    /// threads (each expansion read from `m`'s kept lines): every expansion of a match is
-    /// evaluated in the same context, and the memo's new entries are made in order, so the
-    /// fusion is the same with any number of threads.
-    #[allow(clippy::type_complexity)]
+    /// The evaluations of the expansions `tried` (image, region) of match `m` in the current
+    /// context, as [`Fuser::eval`] gives them under `local` and `total` bounds, with each
+    /// expansion's parts, in order, made on the pool's threads (each expansion read from `m`'s
+    /// kept lines): every expansion of a match is evaluated in the same context, and the memo's
+    /// new entries are made in order, so the fusion is the same with any number of threads.
     fn expansions_of(
         &mut self,
         m: MatchId,
-        tried: &[((Side, u32), Vec<u32>, Vec<u32>)],
+        tried: &[(Side, u32)],
         local: f64,
         total: f64,
-    ) -> Vec<Result<Option<Evaluated>, Hopeless>> {
+    ) -> Vec<Expanded> {
         self.lines_ready();
         let bounds = Bounds { local, total };
+        let s = self.net.get(m);
+        let (parts_left, parts_right) = (&s.left_parts, &s.right_parts);
+        // Each expansion's parts made on the thread that evaluates it.
         let evaluate = |k: usize| {
-            let ((side, region), left, right) = &tried[k];
+            let (side, region) = tried[k];
+            let (left, right) = expanded(parts_left, parts_right, side, region);
             let mut found = Local::default();
             let adding = Adding {
                 of: m,
-                side: *side,
-                region: *region,
+                side,
+                region,
             };
-            let evaluation = self.eval(&mut found, left, right, bounds, Some(adding), None);
-            (evaluation, found)
+            let evaluation = self.eval(&mut found, &left, &right, bounds, Some(adding), None);
+            ((evaluation, left, right), found)
         };
-        self.pool
-            .map(tried.len(), evaluate)
+        let evaluated = self.pool.map(tried.len(), evaluate);
+        evaluated
             .into_iter()
-            .map(|(evaluation, found)| {
+            .map(|(expanded, found)| {
                 self.commit(found);
-                evaluation
+                expanded
             })
             .collect()
     }
@@ -1611,8 +1617,7 @@ impl<'a> Fuser<'a> {
                     continue;
                 }
             }
-            let (left, right) = expanded(&s.left_parts, &s.right_parts, side, q);
-            tried.push(((side, q), left, right));
+            tried.push((side, q));
         }
         // Every expansion is evaluated in the same context, so all at once (on the pool's
         // threads) under the loosest total bound, then weighed in order as one by one: the
@@ -1620,7 +1625,7 @@ impl<'a> Fuser<'a> {
         let evaluated = self.expansions_of(m, &tried, local_bound, total_bound);
         // Those that would lower the match's total doubt, in the order tried.
         let mut standing = Vec::new();
-        for (((side, q), left, right), evaluation) in tried.into_iter().zip(evaluated) {
+        for ((side, q), (evaluation, left, right)) in tried.into_iter().zip(evaluated) {
             self.stats.growth_evaluations += 1;
             // Local doubt is context-free: an expansion that does not lower it now never
             // will, and is not tried again for this match.

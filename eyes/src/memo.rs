@@ -144,8 +144,11 @@ impl Memo {
 
     /// Puts `alone` under `key` in the newer generation (a fresh answer, or one of the older
     /// generation brought back), as `alone` does after a miss.
+    ///
+    /// A copy left in the older generation is never read (the newer is asked first) and goes
+    /// at the next turn, within the bound; removing it was a second lookup of a long key at
+    /// every learning, on the one thread that learns.
     pub fn learn(&mut self, key: Vec<u32>, alone: Alone) {
-        self.older.remove(&key);
         let length = key.len();
         let size = entry_bytes(length, &alone);
         if let Some(old) = self.entries.insert(key, alone) {

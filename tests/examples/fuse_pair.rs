@@ -22,6 +22,8 @@ use std::time::Instant;
 
 fn main() {
     eyes::heap::without_huge_pages();
+    // `RUST_LOG=eyes=debug` shows each level's time and counts.
+    protocol::process::init_logging();
     if let Ok(t) = std::env::var("THREADS") {
         eyes::pool::set_threads(t.parse().expect("THREADS: a number"));
     }
