@@ -377,10 +377,9 @@ struct Local {
     evaluations: u64,
     remembered: u64,
     hits: u64,
-    learned: Vec<(Vec<u32>, Alone)>,
+    learned: Vec<(crate::memo::Key, Alone)>,
     /// 1-to-1 evaluations found possible: (image, region, index among its opposing regions).
     one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>)>,
-    key: Vec<u32>,
 }
 
 /// An expansion's evaluation ([`Fuser::eval`]) with its parts, left and right.
@@ -593,7 +592,15 @@ impl<'a> Fuser<'a> {
             return Ok(known.alone.in_context(&self.net, bounds));
         }
         let hypothesis = Hypothesis { left, right };
-        Memo::key_of(hypothesis, &mut local.key);
+        // An expansion's key from its match's, in constant time.
+        let key = match adding {
+            Some(a) => self
+                .net
+                .key(a.of)
+                .wrapping_add(crate::memo::part_word(a.side, a.region)),
+            None => Memo::key_of(hypothesis),
+        };
+        debug_assert_eq!(key, Memo::key_of(hypothesis), "an expansion's key");
         // A deferred answer serves only the expansion it was made for: the match of the key's
         // parts but the added region, growing by that region.
         let serves = |alone: &Alone| match alone {
@@ -604,13 +611,13 @@ impl<'a> Fuser<'a> {
         };
         let alone = match self
             .memo
-            .peek(&local.key, bounds.local)
+            .peek(key, bounds.local)
             .filter(|(known, _)| serves(known))
         {
             Some((known, older)) => {
                 local.hits += 1;
                 if older {
-                    local.learned.push((local.key.clone(), known.clone()));
+                    local.learned.push((key, known.clone()));
                 }
                 known
             }
@@ -639,7 +646,7 @@ impl<'a> Fuser<'a> {
                         None,
                     ),
                 };
-                local.learned.push((local.key.clone(), alone.clone()));
+                local.learned.push((key, alone.clone()));
                 alone
             }
         };

@@ -9,6 +9,15 @@
 //! only the contextual doubt is recomputed. Answers are exactly those of [`evaluate`]: early
 //! termination is replayed from the bound it happened at (see [`Alone`]).
 //!
+//! A hypothesis is known by its *key*, a 128-bit signature of its parts ([`Memo::key_of`]):
+//! the sum of a fixed pseudo-random word per part, so that an expansion's key is its match's
+//! plus its region's word, made in constant time however many parts the match has (a key of
+//! the parts themselves was hundreds of words at full size, copied, hashed and compared at
+//! every lookup and copied again at every learning). Two hypotheses share a key only if the
+//! sums of their words agree, which for distinct sets of parts happens with probability about
+//! 2⁻¹²⁸ per pair: over a fusion's 10⁸ lookups, about 10⁻²³. Then the memo would answer for
+//! the wrong hypothesis; the words are fixed, so even that would be deterministic.
+//!
 //! Memory is bounded, in two generations: when the entries made since the last turn reach half
 //! of [`MEMO_BYTES`], the older generation is forgotten and the newer becomes the older (an
 //! entry found there is brought back). Forgetting changes the time taken, never the fusion.
@@ -21,21 +30,38 @@ use crate::evaluate::{
 };
 use crate::evaluate::{Hypothesis, OcclusionExcuse};
 use crate::view::View;
+use protocol::Side;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-type Table = HashMap<Vec<u32>, Alone, BuildHasherDefault<FxHasher>>;
+type Table = HashMap<Key, Alone, BuildHasherDefault<FxHasher>>;
+
+/// A hypothesis's key (see the module's documentation).
+pub type Key = u128;
+
+/// The word of region `region` of image `side` in the keys of the hypotheses holding it: two
+/// rounds of SplitMix64 (Steele, Lea and Flood 2014) on distinct seeds, so that the words of a
+/// pair's regions behave as independent uniform draws.
+pub fn part_word(side: Side, region: u32) -> Key {
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    let n = 2 * region as u64 + u64::from(side == Side::Right);
+    (Key::from(mix(n)) << 64) | Key::from(mix(n ^ 0x5851_f42d_4c95_7f2d))
+}
 
 /// The most the memo may hold, in (estimated) bytes of its entries: the process's heap for it is
 /// about twice as much (allocator and table overheads).
 pub const MEMO_BYTES: usize = 32 << 20;
 
-/// Remembered evaluations, keyed by the left parts, a separator and the right parts.
+/// Remembered evaluations, by their hypothesis's key.
 pub struct Memo {
     /// The newer generation and the older one.
     entries: Table,
     older: Table,
-    key: Vec<u32>,
     /// Estimated bytes of the newer generation.
     bytes: usize,
     budget: usize,
@@ -56,7 +82,6 @@ impl Memo {
         Memo {
             entries: HashMap::default(),
             older: HashMap::default(),
-            key: Vec::new(),
             bytes: 0,
             budget,
             hits: 0,
@@ -96,14 +121,13 @@ impl Memo {
         local_bound: f64,
         expansion: impl FnOnce() -> Option<Expansion<'c>>,
     ) -> Alone {
-        let mut key = std::mem::take(&mut self.key);
-        Memo::key_of(hypothesis, &mut key);
-        let found = self.peek(&key, local_bound);
-        let alone = match found {
+        let key = Memo::key_of(hypothesis);
+        let found = self.peek(key, local_bound);
+        match found {
             Some((known, older)) => {
                 self.hits += 1;
                 if older {
-                    self.learn(key.clone(), known.clone());
+                    self.learn(key, known.clone());
                 }
                 known
             }
@@ -117,25 +141,23 @@ impl Memo {
                     local_bound,
                     expansion(),
                 );
-                self.learn(key.clone(), alone.clone());
+                self.learn(key, alone.clone());
                 alone
             }
-        };
-        self.key = key;
-        alone
+        }
     }
 
     /// What [`Memo::alone`] would answer from memory for the hypothesis of `key` (see
     /// [`Memo::key_of`]) under `local_bound`, without changing the memo (so that threads may
     /// ask at once); `None` when it must be evaluated afresh. An answer found in the older
     /// generation comes with `true`: [`Memo::learn`] it again to bring it back, as `alone` does.
-    pub fn peek(&self, key: &[u32], local_bound: f64) -> Option<(Alone, bool)> {
-        match self.entries.get(key) {
+    pub fn peek(&self, key: Key, local_bound: f64) -> Option<(Alone, bool)> {
+        match self.entries.get(&key) {
             Some(Alone::Exceeds(x)) if local_bound >= *x => return None,
             Some(known) => return Some((known.clone(), false)),
             None => {}
         }
-        match self.older.get(key) {
+        match self.older.get(&key) {
             Some(Alone::Exceeds(x)) if local_bound >= *x => None,
             Some(known) => Some((known.clone(), true)),
             None => None,
@@ -148,11 +170,10 @@ impl Memo {
     /// A copy left in the older generation is never read (the newer is asked first) and goes
     /// at the next turn, within the bound; removing it was a second lookup of a long key at
     /// every learning, on the one thread that learns.
-    pub fn learn(&mut self, key: Vec<u32>, alone: Alone) {
-        let length = key.len();
-        let size = entry_bytes(length, &alone);
+    pub fn learn(&mut self, key: Key, alone: Alone) {
+        let size = entry_bytes(&alone);
         if let Some(old) = self.entries.insert(key, alone) {
-            self.bytes = self.bytes.saturating_sub(entry_bytes(length, &old));
+            self.bytes = self.bytes.saturating_sub(entry_bytes(&old));
         }
         self.bytes += size;
         if self.bytes > self.budget / 2 {
@@ -168,18 +189,23 @@ impl Memo {
         }
     }
 
-    /// The memo's key of `hypothesis`, into `key`: its left parts, a separator, its right parts.
-    pub fn key_of(hypothesis: Hypothesis, key: &mut Vec<u32>) {
-        key.clear();
-        key.extend_from_slice(hypothesis.left);
-        key.push(u32::MAX);
-        key.extend_from_slice(hypothesis.right);
+    /// The memo's key of `hypothesis`: the sum of its parts' words ([`part_word`]), in time of
+    /// its parts. The key of a match expanded by one region is the match's key plus that
+    /// region's word.
+    pub fn key_of(hypothesis: Hypothesis) -> Key {
+        let sum = |side: Side, parts: &[u32]| {
+            parts
+                .iter()
+                .fold(0, |k: Key, &r| k.wrapping_add(part_word(side, r)))
+        };
+        sum(Side::Left, hypothesis.left).wrapping_add(sum(Side::Right, hypothesis.right))
     }
 }
 
-/// An estimate of the heap an entry holds: its key, the table slot and the evaluation's lists.
-fn entry_bytes(key_length: usize, alone: &Alone) -> usize {
-    let fixed = 64 + 4 * key_length;
+/// An estimate of the heap an entry holds: the table slot (with its key) and the evaluation's
+/// lists.
+fn entry_bytes(alone: &Alone) -> usize {
+    let fixed = 64;
     match alone {
         Alone::Impossible | Alone::Exceeds(_) => fixed,
         Alone::Possible(a) => fixed + evaluation_bytes(a),

@@ -2,7 +2,8 @@
 //! two spatial networks, the REGION fields EYES adds (STEREGION, TOUCHED_TIME) and the clock
 //! *now*.
 
-use crate::evaluate::{contextual_doubt, points_on_line, Context, FusedPoint, MatchId};
+use crate::evaluate::{contextual_doubt, points_on_line, Context, FusedPoint, Hypothesis, MatchId};
+use crate::memo::{Key, Memo};
 use crate::steregion::Steregion;
 use protocol::Side;
 
@@ -24,6 +25,9 @@ pub(crate) fn other_side(side: Side) -> Side {
 
 pub struct SuperNetwork {
     pub steregions: Vec<Steregion>,
+    /// Per match: its memo key ([`crate::memo::Memo::key_of`]), so that an expansion's key is
+    /// made in constant time.
+    keys: Vec<Key>,
     /// Per image and region: the match it is bound to (the REGION's `<STEREGION>` field).
     pub bound: [Vec<Option<MatchId>>; 2],
     /// Per image and region: TOUCHED_TIME.
@@ -36,6 +40,7 @@ impl SuperNetwork {
     pub fn new(left_regions: usize, right_regions: usize) -> Self {
         SuperNetwork {
             steregions: Vec::new(),
+            keys: Vec::new(),
             bound: [vec![None; left_regions], vec![None; right_regions]],
             touched_time: [vec![0; left_regions], vec![0; right_regions]],
             now: 0,
@@ -67,9 +72,18 @@ impl SuperNetwork {
             );
             self.bound[1][r as usize] = Some(m);
         }
+        self.keys.push(Memo::key_of(Hypothesis {
+            left: &steregion.left_parts,
+            right: &steregion.right_parts,
+        }));
         self.steregions.push(steregion);
         self.now += 1;
         m
+    }
+
+    /// The memo key of match `m`'s parts (kept when it is broken).
+    pub fn key(&self, m: MatchId) -> Key {
+        self.keys[m.0 as usize]
     }
 
     /// Breaks a match, unbinding its parts, and returns them (left, right).
