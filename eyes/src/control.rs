@@ -1521,10 +1521,12 @@ impl<'a> Fuser<'a> {
         let mut found = Vec::new();
         for (side, parts) in [(Side::Left, left), (Side::Right, right)] {
             let net = self.view(side).network;
-            let mut candidates = BTreeSet::new();
-            for &p in parts {
-                candidates.extend(exterior_of(net, p, parts));
-            }
+            let mut candidates: Vec<u32> = parts
+                .iter()
+                .flat_map(|&p| exterior_of(net, p, parts))
+                .collect();
+            candidates.sort_unstable();
+            candidates.dedup();
             found.extend(candidates.into_iter().map(|q| (side, q)));
         }
         found
