@@ -14,9 +14,10 @@
 //! plus its region's word, made in constant time however many parts the match has (a key of
 //! the parts themselves was hundreds of words at full size, copied, hashed and compared at
 //! every lookup and copied again at every learning). Two hypotheses share a key only if the
-//! sums of their words agree, which for distinct sets of parts happens with probability about
-//! 2⁻¹²⁸ per pair: over a fusion's 10⁸ lookups, about 10⁻²³. Then the memo would answer for
-//! the wrong hypothesis; the words are fixed, so even that would be deterministic.
+//! sums of their words agree, which for distinct sets of parts happens with probability 2⁻¹²⁸
+//! per pair (their difference holds some word with coefficient ±1): among a full-size
+//! fusion's 10⁸ distinct hypotheses (5·10¹⁵ pairs), about 10⁻²³. Then the memo would answer
+//! for the wrong hypothesis; the words are fixed, so even that would be deterministic.
 //!
 //! Memory is bounded, in two generations: when the entries made since the last turn reach half
 //! of [`MEMO_BYTES`], the older generation is forgotten and the newer becomes the older (an
