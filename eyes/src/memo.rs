@@ -169,8 +169,8 @@ impl Memo {
     /// generation brought back), as `alone` does after a miss.
     ///
     /// A copy left in the older generation is never read (the newer is asked first) and goes
-    /// at the next turn, within the bound; removing it was a second lookup of a long key at
-    /// every learning, on the one thread that learns.
+    /// at the next turn, within the bound, so it is not removed: that would be a second lookup
+    /// at every learning, on the one thread that learns.
     pub fn learn(&mut self, key: Key, alone: Alone) {
         let size = entry_bytes(&alone);
         if let Some(old) = self.entries.insert(key, alone) {

@@ -33,7 +33,8 @@ pub struct Steregion {
     pub needs: Needs,
     /// The fused boundary points, by line then west to east.
     pub points: Vec<FusedPoint>,
-    /// False once broken (identifiers are never reused, so the history stays deterministic).
+    /// False once broken (identifiers are never reused, so the history stays deterministic);
+    /// a broken match's parts and lists are emptied ([`crate::state::SuperNetwork::break_match`]).
     pub alive: bool,
 }
 
