@@ -77,6 +77,10 @@ pub const DEFAULT_PHOTOMETRIC: bool = true;
 /// 20.3 %, Teddy 16.2 → 16.5 %; ARCHITECTURE.md, "Session 13"), and seeing right comes first.
 pub const DEFAULT_CARRIED_GROWTH: bool = false;
 
+/// Whether growth estimates the expansions its last step did not touch unless asked otherwise
+/// (see [`FusionParams::lazy_growth`]).
+pub const DEFAULT_LAZY_GROWTH: bool = false;
+
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
 
@@ -106,6 +110,11 @@ pub struct FusionParams {
     /// one of their lines or lengthens the match (issue 13; beyond the thesis: see
     /// [`Fuser::growable_after`]).
     pub carried_growth: bool,
+    /// Growth, after a step, estimates the total doubt of each expansion the added region did
+    /// not touch by what the step found it would change, and evaluates only the touched ones
+    /// and those estimated better than the best evaluated (issue 13; beyond the thesis: see
+    /// `Heritage`).
+    pub lazy_growth: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -123,6 +132,7 @@ impl FusionParams {
             smoothness: DEFAULT_SMOOTHNESS,
             photometric: DEFAULT_PHOTOMETRIC,
             carried_growth: DEFAULT_CARRIED_GROWTH,
+            lazy_growth: DEFAULT_LAZY_GROWTH,
             seed: 1,
             stop_after: None,
         }
@@ -306,6 +316,9 @@ pub struct Fuser<'a> {
     /// Per match, once growth was tried (or carried from the match it grew from): the
     /// expansions by one neighbour a later attempt can make.
     growable: Vec<Option<Vec<(Side, u32)>>>,
+    /// Per match grown and not yet tried again (lazy growth): what the step that made it knew
+    /// of its other expansions.
+    heritage: Vec<Option<Heritage>>,
     /// Per alive match, once one of its expansions was evaluated afresh: its lines, from which
     /// its other expansions are evaluated.
     line_caches: Vec<std::sync::OnceLock<LineCache>>,
@@ -382,6 +395,49 @@ struct Local {
     one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>)>,
 }
 
+/// What a growth step learned of one of the match's expansions (lazy growth).
+#[derive(Debug, Clone, Copy)]
+enum Known {
+    /// It could not lower the match's local doubt.
+    Hopeless,
+    /// Its total doubt was past the bound of the step.
+    Above,
+    /// Its total doubt less the match's.
+    Gain(f64),
+}
+
+/// What the growth step that made a match knew of the match's other expansions (lazy growth,
+/// [`FusionParams::lazy_growth`]): the lines of the region it added, whether that region
+/// lengthened the match, and each expansion it evaluated or estimated, ordered by image and
+/// region.
+struct Heritage {
+    lines: (u32, u32),
+    lengthens: bool,
+    known: Vec<((Side, u32), Known)>,
+}
+
+impl Heritage {
+    /// What is known of the expansion by region `q` of `side` if the added region left it
+    /// untouched: it lies on none of the added region's lines, nor on the lines beside them
+    /// (the disparity smoothness of a line reads its neighbours), and the match was not
+    /// lengthened (its doubts are normalised by its height). `None`: evaluate it.
+    fn untouched(&self, view: &View, side: Side, q: u32) -> Option<Known> {
+        if self.lengthens {
+            return None;
+        }
+        let region = view.region(q);
+        let (from, to) = (self.lines.0.saturating_sub(1), self.lines.1 + 1);
+        if region.location.line <= to && region.bottom >= from {
+            return None;
+        }
+        let i = self
+            .known
+            .binary_search_by_key(&(side_index(side), q), |&((s, r), _)| (side_index(s), r))
+            .ok()?;
+        Some(self.known[i].1)
+    }
+}
+
 /// An expansion's evaluation ([`Fuser::eval`]) with its parts, left and right.
 type Expanded = (Result<Option<Evaluated>, Hopeless>, Vec<u32>, Vec<u32>);
 
@@ -424,6 +480,7 @@ impl<'a> Fuser<'a> {
             stats: FusionStats::default(),
             memo: Memo::default(),
             growable: Vec::new(),
+            heritage: Vec::new(),
             line_caches: Vec::new(),
             kept_sums: Vec::new(),
             one_to_one: [Vec::new(), Vec::new()],
@@ -1363,6 +1420,9 @@ impl<'a> Fuser<'a> {
         if let Some(growable) = self.growable.get_mut(m.0 as usize) {
             *growable = None;
         }
+        if let Some(heritage) = self.heritage.get_mut(m.0 as usize) {
+            *heritage = None;
+        }
         self.stats.broken += 1;
         self.unsettle_parts(&left, &right);
     }
@@ -1591,8 +1651,6 @@ impl<'a> Fuser<'a> {
                 total_doubt: s.total_doubt,
             }
         };
-        let mut best: Option<Candidate> = None;
-        let mut best_added = (Side::Left, 0);
         let mut local_improves = false;
         let total_bound = if s.needs == Needs::Exists {
             s.total_doubt
@@ -1613,9 +1671,19 @@ impl<'a> Fuser<'a> {
             let d = |p: &crate::evaluate::FusedPoint| p.column_left - p.column_right;
             points.iter().map(d).min().zip(points.iter().map(d).max())
         };
-        // The expansions to try, in order; those outside the prior's window are kept untried.
+        // Lazy growth: what the step that made this match knew of its other expansions.
+        let heritage = if self.params.lazy_growth {
+            self.heritage.get_mut(m.0 as usize).and_then(Option::take)
+        } else {
+            None
+        };
+        // The expansions to try, in order, each with its place in that order; those outside
+        // the prior's window are kept untried, and (lazy growth) those the last step's
+        // addition did not touch are estimated, not evaluated.
         let mut tried = Vec::with_capacity(candidates.len());
-        for (side, q) in candidates {
+        let mut estimated: Vec<(usize, (Side, u32), f64)> = Vec::new();
+        let mut known: Vec<((Side, u32), Known)> = Vec::with_capacity(candidates.len());
+        for (order, (side, q)) in candidates.into_iter().enumerate() {
             let window = self.windows[side_index(side)]
                 .get(q as usize)
                 .copied()
@@ -1626,45 +1694,97 @@ impl<'a> Fuser<'a> {
                     continue;
                 }
             }
-            tried.push((side, q));
-        }
-        // Every expansion is evaluated in the same context, so all at once (on the pool's
-        // threads) under the loosest total bound, then weighed in order as one by one: the
-        // bound only narrows, and an evaluation past it is what the narrower bound cuts off.
-        let evaluated = self.expansions_of(m, &tried, local_bound, total_bound);
-        // Those that would lower the match's total doubt, in the order tried.
-        let mut standing = Vec::new();
-        for ((side, q), (evaluation, left, right)) in tried.into_iter().zip(evaluated) {
-            self.stats.growth_evaluations += 1;
-            // Local doubt is context-free: an expansion that does not lower it now never
-            // will, and is not tried again for this match.
-            let Ok(evaluation) = evaluation else {
-                if self.params.carried_growth {
-                    hopeless.push((side, q));
+            match heritage
+                .as_ref()
+                .and_then(|h| h.untouched(self.view(side), side, q))
+            {
+                Some(Known::Hopeless) => known.push(((side, q), Known::Hopeless)),
+                Some(Known::Above) => {
+                    kept.push((side, q));
+                    known.push(((side, q), Known::Above));
                 }
-                continue;
-            };
-            kept.push((side, q));
-            let Some(evaluation) = evaluation.filter(|e| e.total_doubt <= total_bound) else {
-                continue;
-            };
-            local_improves = true;
-            if evaluation.total_doubt >= s.total_doubt - TIE {
-                continue;
+                Some(Known::Gain(gain)) => {
+                    kept.push((side, q));
+                    local_improves = true;
+                    let estimate = s.total_doubt + gain;
+                    if estimate < s.total_doubt - TIE {
+                        estimated.push((order, (side, q), estimate));
+                    } else {
+                        known.push(((side, q), Known::Gain(gain)));
+                    }
+                }
+                None => tried.push((order, (side, q))),
             }
-            standing.push(((side, q), left, right, evaluation));
         }
         // Weighed one by one in the order tried, each under the total doubt of the last that
         // passed the checks below, the best is the least total doubt among those that pass
         // them (of equal ones, the last tried). So they are checked best first, until one
-        // passes: the same choice, and only its lists made (most are deferred).
-        let order = |i: usize, e: &Evaluated| (e.total_doubt, std::cmp::Reverse(i));
-        let mut ranked: Vec<_> = standing.into_iter().enumerate().collect();
-        ranked.sort_by(|(i, a), (j, b)| {
-            let (x, y) = (order(*i, &a.3), order(*j, &b.3));
-            x.0.total_cmp(&y.0).then(x.1.cmp(&y.1))
-        });
-        for (_, ((side, q), left, right, evaluation)) in ranked {
+        // passes: the same choice, and only its lists made (most are deferred). An estimated
+        // expansion ranked before the best evaluated one is evaluated first.
+        let rank = |order: usize, total: f64| (total, std::cmp::Reverse(order));
+        let before = |a: (f64, std::cmp::Reverse<usize>), b: (f64, std::cmp::Reverse<usize>)| {
+            a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
+        };
+        // The standing expansions (those that would lower the match's total doubt), worst
+        // first, so that the best is last.
+        let mut standing: Vec<(usize, (Side, u32), Vec<u32>, Vec<u32>, Evaluated)> = Vec::new();
+        let mut chosen = None;
+        loop {
+            if !tried.is_empty() {
+                // Every expansion is evaluated in the same context, so all at once (on the
+                // pool's threads) under the loosest total bound, then weighed in order as one
+                // by one: the bound only narrows, and an evaluation past it is what the
+                // narrower bound cuts off.
+                let regions: Vec<(Side, u32)> = tried.iter().map(|&(_, c)| c).collect();
+                let evaluated = self.expansions_of(m, &regions, local_bound, total_bound);
+                for ((order, (side, q)), (evaluation, left, right)) in
+                    tried.drain(..).zip(evaluated)
+                {
+                    self.stats.growth_evaluations += 1;
+                    // Local doubt is context-free: an expansion that does not lower it now never
+                    // will, and is not tried again for this match.
+                    let Ok(evaluation) = evaluation else {
+                        if self.params.carried_growth {
+                            hopeless.push((side, q));
+                        }
+                        known.push(((side, q), Known::Hopeless));
+                        continue;
+                    };
+                    kept.push((side, q));
+                    let Some(evaluation) = evaluation.filter(|e| e.total_doubt <= total_bound)
+                    else {
+                        known.push(((side, q), Known::Above));
+                        continue;
+                    };
+                    local_improves = true;
+                    known.push((
+                        (side, q),
+                        Known::Gain(evaluation.total_doubt - s.total_doubt),
+                    ));
+                    if evaluation.total_doubt >= s.total_doubt - TIE {
+                        continue;
+                    }
+                    standing.push((order, (side, q), left, right, evaluation));
+                }
+                standing.sort_by(|a, b| {
+                    let (x, y) = (rank(a.0, a.4.total_doubt), rank(b.0, b.4.total_doubt));
+                    y.0.total_cmp(&x.0).then(y.1.cmp(&x.1))
+                });
+            }
+            // The estimates ranked before the best evaluated expansion are evaluated next.
+            let best = standing.last().map(|b| rank(b.0, b.4.total_doubt));
+            let (due, rest): (Vec<_>, Vec<_>) =
+                estimated.drain(..).partition(|&(order, _, estimate)| {
+                    best.is_none_or(|b| before(rank(order, estimate), b))
+                });
+            estimated = rest;
+            if !due.is_empty() {
+                tried = due.into_iter().map(|(order, c, _)| (order, c)).collect();
+                continue;
+            }
+            let Some((_, (side, q), left, right, evaluation)) = standing.pop() else {
+                break;
+            };
             let adding = Adding {
                 of: m,
                 side,
@@ -1689,16 +1809,28 @@ impl<'a> Fuser<'a> {
             if !free && !self.breakable(&left, &right, &evaluation, &breaks) {
                 continue;
             }
-            best_added = (side, q);
-            best = Some(Candidate {
-                left,
-                right,
-                evaluation,
-                breaks,
-                partner: None,
-            });
+            chosen = Some((
+                (side, q),
+                Candidate {
+                    left,
+                    right,
+                    evaluation,
+                    breaks,
+                    partner: None,
+                },
+            ));
             break;
         }
+        // What is known of the expansions not evaluated stays as it was.
+        known.extend(
+            estimated
+                .into_iter()
+                .map(|(_, c, estimate)| (c, Known::Gain(estimate - s.total_doubt))),
+        );
+        let (best_added, best) = match chosen {
+            Some((added, candidate)) => (added, Some(candidate)),
+            None => ((Side::Left, 0), None),
+        };
         if self.growable.len() <= m.0 as usize {
             self.growable.resize(m.0 as usize + 1, None);
         }
@@ -1764,6 +1896,28 @@ impl<'a> Fuser<'a> {
         self.stats.made += 1;
         self.stats.grown += 1;
         self.net.refresh_total(grown);
+        if self.params.lazy_growth {
+            let (side, q) = best_added;
+            let region = self.view(side).region(q);
+            let (top, bottom) = extent(
+                self.left,
+                self.right,
+                Hypothesis {
+                    left: &s.left_parts,
+                    right: &s.right_parts,
+                },
+            );
+            known.retain(|&(c, _)| c != best_added);
+            known.sort_unstable_by_key(|&((side, r), _)| (side_index(side), r));
+            if self.heritage.len() <= grown.0 as usize {
+                self.heritage.resize_with(grown.0 as usize + 1, || None);
+            }
+            self.heritage[grown.0 as usize] = Some(Heritage {
+                lines: (region.location.line, region.bottom),
+                lengthens: region.location.line < top || region.bottom > bottom,
+                known,
+            });
+        }
         Some(grown)
     }
 }

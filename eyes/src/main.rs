@@ -55,6 +55,11 @@ struct Args {
     /// less accurate): true or false.
     #[arg(long, default_value_t = eyes::DEFAULT_CARRIED_GROWTH, action = clap::ArgAction::Set)]
     carried_growth: bool,
+    /// Growth estimates the expansions its last step did not touch and evaluates only the
+    /// touched ones and those estimated best (issue 13, an approximation beyond the thesis):
+    /// true or false.
+    #[arg(long, default_value_t = eyes::DEFAULT_LAZY_GROWTH, action = clap::ArgAction::Set)]
+    lazy_growth: bool,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
@@ -357,6 +362,7 @@ fn fuse_one(
         smoothness: args.smoothness,
         photometric: args.photometric,
         carried_growth: args.carried_growth,
+        lazy_growth: args.lazy_growth,
         stop_after: None,
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);

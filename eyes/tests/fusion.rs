@@ -148,6 +148,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         smoothness: eyes::DEFAULT_SMOOTHNESS,
         photometric: eyes::DEFAULT_PHOTOMETRIC,
         carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+        lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -128,6 +128,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         smoothness: eyes::DEFAULT_SMOOTHNESS,
         photometric: eyes::DEFAULT_PHOTOMETRIC,
         carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+        lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -43,6 +43,7 @@ fn fusion(c: &mut Criterion) {
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: eyes::DEFAULT_PHOTOMETRIC,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -99,6 +100,7 @@ fn fusion_real(c: &mut Criterion) {
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: eyes::DEFAULT_PHOTOMETRIC,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;
@@ -150,11 +152,13 @@ fn fusion_levels(c: &mut Criterion) {
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: true,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             stop_after: None,
         };
         let thesis = FusionParams {
             photometric: false,
             carried_growth: false,
+            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             ..params
         };
         group.bench_function(BenchmarkId::new(scene, "one level"), |b| {
@@ -209,6 +213,7 @@ fn fusion_threads(c: &mut Criterion) {
             smoothness: eyes::DEFAULT_SMOOTHNESS,
             photometric: true,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             stop_after: None,
         };
         let window = eyes::coarse_to_fine::DEFAULT_WINDOW;

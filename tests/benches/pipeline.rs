@@ -22,6 +22,7 @@ const FUSION: FusionParams = FusionParams {
     smoothness: eyes::DEFAULT_SMOOTHNESS,
     photometric: eyes::DEFAULT_PHOTOMETRIC,
     carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+    lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
     stop_after: None,
 };
 

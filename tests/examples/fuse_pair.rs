@@ -97,6 +97,8 @@ fn main() {
             // CARRIED=1 or 0 overrides the default of carried growth.
             carried_growth: std::env::var("CARRIED")
                 .map_or(eyes::DEFAULT_CARRIED_GROWTH, |v| v == "1"),
+            // LAZY=1 or 0 overrides the default of lazy growth.
+            lazy_growth: std::env::var("LAZY").map_or(eyes::DEFAULT_LAZY_GROWTH, |v| v == "1"),
             stop_after: None,
         },
         window,

@@ -22,6 +22,7 @@ fn main() {
         smoothness: flag("SMOOTHNESS", eyes::DEFAULT_SMOOTHNESS),
         photometric: flag("PHOTOMETRIC", eyes::DEFAULT_PHOTOMETRIC),
         carried_growth: flag("CARRIED", eyes::DEFAULT_CARRIED_GROWTH),
+        lazy_growth: flag("LAZY", eyes::DEFAULT_LAZY_GROWTH),
         seed: 1,
         stop_after: None,
     };

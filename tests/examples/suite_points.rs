@@ -56,6 +56,7 @@ fn main() {
                 smoothness: eyes::DEFAULT_SMOOTHNESS,
                 photometric: eyes::DEFAULT_PHOTOMETRIC,
                 carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+                lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
                 seed: 1,
                 stop_after: None,
             },

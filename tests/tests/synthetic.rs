@@ -42,6 +42,7 @@ fn fused(scene: &Scene, smoothness: bool, photometric: bool, carried_growth: boo
             smoothness,
             photometric,
             carried_growth,
+            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             stop_after: None,
         },
     )

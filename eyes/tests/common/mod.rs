@@ -135,5 +135,6 @@ pub const FUSION: eyes::FusionParams = eyes::FusionParams {
     smoothness: eyes::DEFAULT_SMOOTHNESS,
     photometric: eyes::DEFAULT_PHOTOMETRIC,
     carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
+    lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
     stop_after: None,
 };
