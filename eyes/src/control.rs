@@ -438,6 +438,10 @@ impl Heritage {
     }
 }
 
+/// An expansion that would lower its match's total doubt: its place in the order tried, the
+/// region added, its parts (left, right) and its evaluation.
+type Standing = (usize, (Side, u32), Vec<u32>, Vec<u32>, Evaluated);
+
 /// An expansion's evaluation ([`Fuser::eval`]) with its parts, left and right.
 type Expanded = (Result<Option<Evaluated>, Hopeless>, Vec<u32>, Vec<u32>);
 
@@ -1727,7 +1731,7 @@ impl<'a> Fuser<'a> {
         };
         // The standing expansions (those that would lower the match's total doubt), worst
         // first, so that the best is last.
-        let mut standing: Vec<(usize, (Side, u32), Vec<u32>, Vec<u32>, Evaluated)> = Vec::new();
+        let mut standing: Vec<Standing> = Vec::new();
         let mut chosen = None;
         loop {
             if !tried.is_empty() {
