@@ -81,6 +81,11 @@ pub const DEFAULT_CARRIED_GROWTH: bool = false;
 /// (see [`FusionParams::lazy_growth`]).
 pub const DEFAULT_LAZY_GROWTH: bool = false;
 
+/// Lazy growth evaluates at most this many estimated expansions at once, the best first: the
+/// estimates are close, so the first few usually settle the step; fixed, so that the fusion is
+/// the same with any number of threads.
+const LAZY_BATCH: usize = 4;
+
 /// Two total doubts closer than this are equal (the match is ambiguous).
 pub const TIE: f64 = 1e-9;
 
@@ -1729,6 +1734,11 @@ impl<'a> Fuser<'a> {
         let before = |a: (f64, std::cmp::Reverse<usize>), b: (f64, std::cmp::Reverse<usize>)| {
             a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
         };
+        // The estimates worst first, so that the best is last.
+        estimated.sort_by(|a, b| {
+            let (x, y) = (rank(a.0, a.2), rank(b.0, b.2));
+            y.0.total_cmp(&x.0).then(y.1.cmp(&x.1))
+        });
         // The standing expansions (those that would lower the match's total doubt), worst
         // first, so that the best is last.
         let mut standing: Vec<Standing> = Vec::new();
@@ -1777,13 +1787,18 @@ impl<'a> Fuser<'a> {
             }
             // The estimates ranked before the best evaluated expansion are evaluated next.
             let best = standing.last().map(|b| rank(b.0, b.4.total_doubt));
-            let (due, rest): (Vec<_>, Vec<_>) =
-                estimated.drain(..).partition(|&(order, _, estimate)| {
-                    best.is_none_or(|b| before(rank(order, estimate), b))
-                });
-            estimated = rest;
+            let mut due = Vec::new();
+            while let Some(&(order, c, estimate)) = estimated.last() {
+                if due.len() == LAZY_BATCH
+                    || best.is_some_and(|b| !before(rank(order, estimate), b))
+                {
+                    break;
+                }
+                due.push((order, c));
+                estimated.pop();
+            }
             if !due.is_empty() {
-                tried = due.into_iter().map(|(order, c, _)| (order, c)).collect();
+                tried = due;
                 continue;
             }
             let Some((_, (side, q), left, right, evaluation)) = standing.pop() else {

@@ -208,6 +208,8 @@ impl Plan {
                 "false",
                 "--carried-growth",
                 "false",
+                "--lazy-growth",
+                "false",
             ]);
         }
         if !self.hot_start {

@@ -1,7 +1,7 @@
 //! The synthetic suite (wedding cake, slanted plane, random bars, rocks; issue 6) and the
 //! random-dot stereograms (issue 3) scored through EYES and 3-BUILD with the libraries, as the
 //! tests score them, under the switches of the environment: `SMOOTHNESS=0|1`, `PHOTOMETRIC=0|1`,
-//! `CARRIED=0|1` (carried growth; default: the defaults). Prints one line per scene: share with a disparity, share within
+//! `CARRIED=0|1` (carried growth), `LAZY=0|1` (lazy growth; default: the defaults). Prints one line per scene: share with a disparity, share within
 //! 1 px, and their mean.
 //!
 //! `cargo run --release -p tests --example suite`
