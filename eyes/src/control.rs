@@ -334,11 +334,10 @@ pub struct Fuser<'a> {
     /// of their 1-to-1 match once it was found possible. It never changes (III D), and the
     /// match finder asks for it at every attempt of the region: kept here, it is not looked up
     /// in the memo again. At most [`ONE_TO_ONE_BYTES`] of them (estimated, in
-    /// `one_to_one_bytes`); past that they are asked of the memo as before.
+    /// `one_to_one_bytes`); past that only their two doubts are kept, which answer most
+    /// attempts (those whose bounds they exceed), and the others are asked of the memo.
     one_to_one: [Vec<Vec<Option<OneToOne>>>; 2],
     one_to_one_bytes: usize,
-    /// Set once an evaluation did not fit: no more are offered for keeping.
-    one_to_one_full: bool,
     /// Per image and region, the disparities a prior allows it (`None`: any).
     windows: [Vec<Option<(u32, u32)>>; 2],
     /// Per image and region: how many times growth has absorbed it unfused (the first
@@ -374,12 +373,14 @@ struct Opposing {
 pub const ONE_TO_ONE_BYTES: usize = 32 << 20;
 
 /// A possible 1-to-1 evaluation kept by the match finder, with the two doubts its bounds are
-/// tested against.
+/// tested against; past [`ONE_TO_ONE_BYTES`], the doubts alone. At full size most of the
+/// finder's asks of a 1-to-1 end at these bounds (Teddy: 87 % of those not kept whole), and
+/// an evaluation made afresh costs tens of microseconds.
 #[derive(Clone)]
 struct OneToOne {
     least_local_bound: f64,
     local_doubt: f64,
-    alone: Arc<AloneEvaluation>,
+    alone: Option<Arc<AloneEvaluation>>,
 }
 
 /// The match finder attempts this many regions per thread of the pool at once (measured:
@@ -494,7 +495,6 @@ impl<'a> Fuser<'a> {
             kept_sums: Vec::new(),
             one_to_one: [Vec::new(), Vec::new()],
             one_to_one_bytes: 0,
-            one_to_one_full: false,
             windows: [Vec::new(), Vec::new()],
             absorbed: [
                 vec![0; left.network.regions.len()],
@@ -646,16 +646,21 @@ impl<'a> Fuser<'a> {
             self.one_to_one[side_index(side)][r as usize][i as usize].as_ref()
         });
         if let Some(known) = known {
-            local.hits += 1;
             // The bounds first, from the entry itself (the evaluation is elsewhere in memory):
             // as `in_context` tests them.
             if known.least_local_bound > bounds.local {
+                local.hits += 1;
                 return Err(Hopeless);
             }
             if known.local_doubt > bounds.total {
+                local.hits += 1;
                 return Ok(None);
             }
-            return Ok(known.alone.in_context(&self.net, bounds));
+            if let Some(alone) = &known.alone {
+                local.hits += 1;
+                return Ok(alone.in_context(&self.net, bounds));
+            }
+            // Only its doubts were kept: asked of the memo, or evaluated again.
         }
         let hypothesis = Hypothesis { left, right };
         // An expansion's key from its match's, in constant time.
@@ -716,9 +721,7 @@ impl<'a> Fuser<'a> {
                 alone
             }
         };
-        if let (Some(slot), Alone::Possible(alone), false) =
-            (one_to_one, &alone, self.one_to_one_full)
-        {
+        if let (Some(slot), Alone::Possible(alone), None) = (one_to_one, &alone, known) {
             local.one_to_one.push((slot, Arc::clone(alone)));
         }
         match alone {
@@ -743,16 +746,19 @@ impl<'a> Fuser<'a> {
             self.memo.learn(key, alone);
         }
         for ((side, r, i), alone) in local.one_to_one {
-            let bytes = crate::memo::evaluation_bytes(&alone);
-            if self.one_to_one_bytes + bytes > ONE_TO_ONE_BYTES {
-                self.one_to_one_full = true;
-                break;
+            let slot = &mut self.one_to_one[side_index(side)][r as usize][i as usize];
+            if slot.is_some() {
+                continue;
             }
-            self.one_to_one_bytes += bytes;
-            self.one_to_one[side_index(side)][r as usize][i as usize] = Some(OneToOne {
+            let bytes = crate::memo::evaluation_bytes(&alone);
+            let fits = self.one_to_one_bytes + bytes <= ONE_TO_ONE_BYTES;
+            if fits {
+                self.one_to_one_bytes += bytes;
+            }
+            *slot = Some(OneToOne {
                 least_local_bound: alone.least_local_bound(),
                 local_doubt: alone.evaluation().local_doubt,
-                alone,
+                alone: fits.then_some(alone),
             });
         }
     }
