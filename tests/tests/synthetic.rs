@@ -26,11 +26,27 @@ fn run_with(scene: &Scene, smoothness: bool, photometric: bool) -> (f64, f64) {
 }
 
 fn model(scene: &Scene, smoothness: bool, photometric: bool) -> (build3d::Model, build3d::Camera) {
-    let fusion = fused(scene, smoothness, photometric, eyes::DEFAULT_CARRIED_GROWTH);
+    let fusion = fused(scene, smoothness, photometric, Growth::default());
     model_of(scene, &fusion)
 }
 
-fn fused(scene: &Scene, smoothness: bool, photometric: bool, carried_growth: bool) -> eyes::Fusion {
+/// Growth's economies beyond the thesis (carried, lazy).
+#[derive(Clone, Copy)]
+struct Growth {
+    carried: bool,
+    lazy: bool,
+}
+
+impl Default for Growth {
+    fn default() -> Self {
+        Growth {
+            carried: eyes::DEFAULT_CARRIED_GROWTH,
+            lazy: eyes::DEFAULT_LAZY_GROWTH,
+        }
+    }
+}
+
+fn fused(scene: &Scene, smoothness: bool, photometric: bool, growth: Growth) -> eyes::Fusion {
     let (ln, rn) = tests::networks(&scene.left, &scene.right);
     tests::fuse_networks_with(
         &ln,
@@ -41,8 +57,8 @@ fn fused(scene: &Scene, smoothness: bool, photometric: bool, carried_growth: boo
             intensity: eyes::DEFAULT_INTENSITY,
             smoothness,
             photometric,
-            carried_growth,
-            lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+            carried_growth: growth.carried,
+            lazy_growth: growth.lazy,
             stop_after: None,
         },
     )
@@ -107,7 +123,10 @@ fn carried_growth_tries_fewer_expansions_and_sees_as_well() {
                 &scene,
                 eyes::DEFAULT_SMOOTHNESS,
                 eyes::DEFAULT_PHOTOMETRIC,
-                carried,
+                Growth {
+                    carried,
+                    lazy: false,
+                },
             )
         });
         let (a, b) = (
@@ -117,6 +136,44 @@ fn carried_growth_tries_fewer_expansions_and_sees_as_well() {
         let (sa, sb) = (score(&carried), score(&thesis));
         eprintln!(
             "{}: growth evaluations {a} carried, {b} not; within 1 px {:.1} % vs {:.1} %",
+            scene.name,
+            100.0 * sa,
+            100.0 * sb
+        );
+        assert!(a < b, "{}: {a} vs {b} growth evaluations", scene.name);
+        assert!(sa >= sb - 0.02, "{}: {sa} vs {sb} within 1 px", scene.name);
+    }
+}
+
+/// Issue 13: lazy growth (a grown match's expansions that the added region left untouched are
+/// estimated from the step before, and evaluated only when estimated better than the best
+/// evaluated) makes growth evaluate fewer expansions, and the mold sees as well as with the
+/// thesis's growth (measured on the synthetic suite: the same mean within 1 px, 85.2 %).
+#[test]
+fn lazy_growth_evaluates_fewer_expansions_and_sees_as_well() {
+    for scene in [wedding_cake(64, 1), rocks(64, 4)] {
+        let score = |fusion: &eyes::Fusion| {
+            let (model, camera) = model_of(&scene, fusion);
+            scene.score(&disparity_map(&model, &camera).values).1
+        };
+        let [lazy, thesis] = [true, false].map(|lazy| {
+            fused(
+                &scene,
+                eyes::DEFAULT_SMOOTHNESS,
+                eyes::DEFAULT_PHOTOMETRIC,
+                Growth {
+                    carried: false,
+                    lazy,
+                },
+            )
+        });
+        let (a, b) = (
+            lazy.stats.growth_evaluations,
+            thesis.stats.growth_evaluations,
+        );
+        let (sa, sb) = (score(&lazy), score(&thesis));
+        eprintln!(
+            "{}: growth evaluations {a} lazy, {b} not; within 1 px {:.1} % vs {:.1} %",
             scene.name,
             100.0 * sa,
             100.0 * sb
