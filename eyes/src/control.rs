@@ -369,8 +369,12 @@ struct Opposing {
 
 /// The most the match finder's kept 1-to-1 evaluations may hold, in (estimated) bytes, as the
 /// memo's [`crate::memo::MEMO_BYTES`] bounds the memo: a full-size image has hundreds of
-/// thousands of opposing pairs.
-pub const ONE_TO_ONE_BYTES: usize = 32 << 20;
+/// thousands of opposing pairs, each asked again at every attempt of its region. Measured on
+/// full-size Teddy (ARCHITECTURE.md, "Session 24"): with 32 MiB its fusion took 628 s, with
+/// 256 MiB 676 s (the first pairs asked fill it, and the fusion's later work asks others), with
+/// no bound 328 s, holding about 0.8 GB at the end; so the bound is 1 GiB, reached only at
+/// full size (a block-4 fusion keeps a few MiB).
+pub const ONE_TO_ONE_BYTES: usize = 1 << 30;
 
 /// A possible 1-to-1 evaluation kept by the match finder, with the two doubts its bounds are
 /// tested against; past [`ONE_TO_ONE_BYTES`], the doubts alone. At full size most of the
@@ -899,6 +903,7 @@ impl<'a> Fuser<'a> {
             growth_evaluations = s.growth_evaluations,
             remembered = s.remembered,
             memo_resets = self.memo.resets,
+            one_to_one_mib = self.one_to_one_bytes >> 20,
             made = s.made,
             broken = s.broken,
             grown = s.grown,
