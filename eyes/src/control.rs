@@ -372,8 +372,8 @@ struct Opposing {
 /// thousands of opposing pairs, each asked again at every attempt of its region. Measured on
 /// full-size Teddy (ARCHITECTURE.md, "Session 24"): with 32 MiB its fusion took 628 s, with
 /// 256 MiB 676 s (the first pairs asked fill it, and the fusion's later work asks others), with
-/// no bound 328 s, holding about 0.8 GB at the end; so the bound is 1 GiB, reached only at
-/// full size (a block-4 fusion keeps a few MiB).
+/// no bound 328 s; so the bound is 1 GiB. Full-size Teddy keeps 723 MiB by its end, its block-2
+/// level 91 MiB, its block-4 level 16 MiB.
 pub const ONE_TO_ONE_BYTES: usize = 1 << 30;
 
 /// A possible 1-to-1 evaluation kept by the match finder, with the two doubts its bounds are
