@@ -107,35 +107,33 @@ fn synthetic_scenes_meet_their_floors() {
     assert!(failures.is_empty(), "below their floors: {failures:?}");
 }
 
-/// Issue 13: carried growth (a grown match does not try again the expansions its predecessor
-/// could not lower its local doubt with, unless the added region touched their lines) makes
-/// growth evaluate fewer expansions, and the mold sees as well as with the thesis's growth
-/// (measured on the synthetic suite: the same mean within 1 px, 85.2 %).
-#[test]
-fn carried_growth_tries_fewer_expansions_and_sees_as_well() {
+/// Fuses two synthetic scenes with `economy` and with the thesis's growth, and checks that the
+/// economy evaluates fewer growth expansions and that its mold sees as well (within 2 points).
+fn evaluates_fewer_expansions_and_sees_as_well(name: &str, economy: Growth) {
+    let thesis = Growth {
+        carried: false,
+        lazy: false,
+    };
     for scene in [wedding_cake(64, 1), rocks(64, 4)] {
         let score = |fusion: &eyes::Fusion| {
             let (model, camera) = model_of(&scene, fusion);
             scene.score(&disparity_map(&model, &camera).values).1
         };
-        let [carried, thesis] = [true, false].map(|carried| {
+        let [with, without] = [economy, thesis].map(|growth| {
             fused(
                 &scene,
                 eyes::DEFAULT_SMOOTHNESS,
                 eyes::DEFAULT_PHOTOMETRIC,
-                Growth {
-                    carried,
-                    lazy: false,
-                },
+                growth,
             )
         });
         let (a, b) = (
-            carried.stats.growth_evaluations,
-            thesis.stats.growth_evaluations,
+            with.stats.growth_evaluations,
+            without.stats.growth_evaluations,
         );
-        let (sa, sb) = (score(&carried), score(&thesis));
+        let (sa, sb) = (score(&with), score(&without));
         eprintln!(
-            "{}: growth evaluations {a} carried, {b} not; within 1 px {:.1} % vs {:.1} %",
+            "{}: growth evaluations {a} {name}, {b} not; within 1 px {:.1} % vs {:.1} %",
             scene.name,
             100.0 * sa,
             100.0 * sb
@@ -145,42 +143,30 @@ fn carried_growth_tries_fewer_expansions_and_sees_as_well() {
     }
 }
 
+/// Issue 13: carried growth (a grown match does not try again the expansions its predecessor
+/// could not lower its local doubt with, unless the added region touched their lines) makes
+/// growth evaluate fewer expansions, and the mold sees as well as with the thesis's growth
+/// (measured on the synthetic suite: the same mean within 1 px, 85.2 %).
+#[test]
+fn carried_growth_tries_fewer_expansions_and_sees_as_well() {
+    let carried = Growth {
+        carried: true,
+        lazy: false,
+    };
+    evaluates_fewer_expansions_and_sees_as_well("carried", carried);
+}
+
 /// Issue 13: lazy growth (a grown match's expansions that the added region left untouched are
 /// estimated from the step before, and evaluated only when estimated better than the best
 /// evaluated) makes growth evaluate fewer expansions, and the mold sees as well as with the
 /// thesis's growth (measured on the synthetic suite: the same mean within 1 px, 85.2 %).
 #[test]
 fn lazy_growth_evaluates_fewer_expansions_and_sees_as_well() {
-    for scene in [wedding_cake(64, 1), rocks(64, 4)] {
-        let score = |fusion: &eyes::Fusion| {
-            let (model, camera) = model_of(&scene, fusion);
-            scene.score(&disparity_map(&model, &camera).values).1
-        };
-        let [lazy, thesis] = [true, false].map(|lazy| {
-            fused(
-                &scene,
-                eyes::DEFAULT_SMOOTHNESS,
-                eyes::DEFAULT_PHOTOMETRIC,
-                Growth {
-                    carried: false,
-                    lazy,
-                },
-            )
-        });
-        let (a, b) = (
-            lazy.stats.growth_evaluations,
-            thesis.stats.growth_evaluations,
-        );
-        let (sa, sb) = (score(&lazy), score(&thesis));
-        eprintln!(
-            "{}: growth evaluations {a} lazy, {b} not; within 1 px {:.1} % vs {:.1} %",
-            scene.name,
-            100.0 * sa,
-            100.0 * sb
-        );
-        assert!(a < b, "{}: {a} vs {b} growth evaluations", scene.name);
-        assert!(sa >= sb - 0.02, "{}: {sa} vs {sb} within 1 px", scene.name);
-    }
+    let lazy = Growth {
+        carried: false,
+        lazy: true,
+    };
+    evaluates_fewer_expansions_and_sees_as_well("lazy", lazy);
 }
 
 /// Issue 3, item 3: "a random bar stereogram can be correctly fused only by using the
