@@ -1692,7 +1692,8 @@ impl<'a> Fuser<'a> {
             points.iter().map(d).min().zip(points.iter().map(d).max())
         };
         // Lazy growth: what the step that made this match knew of its other expansions.
-        let heritage = if self.params.lazy_growth {
+        let lazy = self.params.lazy_growth;
+        let heritage = if lazy {
             self.heritage.get_mut(m.0 as usize).and_then(Option::take)
         } else {
             None
@@ -1702,7 +1703,8 @@ impl<'a> Fuser<'a> {
         // addition did not touch are estimated, not evaluated.
         let mut tried = Vec::with_capacity(candidates.len());
         let mut estimated: Vec<(usize, (Side, u32), f64)> = Vec::new();
-        let mut known: Vec<((Side, u32), Known)> = Vec::with_capacity(candidates.len());
+        // What this step learns of each expansion, for the match it makes (lazy growth only).
+        let mut known: Vec<((Side, u32), Known)> = Vec::new();
         for (order, (side, q)) in candidates.into_iter().enumerate() {
             let window = self.windows[side_index(side)]
                 .get(q as usize)
@@ -1741,15 +1743,11 @@ impl<'a> Fuser<'a> {
         // them (of equal ones, the last tried). So they are checked best first, until one
         // passes: the same choice, and only its lists made (most are deferred). An estimated
         // expansion ranked before the best evaluated one is evaluated first.
-        let rank = |order: usize, total: f64| (total, std::cmp::Reverse(order));
-        let before = |a: (f64, std::cmp::Reverse<usize>), b: (f64, std::cmp::Reverse<usize>)| {
-            a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
-        };
+        // The ranking of (place tried, total doubt): the lesser doubt first, of equal ones the
+        // later tried.
+        let ranked = |(i, a): (usize, f64), (j, b): (usize, f64)| a.total_cmp(&b).then(j.cmp(&i));
         // The estimates worst first, so that the best is last.
-        estimated.sort_by(|a, b| {
-            let (x, y) = (rank(a.0, a.2), rank(b.0, b.2));
-            y.0.total_cmp(&x.0).then(y.1.cmp(&x.1))
-        });
+        estimated.sort_by(|a, b| ranked((b.0, b.2), (a.0, a.2)));
         // The standing expansions (those that would lower the match's total doubt), worst
         // first, so that the best is last.
         let mut standing: Vec<Standing> = Vec::new();
@@ -1772,36 +1770,39 @@ impl<'a> Fuser<'a> {
                         if self.params.carried_growth {
                             hopeless.push((side, q));
                         }
-                        known.push(((side, q), Known::Hopeless));
+                        if lazy {
+                            known.push(((side, q), Known::Hopeless));
+                        }
                         continue;
                     };
                     kept.push((side, q));
                     let Some(evaluation) = evaluation.filter(|e| e.total_doubt <= total_bound)
                     else {
-                        known.push(((side, q), Known::Above));
+                        if lazy {
+                            known.push(((side, q), Known::Above));
+                        }
                         continue;
                     };
                     local_improves = true;
-                    known.push((
-                        (side, q),
-                        Known::Gain(evaluation.total_doubt - s.total_doubt),
-                    ));
+                    if lazy {
+                        known.push((
+                            (side, q),
+                            Known::Gain(evaluation.total_doubt - s.total_doubt),
+                        ));
+                    }
                     if evaluation.total_doubt >= s.total_doubt - TIE {
                         continue;
                     }
                     standing.push((order, (side, q), left, right, evaluation));
                 }
-                standing.sort_by(|a, b| {
-                    let (x, y) = (rank(a.0, a.4.total_doubt), rank(b.0, b.4.total_doubt));
-                    y.0.total_cmp(&x.0).then(y.1.cmp(&x.1))
-                });
+                standing.sort_by(|a, b| ranked((b.0, b.4.total_doubt), (a.0, a.4.total_doubt)));
             }
             // The estimates ranked before the best evaluated expansion are evaluated next.
-            let best = standing.last().map(|b| rank(b.0, b.4.total_doubt));
+            let best = standing.last().map(|b| (b.0, b.4.total_doubt));
             let mut due = Vec::new();
             while let Some(&(order, c, estimate)) = estimated.last() {
                 if due.len() == LAZY_BATCH
-                    || best.is_some_and(|b| !before(rank(order, estimate), b))
+                    || best.is_some_and(|b| ranked((order, estimate), b).is_ge())
                 {
                     break;
                 }
@@ -1908,15 +1909,18 @@ impl<'a> Fuser<'a> {
             self.line_caches[grown.0 as usize] = std::sync::OnceLock::from(lines);
         }
         self.index_lines(grown, true);
-        if self.params.carried_growth {
-            let extent = extent(
+        // The lines the match spanned before the region was added (both economies ask).
+        let extent = (self.params.carried_growth || lazy).then(|| {
+            extent(
                 self.left,
                 self.right,
                 Hypothesis {
                     left: &s.left_parts,
                     right: &s.right_parts,
                 },
-            );
+            )
+        });
+        if let (true, Some(extent)) = (self.params.carried_growth, extent) {
             let carried = self.growable_after(grown, best_added, extent, kept, hopeless);
             if self.growable.len() <= grown.0 as usize {
                 self.growable.resize(grown.0 as usize + 1, None);
@@ -1926,17 +1930,9 @@ impl<'a> Fuser<'a> {
         self.stats.made += 1;
         self.stats.grown += 1;
         self.net.refresh_total(grown);
-        if self.params.lazy_growth {
+        if let (true, Some((top, bottom))) = (lazy, extent) {
             let (side, q) = best_added;
             let region = self.view(side).region(q);
-            let (top, bottom) = extent(
-                self.left,
-                self.right,
-                Hypothesis {
-                    left: &s.left_parts,
-                    right: &s.right_parts,
-                },
-            );
             known.retain(|&(c, _)| c != best_added);
             known.sort_unstable_by_key(|&((side, r), _)| (side_index(side), r));
             if self.heritage.len() <= grown.0 as usize {
