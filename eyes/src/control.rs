@@ -1047,10 +1047,9 @@ impl<'a> Fuser<'a> {
         }
         affected.sort_unstable();
         affected.dedup();
-        for m in affected {
-            if removed.contains(&m) {
-                continue;
-            }
+        affected.retain(|m| !removed.contains(m));
+        // Whether the change worsens affected match `m` past the new match's doubt.
+        let worsened = |m: MatchId| {
             let s = self.net.get(m);
             let total_after = s.local_doubt
                 + contextual_doubt(
@@ -1061,11 +1060,20 @@ impl<'a> Fuser<'a> {
                     s.minimum_disparity,
                     &after,
                 );
-            if total_after > s.total_doubt + TIE && new_total >= s.total_doubt - TIE {
-                return false;
-            }
-        }
-        true
+            total_after > s.total_doubt + TIE && new_total >= s.total_doubt - TIE
+        };
+        // Independent reads of the same state: a batch at a time on the pool's threads
+        // (one at a time on one thread, which stops at the first worsened).
+        let batch = match self.pool.threads() {
+            1 => 1,
+            n => BATCH_PER_THREAD * n,
+        };
+        !affected.chunks(batch).any(|chunk| {
+            self.pool
+                .map(chunk.len(), |k| worsened(chunk[k]))
+                .into_iter()
+                .any(|w| w)
+        })
     }
 
     /// The total doubt of a new match of `left`/`right` with `evaluation` once `removed` are

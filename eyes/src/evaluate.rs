@@ -1412,7 +1412,7 @@ impl AloneEvaluation {
             .iter()
             .map(|(side, share, f)| (*side, *share, &d.found[f.start as usize..f.end as usize]));
         let below_scans = lines.scans[cached(b)..cached(h)].iter().map(cached_scan);
-        let mut excuses = Excuses::default();
+        let mut excuses = Excuses::with_capacity(cached(a) + d.scans.len() + cached(h) - cached(b));
         for (side, share, occluders) in kept_scans.chain(fresh_scans).chain(below_scans) {
             excuses.add(side, occluders, share);
         }
@@ -1422,11 +1422,11 @@ impl AloneEvaluation {
             .iter()
             .chain(&d.facings)
             .chain(&lines.facings[faced(b)..faced(h)]);
-        let mut pairs: Vec<(Pair, f64)> = Vec::new();
+        let mut pairs = Pairs::default();
         let mut facings = Vec::with_capacity(faced(h) + d.facings.len());
         let mut points = Vec::with_capacity(facings.capacity());
         for (beyond, f) in boundaries {
-            let pair = add(&mut pairs, *beyond, f.weight);
+            let pair = pairs.add(*beyond, f.weight);
             facings.push(Facing { pair, ..*f });
             points.push(f.point());
         }
@@ -1434,14 +1434,7 @@ impl AloneEvaluation {
         Arc::new(AloneEvaluation {
             geometric: self.geometric,
             evaluation: Evaluation {
-                neighbor_pairs: pairs
-                    .into_iter()
-                    .map(|((left, right), doubt_factor)| NeighborPair {
-                        left,
-                        right,
-                        doubt_factor,
-                    })
-                    .collect(),
+                neighbor_pairs: pairs.finish(),
                 occlusion_excuses,
                 occlusion_shares,
                 facings,
@@ -1973,7 +1966,7 @@ fn evaluate_lines(
     }
     let lines: Vec<&Line> = (0..h).map(line_at).collect();
     // (left neighbour, right neighbour) with its doubt factor.
-    let mut pairs: Vec<(Pair, f64)> = Vec::new();
+    let mut pairs = Pairs::default();
     let mut excuses = Excuses::default();
     // A fused point (and a facing) for every fusible boundary of a group: sized at once.
     let fused_boundaries: usize = lines
@@ -2019,7 +2012,7 @@ fn evaluate_lines(
                 excuses.add(side, occluders, share);
             },
             |b| {
-                let pair = add(&mut pairs, b.beyond, b.share);
+                let pair = pairs.add(b.beyond, b.share);
                 let facing = b.facing(y, pair, last_column);
                 points.push(facing.point());
                 if params.smoothness {
@@ -2029,14 +2022,7 @@ fn evaluate_lines(
         );
     }
     let (occlusion_excuses, occlusion_shares) = excuses.finish();
-    let neighbor_pairs: Vec<NeighborPair> = pairs
-        .into_iter()
-        .map(|((left, right), doubt_factor)| NeighborPair {
-            left,
-            right,
-            doubt_factor,
-        })
-        .collect();
+    let neighbor_pairs = pairs.finish();
     Alone::Possible(Arc::new(AloneEvaluation {
         geometric,
         evaluation: Evaluation {
@@ -2055,19 +2041,58 @@ fn evaluate_lines(
     }))
 }
 
-/// Adds `factor` to the entry of `key` in `list`, appending it if new; its index. Keys are
-/// unique in their list, so searching from its end finds the same entry, soonest: a line's
-/// neighbours are mostly the line above's.
-fn add<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, factor: f64) -> u32 {
-    match list.iter().rposition(|(k, _)| *k == key) {
-        Some(k) => {
-            list[k].1 += factor;
-            k as u32
+/// The neighbour pairs of an evaluation as its fused boundaries are added: one per pair, in
+/// order of first appearance, with the boundaries' summed shares. A line's neighbours are
+/// mostly the line above's, so a short list is searched from its end; but a large match faces
+/// thousands of pairs, so past [`Pairs::INDEXED`] of them each is found through a hash (a
+/// search of the list made a large match's lists quadratic: 9 % of a full-size fusion).
+/// Pairs are unique, so either way finds the same entry.
+#[derive(Default)]
+struct Pairs {
+    list: Vec<(Pair, f64)>,
+    /// Once indexed: each pair's place in the list.
+    index: HashMap<Pair, u32, BuildHasherDefault<FxHasher>>,
+}
+
+impl Pairs {
+    const INDEXED: usize = 32;
+
+    /// Adds `factor` to the entry of `pair`, appending it if new; its index.
+    fn add(&mut self, pair: Pair, factor: f64) -> u32 {
+        let found = if self.index.is_empty() {
+            self.list
+                .iter()
+                .rposition(|(k, _)| *k == pair)
+                .map(|k| k as u32)
+        } else {
+            self.index.get(&pair).copied()
+        };
+        if let Some(k) = found {
+            self.list[k as usize].1 += factor;
+            return k;
         }
-        None => {
-            list.push((key, factor));
-            list.len() as u32 - 1
+        self.list.push((pair, factor));
+        let k = self.list.len() as u32 - 1;
+        if !self.index.is_empty() {
+            self.index.insert(pair, k);
+        } else if self.list.len() == Pairs::INDEXED {
+            self.index.reserve(4 * Pairs::INDEXED);
+            for (i, &(p, _)) in self.list.iter().enumerate() {
+                self.index.insert(p, i as u32);
+            }
         }
+        k
+    }
+
+    fn finish(self) -> Vec<NeighborPair> {
+        self.list
+            .into_iter()
+            .map(|((left, right), doubt_factor)| NeighborPair {
+                left,
+                right,
+                doubt_factor,
+            })
+            .collect()
     }
 }
 
@@ -2091,6 +2116,17 @@ impl Excuses {
     /// Below this many excuses a search from the list's end is quicker than a hash (most
     /// repeat the line above's).
     const INDEXED: usize = 32;
+
+    /// For `scans` searches: no list, share or index grows past what they can need.
+    fn with_capacity(scans: usize) -> Self {
+        let indexed = if scans >= Excuses::INDEXED { scans } else { 0 };
+        Excuses {
+            list: Vec::with_capacity(scans),
+            shares: Vec::with_capacity(scans),
+            index: HashMap::with_capacity_and_hasher(indexed, Default::default()),
+            same_hash: Vec::with_capacity(indexed),
+        }
+    }
 
     fn hash(side: Side, occluders: &[u32]) -> u64 {
         let mut h = FxHasher::default();

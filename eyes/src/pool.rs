@@ -25,6 +25,9 @@ static THREADS: AtomicUsize = AtomicUsize::new(0);
 thread_local! {
     /// This thread's own number, within [`with_threads`] (0: none).
     static HERE: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    /// Whether this thread is making an item of a batch: a batch asked for within one is
+    /// made on this thread alone (the pool's threads are all taken by the outer batch).
+    static IN_BATCH: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// Sets the number of threads every later fusion uses (at least 1).
@@ -106,12 +109,14 @@ impl Pool {
 
     /// `f(k)` for `k` in `0..n`, in that order, made on every thread of the pool.
     pub fn map<T: Send>(&self, n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-        if self.helpers.is_empty() || n < 2 {
+        if self.helpers.is_empty() || n < 2 || IN_BATCH.with(|b| b.get()) {
             return (0..n).map(f).collect();
         }
         let slots: Vec<Slot<T>> = (0..n).map(|_| Slot(UnsafeCell::new(None))).collect();
         let run = |k: usize| {
+            let outer = IN_BATCH.with(|b| b.replace(true));
             let value = f(k);
+            IN_BATCH.with(|b| b.set(outer));
             // SAFETY: index k is claimed by exactly one thread (`next` hands each out once),
             // and no one reads the slots until every item is done.
             unsafe { *slots[k].0.get() = Some(value) };
@@ -255,5 +260,15 @@ mod tests {
             total += sums.iter().sum::<u64>();
         }
         assert_eq!(total, 2000 * (63 * 64 / 2) + 4 * (1999 * 2000 / 2));
+    }
+
+    #[test]
+    fn a_batch_within_a_batch_is_made_on_its_thread() {
+        // (A growth step's check asked for within the match finder's parallel attempts.)
+        for threads in 1..=3 {
+            let pool = Pool::new(threads);
+            let got = pool.map(6, |k| pool.map(k, |j| j + 1).into_iter().sum::<usize>());
+            assert_eq!(got, (0..6).map(|k| k * (k + 1) / 2).collect::<Vec<_>>());
+        }
     }
 }
