@@ -247,6 +247,12 @@ impl<'e> Doubts<'e> {
 
 const NEW: MatchId = MatchId(u32::MAX);
 
+/// Whether every element of ascending `a` is in ascending `b`.
+fn ascending_subset(a: &[u32], b: &[u32]) -> bool {
+    let mut rest = b.iter();
+    a.iter().all(|x| rest.any(|y| y == x))
+}
+
 /// A hypothesis that no context can make possible under its local bound.
 #[derive(Debug)]
 struct Hopeless;
@@ -1043,6 +1049,11 @@ impl<'a> Fuser<'a> {
         self.neighbour_matches(left, right, &mut affected);
         for &b in breaks {
             let s = self.net.get(b);
+            // A broken match within the new one (the match a growth step grows) has no
+            // neighbour the new match lacks.
+            if ascending_subset(&s.left_parts, left) && ascending_subset(&s.right_parts, right) {
+                continue;
+            }
             self.neighbour_matches(&s.left_parts, &s.right_parts, &mut affected);
         }
         affected.sort_unstable();

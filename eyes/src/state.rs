@@ -28,6 +28,10 @@ pub struct SuperNetwork {
     /// Per match: its memo key ([`crate::memo::Memo::key_of`]), so that an expansion's key is
     /// made in constant time.
     keys: Vec<Key>,
+    /// Per match: (minimum disparity, local doubt), which never change once it is made, side
+    /// by side: every evaluation in context reads them for each occluder of each excuse, and
+    /// a steregion's own fields are a cache miss apart.
+    doubts: Vec<(u32, f64)>,
     /// Per image and region: the match it is bound to (the REGION's `<STEREGION>` field).
     pub bound: [Vec<Option<MatchId>>; 2],
     /// Per image and region: TOUCHED_TIME.
@@ -41,6 +45,7 @@ impl SuperNetwork {
         SuperNetwork {
             steregions: Vec::new(),
             keys: Vec::new(),
+            doubts: Vec::new(),
             bound: [vec![None; left_regions], vec![None; right_regions]],
             touched_time: [vec![0; left_regions], vec![0; right_regions]],
             now: 0,
@@ -76,6 +81,8 @@ impl SuperNetwork {
             left: &steregion.left_parts,
             right: &steregion.right_parts,
         }));
+        self.doubts
+            .push((steregion.minimum_disparity, steregion.local_doubt));
         self.steregions.push(steregion);
         self.now += 1;
         m
@@ -137,11 +144,11 @@ impl Context for SuperNetwork {
     }
 
     fn local_doubt(&self, m: MatchId) -> f64 {
-        self.get(m).local_doubt
+        self.doubts[m.0 as usize].1
     }
 
     fn minimum_disparity(&self, m: MatchId) -> u32 {
-        self.get(m).minimum_disparity
+        self.doubts[m.0 as usize].0
     }
 
     fn points_on(&self, m: MatchId, line: u32) -> &[FusedPoint] {
