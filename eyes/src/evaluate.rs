@@ -276,6 +276,39 @@ impl LineSpans {
         Self::unmerged(view, parts, top, bottom, pixels).merged()
     }
 
+    /// These spans (of lines `top..`) with `added` (spans of lines `from..`, none on a line
+    /// these lack or overlapping them) merged into their rows, over lines `new_top..=new_bottom`,
+    /// which hold both: what [`LineSpans::unmerged`] gives for the parts of both.
+    fn extended(
+        &self,
+        top: u32,
+        added: Option<(&LineSpans, u32)>,
+        new_top: u32,
+        new_bottom: u32,
+    ) -> Self {
+        let on = |spans: &'_ LineSpans, first: u32, y: u32| -> std::ops::Range<usize> {
+            let lines = spans.starts.len() - 1;
+            match y.checked_sub(first).map(|k| k as usize) {
+                Some(k) if k < lines => spans.starts[k]..spans.starts[k + 1],
+                _ => 0..0,
+            }
+        };
+        let lines = (new_bottom - new_top + 1) as usize;
+        let extra = added.map_or(0, |(a, _)| a.spans.len());
+        let mut spans = Vec::with_capacity(self.spans.len() + extra);
+        let mut starts = Vec::with_capacity(lines + 1);
+        for y in new_top..=new_bottom {
+            starts.push(spans.len());
+            let known = &self.spans[on(self, top, y)];
+            match added {
+                Some((a, from)) => merge_by_west(known, &a.spans[on(a, from, y)], &mut spans),
+                None => spans.extend_from_slice(known),
+            }
+        }
+        starts.push(spans.len());
+        LineSpans { spans, starts }
+    }
+
     /// Touching intervals merged west to east, compacted in place.
     fn merged(self) -> Self {
         let mut spans = self;
@@ -1697,7 +1730,9 @@ fn evaluate_lines(
     let per_line = MAX_DOUBT / height as f64;
     let max_d = params.max_disparity as i64;
     let pixels = correlates(left, right, params);
-    // The known lines serve only where the region leaves the hypothesis's extent as it was.
+    // The match's composites serve whatever the region does to the extent (they are sums over
+    // the parts, line-free); its known lines only where the extent stays as it was.
+    let grown_from = expansion.as_ref().map(|e| (e.lines, e.side, e.region));
     let expansion = expansion.filter(|e| e.lines.top == top && e.lines.bottom == bottom);
     let source = match expansion {
         Some(e) => {
@@ -1712,10 +1747,38 @@ fn evaluate_lines(
                 added: LineSpans::unmerged(view, &[e.region], from, to, pixels),
             }
         }
-        None => LineSource::Spans(
-            LineSpans::new(left, hypothesis.left, top, bottom, pixels),
-            LineSpans::new(right, hypothesis.right, top, bottom, pixels),
-        ),
+        // An expansion that lengthens its match: the match's spans, the region's merged into
+        // its rows, over the longer extent (no sort of the whole match's intervals).
+        None => {
+            let spans = match grown_from {
+                Some((cache, side, region)) => {
+                    let view = if side == Side::Left { left } else { right };
+                    let r = view.region(region);
+                    let from = r.location.line;
+                    let added = LineSpans::unmerged(view, &[region], from, r.bottom, pixels);
+                    let s = crate::state::side_index(side);
+                    [0, 1].map(|image| {
+                        let added = (image == s).then_some((&added, from));
+                        cache.unmerged[image]
+                            .extended(cache.top, added, top, bottom)
+                            .merged()
+                    })
+                }
+                None => [
+                    LineSpans::new(left, hypothesis.left, top, bottom, pixels),
+                    LineSpans::new(right, hypothesis.right, top, bottom, pixels),
+                ],
+            };
+            debug_assert_eq!(
+                spans,
+                [
+                    LineSpans::new(left, hypothesis.left, top, bottom, pixels),
+                    LineSpans::new(right, hypothesis.right, top, bottom, pixels),
+                ]
+            );
+            let [l, r] = spans;
+            LineSource::Spans(l, r)
+        }
     };
 
     // Geometric invariance, line by line, with early termination: the geometric doubt summed
@@ -1849,27 +1912,29 @@ fn evaluate_lines(
     // Tie breakers: average intensity and shade vectors, area to area.
     // An expansion's composites are its match's with the region's terms added (the sums are
     // exact, so the same in any order).
-    let composites = match &source {
-        LineSource::Expansion {
-            cache,
-            side,
-            region,
-            ..
-        } => {
+    let composites = match grown_from {
+        Some((cache, side, region)) => {
             let mut known = cache.composites;
-            let (view, parts) = if *side == 0 {
+            let (view, parts) = if side == Side::Left {
                 (left, left_parts)
             } else {
                 (right, right_parts)
             };
-            known[*side].add(view, parts, *region);
+            known[crate::state::side_index(side)].add(view, parts, region);
             known
         }
-        LineSource::Spans(..) => [
+        None => [
             Composite::of(left, left_parts),
             Composite::of(right, right_parts),
         ],
     };
+    debug_assert_eq!(
+        composites,
+        [
+            Composite::of(left, left_parts),
+            Composite::of(right, right_parts)
+        ]
+    );
     let (al, il, sl) = composites[0].averaged();
     let (ar, ir, sr) = composites[1].averaged();
     let total_area = al + ar;
