@@ -1074,8 +1074,9 @@ impl<'a> Fuser<'a> {
             total_after > s.total_doubt + TIE && new_total >= s.total_doubt - TIE
         };
         // Independent reads of the same state: a batch at a time on the pool's threads
-        // (one at a time on one thread, which stops at the first worsened).
-        let batch = match self.pool.threads() {
+        // (one at a time on one thread, or within the match finder's batch of attempts, which
+        // stops at the first worsened).
+        let batch = match self.pool.threads_here() {
             1 => 1,
             n => BATCH_PER_THREAD * n,
         };
@@ -1532,8 +1533,12 @@ impl<'a> Fuser<'a> {
         direct.dedup();
         indirect.sort_unstable();
         indirect.dedup();
-        for &m in &direct {
-            self.net.refresh_total(m);
+        // Independent reads of the same state, on the pool's threads.
+        let totals = self
+            .pool
+            .map(direct.len(), |k| self.net.total_now(direct[k]));
+        for (&m, total) in direct.iter().zip(totals) {
+            self.net.get_mut(m).total_doubt = total;
         }
         for &m in direct.iter().chain(indirect.iter()) {
             self.activate(m);

@@ -107,6 +107,15 @@ impl Pool {
         self.helpers.len() + 1
     }
 
+    /// The threads a batch asked for here would be made on: all of them, or 1 within a batch.
+    pub fn threads_here(&self) -> usize {
+        if IN_BATCH.with(|b| b.get()) {
+            1
+        } else {
+            self.threads()
+        }
+    }
+
     /// `f(k)` for `k` in `0..n`, in that order, made on every thread of the pool.
     pub fn map<T: Send>(&self, n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
         if self.helpers.is_empty() || n < 2 || IN_BATCH.with(|b| b.get()) {
@@ -269,6 +278,9 @@ mod tests {
             let pool = Pool::new(threads);
             let got = pool.map(6, |k| pool.map(k, |j| j + 1).into_iter().sum::<usize>());
             assert_eq!(got, (0..6).map(|k| k * (k + 1) / 2).collect::<Vec<_>>());
+            assert_eq!(pool.threads_here(), threads);
+            let within = pool.map(4, |_| pool.threads_here());
+            assert_eq!(within, vec![1; 4]);
         }
     }
 }

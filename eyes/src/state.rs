@@ -124,17 +124,24 @@ impl SuperNetwork {
 
     /// Re-evaluates the contextual doubt of `m` in the current context.
     pub fn refresh_total(&mut self, m: MatchId) {
+        let total = self.total_now(m);
+        self.get_mut(m).total_doubt = total;
+    }
+
+    /// The total doubt of `m` in the current context. The context reads other matches' local
+    /// doubts, least disparities and points, never their total doubts, so the totals of many
+    /// matches may be found at once and then set.
+    pub fn total_now(&self, m: MatchId) -> f64 {
         let s = self.get(m);
-        let contextual = contextual_doubt(
-            &s.neighbor_pairs,
-            &s.occlusion_excuses,
-            &s.occlusion_shares,
-            &s.facings,
-            s.minimum_disparity,
-            self,
-        );
-        let s = self.get_mut(m);
-        s.total_doubt = s.local_doubt + contextual;
+        s.local_doubt
+            + contextual_doubt(
+                &s.neighbor_pairs,
+                &s.occlusion_excuses,
+                &s.occlusion_shares,
+                &s.facings,
+                s.minimum_disparity,
+                self,
+            )
     }
 }
 
