@@ -1061,17 +1061,8 @@ impl<'a> Fuser<'a> {
         affected.retain(|m| !removed.contains(m));
         // Whether the change worsens affected match `m` past the new match's doubt.
         let worsened = |m: MatchId| {
-            let s = self.net.get(m);
-            let total_after = s.local_doubt
-                + contextual_doubt(
-                    &s.neighbor_pairs,
-                    &s.occlusion_excuses,
-                    &s.occlusion_shares,
-                    &s.facings,
-                    s.minimum_disparity,
-                    &after,
-                );
-            total_after > s.total_doubt + TIE && new_total >= s.total_doubt - TIE
+            let before = self.net.get(m).total_doubt;
+            self.net.total_in(m, &after) > before + TIE && new_total >= before - TIE
         };
         // Independent reads of the same state: a batch at a time on the pool's threads
         // (one at a time on one thread, or within the match finder's batch of attempts, which

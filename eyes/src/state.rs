@@ -132,6 +132,11 @@ impl SuperNetwork {
     /// doubts, least disparities and points, never their total doubts, so the totals of many
     /// matches may be found at once and then set.
     pub fn total_now(&self, m: MatchId) -> f64 {
+        self.total_in(m, self)
+    }
+
+    /// The total doubt of `m` in `context` (the current one, or one after a change).
+    pub fn total_in(&self, m: MatchId, context: &impl Context) -> f64 {
         let s = self.get(m);
         s.local_doubt
             + contextual_doubt(
@@ -140,7 +145,7 @@ impl SuperNetwork {
                 &s.occlusion_shares,
                 &s.facings,
                 s.minimum_disparity,
-                self,
+                context,
             )
     }
 }
