@@ -57,6 +57,12 @@ pub trait Context {
     fn points_on(&self, _m: MatchId, _line: u32) -> &[FusedPoint] {
         &[]
     }
+    /// The least disparity and local doubt of the match `region` is bound to, if one: what an
+    /// occlusion bound asks of each occluder.
+    fn bound_doubts(&self, side: Side, region: u32) -> Option<(u32, f64)> {
+        self.match_of(side, region)
+            .map(|m| (self.minimum_disparity(m), self.local_doubt(m)))
+    }
 }
 
 /// The fused points of one line among points ordered by line.
@@ -2646,9 +2652,9 @@ fn occlusion_bound(
 ) -> f64 {
     occluders
         .iter()
-        .filter_map(|&q| context.match_of(side, q))
-        .filter(|&m| context.minimum_disparity(m) >= minimum_disparity)
-        .map(|m| context.local_doubt(m))
+        .filter_map(|&q| context.bound_doubts(side, q))
+        .filter(|&(d, _)| d >= minimum_disparity)
+        .map(|(_, l)| l)
         .fold(None, |best: Option<f64>, l| {
             Some(best.map_or(l, |b| b.min(l)))
         })

@@ -23,6 +23,9 @@ pub(crate) fn other_side(side: Side) -> Side {
     }
 }
 
+/// The [`SuperNetwork::bound_doubts`] of a region bound to no match.
+const UNBOUND: (u32, f64) = (u32::MAX, 0.0);
+
 pub struct SuperNetwork {
     pub steregions: Vec<Steregion>,
     /// Per match: its memo key ([`crate::memo::Memo::key_of`]), so that an expansion's key is
@@ -34,6 +37,9 @@ pub struct SuperNetwork {
     doubts: Vec<(u32, f64)>,
     /// Per image and region: the match it is bound to (the REGION's `<STEREGION>` field).
     pub bound: [Vec<Option<MatchId>>; 2],
+    /// Per image and region: the least disparity and local doubt of the match it is bound to
+    /// (`u32::MAX` for none), beside `bound`: an occlusion bound reads them for each occluder.
+    bound_doubts: [Vec<(u32, f64)>; 2],
     /// Per image and region: TOUCHED_TIME.
     pub touched_time: [Vec<u64>; 2],
     /// The clock of fusion progress.
@@ -47,6 +53,7 @@ impl SuperNetwork {
             keys: Vec::new(),
             doubts: Vec::new(),
             bound: [vec![None; left_regions], vec![None; right_regions]],
+            bound_doubts: [vec![UNBOUND; left_regions], vec![UNBOUND; right_regions]],
             touched_time: [vec![0; left_regions], vec![0; right_regions]],
             now: 0,
         }
@@ -81,8 +88,16 @@ impl SuperNetwork {
             left: &steregion.left_parts,
             right: &steregion.right_parts,
         }));
-        self.doubts
-            .push((steregion.minimum_disparity, steregion.local_doubt));
+        let doubts = (steregion.minimum_disparity, steregion.local_doubt);
+        for (s, parts) in [&steregion.left_parts, &steregion.right_parts]
+            .into_iter()
+            .enumerate()
+        {
+            for &r in parts {
+                self.bound_doubts[s][r as usize] = doubts;
+            }
+        }
+        self.doubts.push(doubts);
         self.steregions.push(steregion);
         self.now += 1;
         m
@@ -106,9 +121,11 @@ impl SuperNetwork {
         s.alive = false;
         for &r in &s.left_parts {
             self.bound[0][r as usize] = None;
+            self.bound_doubts[0][r as usize] = UNBOUND;
         }
         for &r in &s.right_parts {
             self.bound[1][r as usize] = None;
+            self.bound_doubts[1][r as usize] = UNBOUND;
         }
         self.now += 1;
         s.neighbor_pairs = Vec::new();
@@ -165,5 +182,15 @@ impl Context for SuperNetwork {
 
     fn points_on(&self, m: MatchId, line: u32) -> &[FusedPoint] {
         points_on_line(&self.get(m).points, line)
+    }
+
+    fn bound_doubts(&self, side: Side, region: u32) -> Option<(u32, f64)> {
+        let doubts = self.bound_doubts[side_index(side)][region as usize];
+        debug_assert_eq!(
+            Some(doubts).filter(|d| d.0 != u32::MAX),
+            self.match_of(side, region)
+                .map(|m| (self.minimum_disparity(m), self.local_doubt(m)))
+        );
+        (doubts.0 != u32::MAX).then_some(doubts)
     }
 }
