@@ -398,6 +398,16 @@ struct OneToOne {
 /// attempts made after a change.
 const BATCH_PER_THREAD: usize = 4;
 
+/// How many independent items to make at once on `threads` threads: one on one thread (so
+/// that a caller stopping at the first that decides makes no more), else
+/// [`BATCH_PER_THREAD`] each.
+fn batch_size(threads: usize) -> usize {
+    match threads {
+        1 => 1,
+        n => BATCH_PER_THREAD * n,
+    }
+}
+
 /// What evaluations made while the fusion is only read (on the pool's threads) found, for
 /// [`Fuser::commit`]: counts, and the memo's entries to make (fresh answers, and answers of its
 /// older generation to bring back), in the order found.
@@ -1067,10 +1077,7 @@ impl<'a> Fuser<'a> {
         // Independent reads of the same state: a batch at a time on the pool's threads
         // (one at a time on one thread, or within the match finder's batch of attempts, which
         // stops at the first worsened).
-        let batch = match self.pool.threads_here() {
-            1 => 1,
-            n => BATCH_PER_THREAD * n,
-        };
+        let batch = batch_size(self.pool.threads_here());
         !affected.chunks(batch).any(|chunk| {
             self.pool
                 .map(chunk.len(), |k| worsened(chunk[k]))
@@ -1296,10 +1303,7 @@ impl<'a> Fuser<'a> {
     /// fusion is the same with any number of threads.
     fn find_pass(&mut self) -> bool {
         let _span = tracing::trace_span!("find").entered();
-        let batch_size = match self.pool.threads() {
-            1 => 1,
-            n => BATCH_PER_THREAD * n,
-        };
+        let batch_size = batch_size(self.pool.threads());
         loop {
             // The next dirty regions still unfused, front first.
             let mut batch: Vec<(usize, RegionRef, bool)> = Vec::new();
