@@ -21,6 +21,10 @@
 //! - Refinement: a match out of west-to-east order with an existing match on some line (west
 //!   of it in one image, east of it in the other) must break that match to be made (III C:
 //!   fusing disordered features defines illusionary surfaces).
+//! - Deviation (issue 13, [`FusionParams::hysteresis`]; none in the thesis's process): once the
+//!   parts of a match have been freed by breaks more than [`FREE_RELEASES`] times, a change
+//!   must beat it by a margin growing with every further free, so that a fusion which keeps
+//!   changing its mind settles instead of cycling (the breaks are then bounded).
 //! - From known to unknown (issue 13, [`crate::prior`]): given a prior (a coarser level's
 //!   fusion), a region's opposing regions lie within its known disparities widened by a
 //!   window, and growth does not add a region to a match whose fused disparities all lie
@@ -102,6 +106,18 @@ pub const TIE: f64 = 1e-9;
 /// absorptions Teddy's fusion and the suite are unchanged.
 pub const FREE_ABSORPTIONS: u32 = 2;
 
+/// How much better than a match a change must be to break it, per time beyond
+/// [`FREE_RELEASES`] a part of that match was already freed by a break, unless asked otherwise
+/// (see [`FusionParams::hysteresis`]; chosen by measurement: ARCHITECTURE.md, "Session 26").
+pub const DEFAULT_HYSTERESIS: f64 = 1.0;
+
+/// How many times a region may be freed by breaks before the hysteresis of breaking holds its
+/// match. A fusion that changes its mind about a region once or twice is III E at work; one
+/// that frees it a ninth time is in a cycle (full-size Teddy freed regions of one 11-part
+/// match 47 times). Measured: with 8, the default block-4 fusions are all but the thesis's
+/// (Cones bad-1 4.0 %, Teddy 6.4 %, as without); with 0 to 2 Teddy's rose to 6.7–6.8 %.
+pub const FREE_RELEASES: u32 = 8;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FusionParams {
     pub max_disparity: u32,
@@ -120,6 +136,16 @@ pub struct FusionParams {
     /// and those estimated better than the best evaluated (issue 13; beyond the thesis: see
     /// `Heritage`).
     pub lazy_growth: bool,
+    /// Hysteresis of breaking (issue 13; beyond the thesis, 0 for its process): a change breaks
+    /// a match only if its total doubt is below the match's by this much for every time beyond
+    /// [`FREE_RELEASES`] that a part of the match was freed by an earlier break (the most over
+    /// its parts). With contextual doubt, III E's common condition lets a fusion change its
+    /// mind back and forth: at full size a 450×128 strip of Teddy made 81 000 matches for
+    /// 4 462 regions, the same ones again and again (a match broken by a two-region match,
+    /// grown back, broken again), and full-size Cones did not halt within an hour. Total doubt
+    /// lies in [0, 20], so with a hysteresis h > 0 no region is freed more than
+    /// `FREE_RELEASES` + 20 / h + 1 times, and the breaks are bounded by that times the regions.
+    pub hysteresis: f64,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -138,6 +164,7 @@ impl FusionParams {
             photometric: DEFAULT_PHOTOMETRIC,
             carried_growth: DEFAULT_CARRIED_GROWTH,
             lazy_growth: DEFAULT_LAZY_GROWTH,
+            hysteresis: DEFAULT_HYSTERESIS,
             seed: 1,
             stop_after: None,
         }
@@ -349,6 +376,9 @@ pub struct Fuser<'a> {
     /// Per image and region: how many times growth has absorbed it unfused (the first
     /// [`FREE_ABSORPTIONS`] without the common condition).
     absorbed: [Vec<u32>; 2],
+    /// Per image and region: how many times a break has freed it (the hysteresis of breaking,
+    /// [`FusionParams::hysteresis`]).
+    freed: [Vec<u32>; 2],
     /// The threads the match finder's and the grower's evaluations are made on.
     pool: Pool,
 }
@@ -517,6 +547,10 @@ impl<'a> Fuser<'a> {
             one_to_one_bytes: 0,
             windows: [Vec::new(), Vec::new()],
             absorbed: [
+                vec![0; left.network.regions.len()],
+                vec![0; right.network.regions.len()],
+            ],
+            freed: [
                 vec![0; left.network.regions.len()],
                 vec![0; right.network.regions.len()],
             ],
@@ -987,12 +1021,35 @@ impl<'a> Fuser<'a> {
         ranked
     }
 
-    /// The least total doubt of these matches (infinite for none).
-    fn least_total(&self, matches: &[MatchId]) -> f64 {
-        matches
+    /// The total doubt a change making `left`/`right` must be below to break `b`: `b`'s own,
+    /// less the hysteresis for every time a part of `b` was freed before, unless `b` lies
+    /// within the new match (the match an expansion grows: its parts are not freed).
+    fn breakable_below(&self, b: MatchId, left: &[u32], right: &[u32]) -> f64 {
+        let s = self.net.get(b);
+        if self.params.hysteresis == 0.0
+            || (ascending_subset(&s.left_parts, left) && ascending_subset(&s.right_parts, right))
+        {
+            return s.total_doubt;
+        }
+        let beyond = self.times_freed(b).saturating_sub(FREE_RELEASES);
+        s.total_doubt - self.params.hysteresis * f64::from(beyond)
+    }
+
+    /// The least of [`Self::breakable_below`] over `breaks` (infinite for none).
+    fn least_breakable(&self, breaks: &[MatchId], left: &[u32], right: &[u32]) -> f64 {
+        breaks
             .iter()
-            .map(|&m| self.net.get(m).total_doubt)
+            .map(|&b| self.breakable_below(b, left, right))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The most times a part of `m` was freed by a break. It does not change while `m` lives:
+    /// a part is freed only when its match is broken.
+    fn times_freed(&self, m: MatchId) -> u32 {
+        let s = self.net.get(m);
+        let left = s.left_parts.iter().map(|&q| self.freed[0][q as usize]);
+        let right = s.right_parts.iter().map(|&q| self.freed[1][q as usize]);
+        left.chain(right).max().unwrap_or(0)
     }
 
     /// Appends the matches touching these parts (one neighbour-distance) to `found`, with
@@ -1042,7 +1099,7 @@ impl<'a> Fuser<'a> {
         let new_total = self.total_after(left, right, evaluation, &removed);
         if breaks
             .iter()
-            .any(|&b| new_total >= self.net.get(b).total_doubt - TIE)
+            .any(|&b| new_total >= self.breakable_below(b, left, right) - TIE)
         {
             return false;
         }
@@ -1182,7 +1239,7 @@ impl<'a> Fuser<'a> {
                 // A change must beat every match it breaks (the common condition), and its
                 // total doubt in the current context is a lower bound of its doubt after the
                 // change (breaking a match never lowers a contextual doubt): a bound.
-                let below_breaks = fuser.least_total(breaks) - TIE;
+                let below_breaks = fuser.least_breakable(breaks, left, right) - TIE;
                 let bounds = Bounds {
                     local: local_ceiling,
                     total: bounds.total.min(below_breaks),
@@ -1204,7 +1261,9 @@ impl<'a> Fuser<'a> {
                 let mut breaks = breaks.to_vec();
                 let disordered = fuser.disordered_with(&evaluation, &breaks);
                 if !disordered.is_empty() {
-                    if evaluation.total_doubt >= fuser.least_total(&disordered) - TIE {
+                    if evaluation.total_doubt
+                        >= fuser.least_breakable(&disordered, left, right) - TIE
+                    {
                         return true;
                     }
                     breaks.extend(disordered);
@@ -1429,7 +1488,11 @@ impl<'a> Fuser<'a> {
     /// Makes a change (breaking what it breaks), unsettles its context and grows.
     fn apply(&mut self, candidate: Candidate) {
         for &b in &candidate.breaks {
-            self.break_and_unsettle(b);
+            let s = self.net.get(b);
+            // The match an expansion grows keeps its parts.
+            let frees = !(ascending_subset(&s.left_parts, &candidate.left)
+                && ascending_subset(&s.right_parts, &candidate.right));
+            self.break_and_unsettle(b, frees);
         }
         let steregion = Steregion::new(
             candidate.left,
@@ -1444,9 +1507,19 @@ impl<'a> Fuser<'a> {
         self.grow();
     }
 
-    fn break_and_unsettle(&mut self, m: MatchId) {
+    /// Breaks `m` and unsettles its context; `frees`: its parts are freed (not taken into a
+    /// match that grows from it), which the hysteresis of breaking counts.
+    fn break_and_unsettle(&mut self, m: MatchId, frees: bool) {
         if !self.net.get(m).alive {
             return;
+        }
+        if frees {
+            let s = self.net.get(m);
+            for (k, parts) in [(0, &s.left_parts), (1, &s.right_parts)] {
+                for &q in parts {
+                    self.freed[k][q as usize] += 1;
+                }
+            }
         }
         self.index_lines(m, false);
         let (left, right) = self.net.break_match(m);
@@ -1569,7 +1642,7 @@ impl<'a> Fuser<'a> {
             };
             // The dual change "make m, break n", with m already made: m is the improved match.
             if self.breakable_as(&s.left_parts, &s.right_parts, doubts, &[n], Some(m)) {
-                self.break_and_unsettle(n);
+                self.break_and_unsettle(n, true);
                 self.net.refresh_total(m);
             }
         }
@@ -1847,7 +1920,9 @@ impl<'a> Fuser<'a> {
             }
             breaks.extend(self.disordered_with(&evaluation, &breaks));
             // The common condition, bounded by the doubts now (see `breakable`).
-            if breaks.len() > 1 && evaluation.total_doubt >= self.least_total(&breaks) - TIE {
+            if breaks.len() > 1
+                && evaluation.total_doubt >= self.least_breakable(&breaks, &left, &right) - TIE
+            {
                 continue;
             }
             // Absorbing an unfused region lowers local doubt and replaces no context (III E,
@@ -1895,7 +1970,7 @@ impl<'a> Fuser<'a> {
         };
         for &b in &candidate.breaks {
             if b != m {
-                self.break_and_unsettle(b);
+                self.break_and_unsettle(b, true);
             }
         }
         if candidate.breaks.len() == 1 {

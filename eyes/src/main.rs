@@ -25,6 +25,15 @@ fn at_least_one(text: &str) -> Result<usize, String> {
     }
 }
 
+/// A hysteresis of breaking: a finite number, at least 0.
+fn hysteresis(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(h) if h.is_finite() && h >= 0.0 => Ok(h),
+        Ok(_) => Err("must be a finite number, at least 0".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Fuse the left and right region networks of each frame (thesis chapter III).
 #[derive(Debug, Parser)]
 #[command(version)]
@@ -60,6 +69,11 @@ struct Args {
     /// true or false.
     #[arg(long, default_value_t = eyes::DEFAULT_LAZY_GROWTH, action = clap::ArgAction::Set)]
     lazy_growth: bool,
+    /// Hysteresis of breaking (issue 13, beyond the thesis; 0 for its process): a change must
+    /// beat a match it breaks by this much per time a part of that match was freed before, so
+    /// that a fusion cannot change its mind back and forth for ever.
+    #[arg(long, default_value_t = eyes::DEFAULT_HYSTERESIS, value_parser = hysteresis)]
+    hysteresis: f64,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
@@ -363,6 +377,7 @@ fn fuse_one(
         photometric: args.photometric,
         carried_growth: args.carried_growth,
         lazy_growth: args.lazy_growth,
+        hysteresis: args.hysteresis,
         stop_after: None,
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);

@@ -129,6 +129,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         photometric: eyes::DEFAULT_PHOTOMETRIC,
         carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
         lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+        hysteresis: eyes::DEFAULT_HYSTERESIS,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

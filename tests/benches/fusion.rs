@@ -44,6 +44,7 @@ fn fusion(c: &mut Criterion) {
             photometric: eyes::DEFAULT_PHOTOMETRIC,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+            hysteresis: eyes::DEFAULT_HYSTERESIS,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -101,6 +102,7 @@ fn fusion_real(c: &mut Criterion) {
             photometric: eyes::DEFAULT_PHOTOMETRIC,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+            hysteresis: eyes::DEFAULT_HYSTERESIS,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;
@@ -153,12 +155,14 @@ fn fusion_levels(c: &mut Criterion) {
             photometric: true,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+            hysteresis: eyes::DEFAULT_HYSTERESIS,
             stop_after: None,
         };
         let thesis = FusionParams {
             photometric: false,
             carried_growth: false,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+            hysteresis: 0.0,
             ..params
         };
         group.bench_function(BenchmarkId::new(scene, "one level"), |b| {
@@ -214,6 +218,7 @@ fn fusion_threads(c: &mut Criterion) {
             photometric: true,
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+            hysteresis: eyes::DEFAULT_HYSTERESIS,
             stop_after: None,
         };
         let window = eyes::coarse_to_fine::DEFAULT_WINDOW;

@@ -99,6 +99,10 @@ fn main() {
                 .map_or(eyes::DEFAULT_CARRIED_GROWTH, |v| v == "1"),
             // LAZY=1 or 0 overrides the default of lazy growth.
             lazy_growth: std::env::var("LAZY").map_or(eyes::DEFAULT_LAZY_GROWTH, |v| v == "1"),
+            // HYSTERESIS=h overrides the default hysteresis of breaking (0: the thesis's).
+            hysteresis: std::env::var("HYSTERESIS").map_or(eyes::DEFAULT_HYSTERESIS, |v| {
+                v.parse().expect("HYSTERESIS: a number")
+            }),
             stop_after: None,
         },
         window,

@@ -23,6 +23,10 @@ fn main() {
         photometric: flag("PHOTOMETRIC", eyes::DEFAULT_PHOTOMETRIC),
         carried_growth: flag("CARRIED", eyes::DEFAULT_CARRIED_GROWTH),
         lazy_growth: flag("LAZY", eyes::DEFAULT_LAZY_GROWTH),
+        // HYSTERESIS=h overrides the default hysteresis of breaking.
+        hysteresis: std::env::var("HYSTERESIS").map_or(eyes::DEFAULT_HYSTERESIS, |v| {
+            v.parse().expect("HYSTERESIS: a number")
+        }),
         seed: 1,
         stop_after: None,
     };

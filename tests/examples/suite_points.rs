@@ -57,6 +57,7 @@ fn main() {
                 photometric: eyes::DEFAULT_PHOTOMETRIC,
                 carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
                 lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+                hysteresis: eyes::DEFAULT_HYSTERESIS,
                 seed: 1,
                 stop_after: None,
             },

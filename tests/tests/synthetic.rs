@@ -59,6 +59,7 @@ fn fused(scene: &Scene, smoothness: bool, photometric: bool, growth: Growth) -> 
             photometric,
             carried_growth: growth.carried,
             lazy_growth: growth.lazy,
+            hysteresis: eyes::DEFAULT_HYSTERESIS,
             stop_after: None,
         },
     )

@@ -136,5 +136,6 @@ pub const FUSION: eyes::FusionParams = eyes::FusionParams {
     photometric: eyes::DEFAULT_PHOTOMETRIC,
     carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
     lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
+    hysteresis: eyes::DEFAULT_HYSTERESIS,
     stop_after: None,
 };
