@@ -113,8 +113,8 @@ pub const DEFAULT_HYSTERESIS: f64 = 1.0;
 
 /// How many times a region may be freed by breaks before the hysteresis of breaking holds its
 /// match. A fusion that changes its mind about a region once or twice is III E at work; one
-/// that frees it a ninth time is in a cycle (full-size Teddy freed regions of one 11-part
-/// match 47 times). Measured: with 8, the default block-4 fusions are all but the thesis's
+/// that frees it a ninth time is in a cycle (a 450×64 strip of full-size Teddy made the
+/// same match, grown to 11 parts and broken again, 47 times). Measured: with 8, the default block-4 fusions are all but the thesis's
 /// (Cones bad-1 4.0 %, Teddy 6.4 %, as without); with 0 to 2 Teddy's rose to 6.7–6.8 %.
 pub const FREE_RELEASES: u32 = 8;
 
@@ -379,6 +379,8 @@ pub struct Fuser<'a> {
     /// Per image and region: how many times a break has freed it (the hysteresis of breaking,
     /// [`FusionParams::hysteresis`]).
     freed: [Vec<u32>; 2],
+    /// Per match: the most times one of its parts had been freed when it was made.
+    most_freed: Vec<u32>,
     /// The threads the match finder's and the grower's evaluations are made on.
     pool: Pool,
 }
@@ -554,6 +556,7 @@ impl<'a> Fuser<'a> {
                 vec![0; left.network.regions.len()],
                 vec![0; right.network.regions.len()],
             ],
+            most_freed: Vec::new(),
             pool: Pool::new(crate::pool::threads()),
         };
         for side in [Side::Left, Side::Right] {
@@ -1043,13 +1046,22 @@ impl<'a> Fuser<'a> {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The most times a part of `m` was freed by a break. It does not change while `m` lives:
-    /// a part is freed only when its match is broken.
+    /// The most times a part of `m` was freed by a break, kept when `m` was made: it does not
+    /// change while `m` lives (a part is freed only when its match is broken).
     fn times_freed(&self, m: MatchId) -> u32 {
+        self.most_freed[m.0 as usize]
+    }
+
+    /// Keeps [`Self::times_freed`] of `m`, just made.
+    fn keep_most_freed(&mut self, m: MatchId) {
         let s = self.net.get(m);
         let left = s.left_parts.iter().map(|&q| self.freed[0][q as usize]);
         let right = s.right_parts.iter().map(|&q| self.freed[1][q as usize]);
-        left.chain(right).max().unwrap_or(0)
+        let most = left.chain(right).max().unwrap_or(0);
+        if self.most_freed.len() <= m.0 as usize {
+            self.most_freed.resize(m.0 as usize + 1, 0);
+        }
+        self.most_freed[m.0 as usize] = most;
     }
 
     /// Appends the matches touching these parts (one neighbour-distance) to `found`, with
@@ -1500,6 +1512,7 @@ impl<'a> Fuser<'a> {
             candidate.evaluation.into_evaluation(),
         );
         let m = self.net.make(steregion);
+        self.keep_most_freed(m);
         self.index_lines(m, true);
         self.stats.made += 1;
         self.net.refresh_total(m);
@@ -1991,6 +2004,7 @@ impl<'a> Fuser<'a> {
             candidate.right,
             candidate.evaluation.into_evaluation(),
         ));
+        self.keep_most_freed(grown);
         if let Some(parent) = parent {
             self.lines_ready();
             let g = self.net.get(grown);
