@@ -70,8 +70,9 @@ struct Args {
     #[arg(long, default_value_t = eyes::DEFAULT_LAZY_GROWTH, action = clap::ArgAction::Set)]
     lazy_growth: bool,
     /// Hysteresis of breaking (issue 13, beyond the thesis; 0 for its process): a change must
-    /// beat a match it breaks by this much per time a part of that match was freed before, so
-    /// that a fusion cannot change its mind back and forth for ever.
+    /// beat a match it breaks by this much per time beyond the eighth
+    /// (`eyes::control::FREE_RELEASES`) that a part of that match was freed before, so that a
+    /// fusion cannot change its mind back and forth for ever.
     #[arg(long, default_value_t = eyes::DEFAULT_HYSTERESIS, value_parser = hysteresis)]
     hysteresis: f64,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the

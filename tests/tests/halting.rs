@@ -26,11 +26,11 @@ fn a_window_of_cones_that_cycled_now_halts() {
 
 /// Issue 13 (session 26): at full size III E changed its mind back and forth, the same matches
 /// broken and grown back dozens of times, and full-size Cones did not halt within an hour. The
-/// hysteresis of breaking (`eyes::FREE_RELEASES`, `FusionParams::hysteresis`) bounds how often
-/// a region is freed. On the 160×133 centre of full-size Teddy (levels 8, 4, 2 and 1, maximum
-/// disparity 64) the thesis's breaking made 20 598 changes for its 1 728 regions, 11.9 each;
-/// with the hysteresis 11 803, 6.8 each, and the points as close to the truth (79.7 and 79.5 %
-/// within 1 px, `fuse_pair`).
+/// hysteresis of breaking (`eyes::control::FREE_RELEASES`, `FusionParams::hysteresis`) bounds
+/// how often a region is freed. On the 160×133 centre of full-size Teddy (levels 8, 4, 2 and 1,
+/// maximum disparity 64) the thesis's breaking made 20 598 changes for its 1 728 regions, 11.9
+/// each; with the hysteresis 11 803, 6.8 each, and the points as close to the truth (79.7 and
+/// 79.5 % within 1 px, `fuse_pair`).
 #[test]
 fn a_full_size_window_of_teddy_settles_without_cycling() {
     let full = |name: &str| {
