@@ -129,7 +129,7 @@ pub struct FusionParams {
     /// Growth carries, from a match to the match it grows into, which of its expansions could
     /// not lower its local doubt, and does not try them again unless the added region lies on
     /// one of their lines or lengthens the match (issue 13; beyond the thesis: see
-    /// [`Fuser::growable_after`]).
+    /// `Fuser::growable_after`).
     pub carried_growth: bool,
     /// Growth, after a step, estimates the total doubt of each expansion the added region did
     /// not touch by what the step found it would change, and evaluates only the touched ones

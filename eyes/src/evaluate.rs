@@ -726,7 +726,7 @@ struct Scan {
 
 /// A match's contextual doubt line by line in one context, summed from its first line:
 /// `0[k]` is the sum of its terms on the lines above its `k`th (exact, in the units of
-/// [`exact`]), so that any run of its lines sums in two reads.
+/// `exact`), so that any run of its lines sums in two reads.
 #[derive(Debug)]
 pub struct KeptSums(Vec<i64>);
 
