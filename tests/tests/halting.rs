@@ -60,7 +60,7 @@ fn a_full_size_window_of_teddy_settles_without_cycling() {
     )
     .unwrap();
     let regions = (ln[3].regions.len() + rn[3].regions.len()) as u64;
-    // The changes of every level: the coarser levels' are a few hundred.
+    // The changes of every level, the coarser ones included.
     let changes = fusion.stats.made + fusion.stats.broken;
     let unfused = (fusion.unfused_left.len() + fusion.unfused_right.len()) as u64;
     eprintln!(
