@@ -114,8 +114,9 @@ pub const DEFAULT_HYSTERESIS: f64 = 1.0;
 /// How many times a region may be freed by breaks before the hysteresis of breaking holds its
 /// match. A fusion that changes its mind about a region once or twice is III E at work; one
 /// that frees it a ninth time is in a cycle (a 450×64 strip of full-size Teddy made the
-/// same match, grown to 11 parts and broken again, 47 times). Measured: with 8, the default block-4 fusions are all but the thesis's
-/// (Cones bad-1 4.0 %, Teddy 6.4 %, as without); with 0 to 2 Teddy's rose to 6.7–6.8 %.
+/// same match, grown to 11 parts and broken again, 47 times). Measured: with 8, the default
+/// block-4 fusions are all but the thesis's (Cones bad-1 4.0 %, Teddy 6.4 %, as without); with
+/// 0 to 2 Teddy's rose to 6.7–6.8 %.
 pub const FREE_RELEASES: u32 = 8;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1028,14 +1029,20 @@ impl<'a> Fuser<'a> {
     /// less the hysteresis for every time a part of `b` was freed before, unless `b` lies
     /// within the new match (the match an expansion grows: its parts are not freed).
     fn breakable_below(&self, b: MatchId, left: &[u32], right: &[u32]) -> f64 {
-        let s = self.net.get(b);
-        if self.params.hysteresis == 0.0
-            || (ascending_subset(&s.left_parts, left) && ascending_subset(&s.right_parts, right))
-        {
-            return s.total_doubt;
-        }
+        let total = self.net.get(b).total_doubt;
+        // Most matches have no free beyond the free ones: no subset test for them.
         let beyond = self.times_freed(b).saturating_sub(FREE_RELEASES);
-        s.total_doubt - self.params.hysteresis * f64::from(beyond)
+        if self.params.hysteresis == 0.0 || beyond == 0 || self.lies_within(b, left, right) {
+            return total;
+        }
+        total - self.params.hysteresis * f64::from(beyond)
+    }
+
+    /// Whether every part of `b` is in the new match of `left`/`right` (ascending): `b` is the
+    /// match a growth step or an expansion grows.
+    fn lies_within(&self, b: MatchId, left: &[u32], right: &[u32]) -> bool {
+        let s = self.net.get(b);
+        ascending_subset(&s.left_parts, left) && ascending_subset(&s.right_parts, right)
     }
 
     /// The least of [`Self::breakable_below`] over `breaks` (infinite for none).
@@ -1127,12 +1134,12 @@ impl<'a> Fuser<'a> {
         let mut affected = Vec::new();
         self.neighbour_matches(left, right, &mut affected);
         for &b in breaks {
-            let s = self.net.get(b);
             // A broken match within the new one (the match a growth step grows) has no
             // neighbour the new match lacks.
-            if ascending_subset(&s.left_parts, left) && ascending_subset(&s.right_parts, right) {
+            if self.lies_within(b, left, right) {
                 continue;
             }
+            let s = self.net.get(b);
             self.neighbour_matches(&s.left_parts, &s.right_parts, &mut affected);
         }
         affected.sort_unstable();
@@ -1500,10 +1507,8 @@ impl<'a> Fuser<'a> {
     /// Makes a change (breaking what it breaks), unsettles its context and grows.
     fn apply(&mut self, candidate: Candidate) {
         for &b in &candidate.breaks {
-            let s = self.net.get(b);
             // The match an expansion grows keeps its parts.
-            let frees = !(ascending_subset(&s.left_parts, &candidate.left)
-                && ascending_subset(&s.right_parts, &candidate.right));
+            let frees = !self.lies_within(b, &candidate.left, &candidate.right);
             self.break_and_unsettle(b, frees);
         }
         let steregion = Steregion::new(
