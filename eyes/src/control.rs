@@ -247,6 +247,53 @@ struct LineEntry {
     column_right: u32,
 }
 
+/// The alive matches with fused points on one line, ordered by their entries' left columns
+/// (then identifiers), and the least and most disparity of every entry it ever held (never
+/// narrowed, so that they bound the entries held): a point can cross only the entries whose
+/// left column lies within that range of its own right column, so the disorder check reads
+/// those alone (at full size a line holds a hundred matches, and most lie far off).
+#[derive(Debug, Clone, Default)]
+struct LineMatches {
+    entries: Vec<LineEntry>,
+    disparities: Option<(i64, i64)>,
+}
+
+impl LineMatches {
+    fn add(&mut self, e: LineEntry) {
+        let at = self
+            .entries
+            .partition_point(|x| (x.column_left, x.m) < (e.column_left, e.m));
+        self.entries.insert(at, e);
+        let d = i64::from(e.column_left) - i64::from(e.column_right);
+        self.disparities = Some(
+            self.disparities
+                .map_or((d, d), |(lo, hi)| (lo.min(d), hi.max(d))),
+        );
+    }
+
+    fn remove(&mut self, m: MatchId) {
+        self.entries.retain(|e| e.m != m);
+    }
+
+    /// The entries a point at these columns may cross: one west of it in one image and east
+    /// of it in the other lies, by its disparity, between the point's left column and its
+    /// right column plus the line's least or most disparity.
+    fn near(&self, column_left: u32, column_right: u32) -> &[LineEntry] {
+        let Some((lo, hi)) = self.disparities else {
+            return &[];
+        };
+        let (l, r) = (i64::from(column_left), i64::from(column_right));
+        let (from, to) = (l.min(r + lo), l.max(r + hi));
+        let start = self
+            .entries
+            .partition_point(|e| i64::from(e.column_left) < from);
+        let end = self
+            .entries
+            .partition_point(|e| i64::from(e.column_left) <= to);
+        &self.entries[start..end.max(start)]
+    }
+}
+
 /// What the common condition for breaking needs of a match's evaluation.
 #[derive(Clone, Copy)]
 struct Doubts<'e> {
@@ -348,7 +395,7 @@ pub struct Fuser<'a> {
     touches: [Vec<Box<[u32]>>; 2],
     /// Per line: the alive matches with fused points on it, each with its west-most point
     /// there (for the disorder check).
-    line_matches: Vec<Vec<LineEntry>>,
+    line_matches: Vec<LineMatches>,
     rng: SplitMix64,
     stats: FusionStats,
     memo: Memo,
@@ -424,6 +471,14 @@ struct OneToOne {
     least_local_bound: f64,
     local_doubt: f64,
     alone: Option<Arc<AloneEvaluation>>,
+    /// With `alone`: the regions its contextual doubt reads
+    /// ([`crate::evaluate::Evaluation::regions_read`]).
+    read: Box<[u32]>,
+    /// With `alone`, once found: its contextual doubt and the time of the clock it was found
+    /// at. The match finder asks for it at every attempt of the region, and at full size it
+    /// is the same nearly every time (Teddy's 450×128 strip: 94 % of the asks); while none of
+    /// the regions it reads changed its binding since, it stands and is not summed again.
+    contextual: Option<(u64, f64)>,
 }
 
 /// The match finder attempts this many regions per thread of the pool at once (measured:
@@ -452,6 +507,9 @@ struct Local {
     learned: Vec<(crate::memo::Key, Alone)>,
     /// 1-to-1 evaluations found possible: (image, region, index among its opposing regions).
     one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>)>,
+    /// Contextual doubts of kept 1-to-1 evaluations found afresh: their slot (as above), the
+    /// time of the clock and the doubt.
+    contextual: Vec<((Side, u32, u32), u64, f64)>,
 }
 
 /// What a growth step learned of one of the match's expansions (lazy growth).
@@ -538,7 +596,7 @@ impl<'a> Fuser<'a> {
             opposing: [Vec::new(), Vec::new()],
             dirty,
             touches: [Vec::new(), Vec::new()],
-            line_matches: vec![Vec::new(); left.height() as usize],
+            line_matches: vec![LineMatches::default(); left.height() as usize],
             rng: SplitMix64(params.seed),
             stats: FusionStats::default(),
             memo: Memo::default(),
@@ -636,14 +694,23 @@ impl<'a> Fuser<'a> {
         self.line_matches
             .iter()
             .zip(expected)
-            .all(|(entries, mut expected)| {
-                let mut held: Vec<_> = entries
+            .all(|(line, mut expected)| {
+                let ordered = line
+                    .entries
+                    .windows(2)
+                    .all(|w| (w[0].column_left, w[0].m) < (w[1].column_left, w[1].m));
+                let bounded = line.entries.iter().all(|e| {
+                    let d = i64::from(e.column_left) - i64::from(e.column_right);
+                    line.disparities.is_some_and(|(lo, hi)| lo <= d && d <= hi)
+                });
+                let mut held: Vec<_> = line
+                    .entries
                     .iter()
                     .map(|e| (e.m, e.column_left, e.column_right))
                     .collect();
                 held.sort_unstable();
                 expected.sort_unstable();
-                held == expected
+                ordered && bounded && held == expected
             })
     }
 
@@ -658,13 +725,13 @@ impl<'a> Fuser<'a> {
             previous = Some(p.line);
             let list = &mut self.line_matches[p.line as usize];
             if add {
-                list.push(LineEntry {
+                list.add(LineEntry {
                     m,
                     column_left: p.column_left,
                     column_right: p.column_right,
                 });
             } else {
-                list.retain(|e| e.m != m);
+                list.remove(m);
             }
         }
     }
@@ -714,9 +781,19 @@ impl<'a> Fuser<'a> {
                 local.hits += 1;
                 return Ok(None);
             }
-            if let Some(alone) = &known.alone {
+            if let (Some(alone), Some(slot)) = (&known.alone, one_to_one) {
                 local.hits += 1;
-                return Ok(alone.in_context(&self.net, bounds));
+                return Ok(alone.in_context_known(bounds, || match known.contextual {
+                    Some((time, doubt)) if self.net.unchanged_since(&known.read, time) => {
+                        debug_assert_eq!(doubt, alone.contextual_in(&self.net));
+                        doubt
+                    }
+                    _ => {
+                        let doubt = alone.contextual_in(&self.net);
+                        local.contextual.push((slot, self.net.now, doubt));
+                        doubt
+                    }
+                }));
             }
             // Only its doubts were kept: asked of the memo, or evaluated again.
         }
@@ -808,7 +885,8 @@ impl<'a> Fuser<'a> {
             if slot.is_some() {
                 continue;
             }
-            let bytes = crate::memo::evaluation_bytes(&alone);
+            let read = alone.evaluation().regions_read();
+            let bytes = crate::memo::evaluation_bytes(&alone) + std::mem::size_of_val(&read[..]);
             let fits = self.one_to_one_bytes + bytes <= ONE_TO_ONE_BYTES;
             if fits {
                 self.one_to_one_bytes += bytes;
@@ -816,8 +894,15 @@ impl<'a> Fuser<'a> {
             *slot = Some(OneToOne {
                 least_local_bound: alone.least_local_bound(),
                 local_doubt: alone.evaluation().local_doubt,
+                read: if fits { read.into() } else { Box::new([]) },
                 alone: fits.then_some(alone),
+                contextual: None,
             });
+        }
+        for ((side, r, i), time, doubt) in local.contextual {
+            if let Some(kept) = &mut self.one_to_one[side_index(side)][r as usize][i as usize] {
+                kept.contextual = Some((time, doubt));
+            }
         }
     }
 
@@ -1101,11 +1186,19 @@ impl<'a> Fuser<'a> {
             self.total_after(left, right, Doubts::of(evaluation), breaks) >= evaluation.total_doubt,
             "a change's doubt fell by breaking matches"
         );
-        self.breakable_as(left, right, Doubts::of(evaluation), breaks, None)
+        self.breakable_as(
+            left,
+            right,
+            Doubts::of(evaluation),
+            breaks,
+            None,
+            Some(evaluation.total_doubt),
+        )
     }
 
     /// [`Self::breakable`] where the new match already exists as `made` (a conflict found
     /// while unsettling it): it stands for the new match and is not among the affected.
+    /// `now`: the new match's total doubt in the current context, when it was evaluated in it.
     fn breakable_as(
         &self,
         left: &[u32],
@@ -1113,9 +1206,20 @@ impl<'a> Fuser<'a> {
         evaluation: Doubts,
         breaks: &[MatchId],
         made: Option<MatchId>,
+        now: Option<f64>,
     ) -> bool {
         let removed: Vec<MatchId> = breaks.iter().copied().chain(made).collect();
-        let new_total = self.total_after(left, right, evaluation, &removed);
+        // The regions of a match broken within the new one (the match growth or an expansion
+        // grows) are its parts, and so neither its neighbours nor its occluders: breaking it
+        // leaves the new match's context as it is now.
+        let within = now.filter(|_| removed.iter().all(|&b| self.lies_within(b, left, right)));
+        let new_total = match within {
+            Some(now) => {
+                debug_assert_eq!(now, self.total_after(left, right, evaluation, &removed));
+                now
+            }
+            None => self.total_after(left, right, evaluation, &removed),
+        };
         if breaks
             .iter()
             .any(|&b| new_total >= self.breakable_below(b, left, right) - TIE)
@@ -1145,10 +1249,11 @@ impl<'a> Fuser<'a> {
         affected.sort_unstable();
         affected.dedup();
         affected.retain(|m| !removed.contains(m));
-        // Whether the change worsens affected match `m` past the new match's doubt.
+        // Whether the change worsens affected match `m` past the new match's doubt (the cheap
+        // test first: most affected matches are worse than the new one already).
         let worsened = |m: MatchId| {
             let before = self.net.get(m).total_doubt;
-            self.net.total_in(m, &after) > before + TIE && new_total >= before - TIE
+            new_total >= before - TIE && self.net.total_in_above(m, &after, before + TIE)
         };
         // Independent reads of the same state: a batch at a time on the pool's threads
         // (one at a time on one thread, or within the match finder's batch of attempts, which
@@ -1198,7 +1303,7 @@ impl<'a> Fuser<'a> {
     fn disordered_with(&self, evaluation: &Evaluated, exclude: &[MatchId]) -> Vec<MatchId> {
         let mut found: Vec<MatchId> = Vec::new();
         for c in evaluation.points().iter().filter(|c| !c.east) {
-            for n in &self.line_matches[c.line as usize] {
+            for n in self.line_matches[c.line as usize].near(c.column_left, c.column_right) {
                 let crosses = (c.column_left < n.column_left && c.column_right > n.column_right)
                     || (c.column_left > n.column_left && c.column_right < n.column_right);
                 if crosses && !exclude.contains(&n.m) {
@@ -1659,7 +1764,7 @@ impl<'a> Fuser<'a> {
                 points: &s.points,
             };
             // The dual change "make m, break n", with m already made: m is the improved match.
-            if self.breakable_as(&s.left_parts, &s.right_parts, doubts, &[n], Some(m)) {
+            if self.breakable_as(&s.left_parts, &s.right_parts, doubts, &[n], Some(m), None) {
                 self.break_and_unsettle(n, true);
                 self.net.refresh_total(m);
             }

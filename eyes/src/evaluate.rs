@@ -224,6 +224,44 @@ pub struct Evaluation {
     pub height: u32,
 }
 
+impl Evaluation {
+    /// Every region whose binding its contextual doubt reads (the neighbours of its pairs and
+    /// facings, the occluders of its excuses), each once, as [`read_region`] decodes them:
+    /// while none of them is bound anew or freed, its contextual doubt stays as it is (the
+    /// matches it reads give their local doubts, least disparities and points, which never
+    /// change).
+    pub fn regions_read(&self) -> Vec<u32> {
+        let tagged = |side: Side, q: u32| q | ((side == Side::Right) as u32) << 31;
+        let mut read: Vec<u32> = self
+            .neighbor_pairs
+            .iter()
+            .flat_map(|p| {
+                let left = p.left.map(|q| tagged(Side::Left, q));
+                let right = p.right.map(|q| tagged(Side::Right, q));
+                left.into_iter().chain(right)
+            })
+            .chain(
+                self.occlusion_excuses
+                    .iter()
+                    .flat_map(|e| e.occluders.iter().map(|&q| tagged(e.side, q))),
+            )
+            .collect();
+        read.sort_unstable();
+        read.dedup();
+        read
+    }
+}
+
+/// The image and region of an entry of [`Evaluation::regions_read`].
+pub fn read_region(x: u32) -> (Side, u32) {
+    let side = if x >> 31 == 1 {
+        Side::Right
+    } else {
+        Side::Left
+    };
+    (side, x & !(1 << 31))
+}
+
 /// Above this many (left × right) intervals on one line, the line is taken as one group.
 pub const MAX_DISTRIBUTION: usize = 256;
 
@@ -1501,16 +1539,44 @@ impl AloneEvaluation {
             "a deferred evaluation without its match"
         );
         let e = &self.evaluation;
-        self.weighed(bounds, || {
-            contextual_doubt(
+        self.weighed(bounds, |past| {
+            contextual_doubt_within(
                 &e.neighbor_pairs,
                 &e.occlusion_excuses,
                 &e.occlusion_shares,
                 &e.facings,
                 e.minimum_disparity,
                 context,
+                past,
             )
         })
+    }
+
+    /// The contextual doubt in `context`, unbounded. Not for a deferred evaluation.
+    pub fn contextual_in(&self, context: &impl Context) -> f64 {
+        debug_assert!(
+            self.deferred.is_none(),
+            "a deferred evaluation without its match"
+        );
+        let e = &self.evaluation;
+        contextual_doubt(
+            &e.neighbor_pairs,
+            &e.occlusion_excuses,
+            &e.occlusion_shares,
+            &e.facings,
+            e.minimum_disparity,
+            context,
+        )
+    }
+
+    /// [`Self::in_context`], with the contextual doubt given by `contextual` (asked only when
+    /// the bounds let it count): one known to stand in the context, say.
+    pub fn in_context_known(
+        self: &Arc<Self>,
+        bounds: Bounds,
+        contextual: impl FnOnce() -> f64,
+    ) -> Option<Evaluated> {
+        self.weighed(bounds, |_| Some(contextual()))
     }
 
     /// [`Self::in_context`] of a deferred expansion, with `kept` its match's terms in
@@ -1523,35 +1589,44 @@ impl AloneEvaluation {
     ) -> Option<Evaluated> {
         let d = self.deferred.as_ref().expect("a deferred evaluation");
         let md = self.evaluation.minimum_disparity;
-        self.weighed(bounds, || {
+        self.weighed(bounds, |past| {
             let (a, b) = ((d.rows.0 - d.top) as usize, (d.rows.1 - d.top) as usize + 1);
             let kept = kept();
             let p = &kept.0;
             let mut sum = p[a] + (p[p.len() - 1] - p[b]);
             for (beyond, f) in &d.facings {
                 sum += facing_term(f, *beyond, context);
+                if past.by(sum) {
+                    return None;
+                }
             }
             for (side, share, found) in &d.scans {
                 let occluders = &d.found[found.start as usize..found.end as usize];
                 sum += scan_term(*side, occluders, *share, md, context);
+                if past.by(sum) {
+                    return None;
+                }
             }
-            inexact(sum).min(MAX_DOUBT)
+            Some(inexact(sum).min(MAX_DOUBT))
         })
     }
 
     /// The evaluation with the contextual doubt `contextual` (found only when the bounds let
-    /// it count).
+    /// it count; `None` from it once its terms so far pass the total bound).
     fn weighed(
         self: &Arc<Self>,
         bounds: Bounds,
-        contextual: impl FnOnce() -> f64,
+        contextual: impl FnOnce(&Past) -> Option<f64>,
     ) -> Option<Evaluated> {
         let e = &self.evaluation;
         // Contextual doubt is never negative: past the total bound already.
         if bounds.local < self.least_local_bound() || e.local_doubt > bounds.total {
             return None;
         }
-        let contextual = contextual();
+        let contextual = contextual(&Past {
+            local: e.local_doubt,
+            total: bounds.total,
+        })?;
         let total_doubt = e.local_doubt + contextual;
         if total_doubt > bounds.total {
             return None;
@@ -2557,26 +2632,67 @@ pub fn contextual_doubt(
     minimum_disparity: u32,
     context: &impl Context,
 ) -> f64 {
-    let cohesion: i64 = if facings.is_empty() {
-        pairs
-            .iter()
-            .map(|pair| {
-                let bound =
-                    cohesive((pair.left, pair.right), context).map(|m| context.local_doubt(m));
-                exact(pair.doubt_factor * bound.unwrap_or(MAX_DOUBT))
-            })
-            .sum()
-    } else {
-        facings
-            .iter()
-            .map(|f| {
-                let pair = &pairs[f.pair as usize];
-                facing_term(f, (pair.left, pair.right), context)
-            })
-            .sum()
+    let unbounded = Past {
+        local: 0.0,
+        total: f64::INFINITY,
     };
+    contextual_doubt_within(
+        pairs,
+        excuses,
+        shares,
+        facings,
+        minimum_disparity,
+        context,
+        &unbounded,
+    )
+    .expect("no bound is passed")
+}
+
+/// Where a hypothesis's contextual doubt makes its total doubt pass a bound: its terms are
+/// never negative, so once the terms summed so far pass it, the whole sum does, and the rest
+/// need not be read (an economy that never changes a result: the same sums, cut short).
+pub(crate) struct Past {
+    pub local: f64,
+    pub total: f64,
+}
+
+impl Past {
+    /// Whether contextual doubt `sum` (exact) or more makes the total doubt pass the bound,
+    /// computed as [`AloneEvaluation::in_context`] computes the total doubt.
+    fn by(&self, sum: i64) -> bool {
+        self.local + inexact(sum).min(MAX_DOUBT) > self.total
+    }
+}
+
+/// [`contextual_doubt`], or `None` as soon as it makes the total doubt `past` its bound.
+pub(crate) fn contextual_doubt_within(
+    pairs: &[NeighborPair],
+    excuses: &[OcclusionExcuse],
+    shares: &[(u32, f64)],
+    facings: &[Facing],
+    minimum_disparity: u32,
+    context: &impl Context,
+    past: &Past,
+) -> Option<f64> {
+    let mut sum: i64 = 0;
+    if facings.is_empty() {
+        for pair in pairs {
+            let bound = cohesive((pair.left, pair.right), context).map(|m| context.local_doubt(m));
+            sum += exact(pair.doubt_factor * bound.unwrap_or(MAX_DOUBT));
+            if past.by(sum) {
+                return None;
+            }
+        }
+    } else {
+        for f in facings {
+            let pair = &pairs[f.pair as usize];
+            sum += facing_term(f, (pair.left, pair.right), context);
+            if past.by(sum) {
+                return None;
+            }
+        }
+    }
     // Shares of one excuse are together (see `occlusion_shares`): its best match found once.
-    let mut occlusion: i64 = 0;
     let mut best = (u32::MAX, MAX_DOUBT);
     for &(e, share) in shares {
         if best.0 != e {
@@ -2586,9 +2702,12 @@ pub fn contextual_doubt(
                 occlusion_bound(excuse.side, &excuse.occluders, minimum_disparity, context),
             );
         }
-        occlusion += exact(share * best.1);
+        sum += exact(share * best.1);
+        if past.by(sum) {
+            return None;
+        }
     }
-    inexact(cohesion + occlusion).min(MAX_DOUBT)
+    Some(inexact(sum).min(MAX_DOUBT))
 }
 
 /// Contextual doubt sums its terms exactly, each rounded once to 2⁻⁴⁰ (terms are at most 10 and

@@ -2,7 +2,10 @@
 //! two spatial networks, the REGION fields EYES adds (STEREGION, TOUCHED_TIME) and the clock
 //! *now*.
 
-use crate::evaluate::{contextual_doubt, points_on_line, Context, FusedPoint, Hypothesis, MatchId};
+use crate::evaluate::{
+    contextual_doubt, contextual_doubt_within, points_on_line, Context, FusedPoint, Hypothesis,
+    MatchId, Past,
+};
 use crate::memo::{Key, Memo};
 use crate::steregion::Steregion;
 use protocol::Side;
@@ -42,6 +45,10 @@ pub struct SuperNetwork {
     bound_doubts: [Vec<(u32, f64)>; 2],
     /// Per image and region: TOUCHED_TIME.
     pub touched_time: [Vec<u64>; 2],
+    /// Per image and region: the time of the clock its binding last changed at (made or
+    /// broken), so that a contextual doubt found at an earlier time is known to stand while
+    /// none of the regions it reads changed since ([`SuperNetwork::unchanged_since`]).
+    bound_time: [Vec<u64>; 2],
     /// The clock of fusion progress.
     pub now: u64,
 }
@@ -55,6 +62,7 @@ impl SuperNetwork {
             bound: [vec![None; left_regions], vec![None; right_regions]],
             bound_doubts: [vec![UNBOUND; left_regions], vec![UNBOUND; right_regions]],
             touched_time: [vec![0; left_regions], vec![0; right_regions]],
+            bound_time: [vec![0; left_regions], vec![0; right_regions]],
             now: 0,
         }
     }
@@ -95,6 +103,7 @@ impl SuperNetwork {
         {
             for &r in parts {
                 self.bound_doubts[s][r as usize] = doubts;
+                self.bound_time[s][r as usize] = self.now + 1;
             }
         }
         self.doubts.push(doubts);
@@ -122,10 +131,12 @@ impl SuperNetwork {
         for &r in &s.left_parts {
             self.bound[0][r as usize] = None;
             self.bound_doubts[0][r as usize] = UNBOUND;
+            self.bound_time[0][r as usize] = self.now + 1;
         }
         for &r in &s.right_parts {
             self.bound[1][r as usize] = None;
             self.bound_doubts[1][r as usize] = UNBOUND;
+            self.bound_time[1][r as usize] = self.now + 1;
         }
         self.now += 1;
         s.neighbor_pairs = Vec::new();
@@ -139,6 +150,16 @@ impl SuperNetwork {
         )
     }
 
+    /// Whether none of the regions `read` (as [`crate::evaluate::Evaluation::regions_read`]
+    /// gives them) changed its binding after time `time`: a contextual doubt found then reads
+    /// the same context now.
+    pub fn unchanged_since(&self, read: &[u32], time: u64) -> bool {
+        read.iter().all(|&x| {
+            let (side, region) = crate::evaluate::read_region(x);
+            self.bound_time[side_index(side)][region as usize] <= time
+        })
+    }
+
     /// Re-evaluates the contextual doubt of `m` in the current context.
     pub fn refresh_total(&mut self, m: MatchId) {
         let total = self.total_now(m);
@@ -150,6 +171,28 @@ impl SuperNetwork {
     /// matches may be found at once and then set.
     pub fn total_now(&self, m: MatchId) -> f64 {
         self.total_in(m, self)
+    }
+
+    /// Whether the total doubt of `m` in `context` ([`Self::total_in`]) is above `bound`,
+    /// found without summing the rest of its contextual doubt once the terms so far pass it.
+    pub fn total_in_above(&self, m: MatchId, context: &impl Context, bound: f64) -> bool {
+        let s = self.get(m);
+        let past = Past {
+            local: s.local_doubt,
+            total: bound,
+        };
+        match contextual_doubt_within(
+            &s.neighbor_pairs,
+            &s.occlusion_excuses,
+            &s.occlusion_shares,
+            &s.facings,
+            s.minimum_disparity,
+            context,
+            &past,
+        ) {
+            None => true,
+            Some(contextual) => s.local_doubt + contextual > bound,
+        }
     }
 
     /// The total doubt of `m` in `context` (the current one, or one after a change).
