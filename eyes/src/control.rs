@@ -2036,11 +2036,17 @@ impl<'a> Fuser<'a> {
                 side,
                 region: q,
             };
-            let evaluation = self.complete(evaluation, &left, &right, Some(adding));
             let mut breaks = vec![m];
             if let Some(other) = self.net.bound[side_index(side)][q as usize] {
                 breaks.push(other);
+                // The common condition below, against the match the region is taken from,
+                // before the expansion's lists are made (those of a large match are long):
+                // breaking disordered matches too only lowers the bound.
+                if evaluation.total_doubt >= self.least_breakable(&breaks, &left, &right) - TIE {
+                    continue;
+                }
             }
+            let evaluation = self.complete(evaluation, &left, &right, Some(adding));
             breaks.extend(self.disordered_with(&evaluation, &breaks));
             // The common condition, bounded by the doubts now (see `breakable`).
             if breaks.len() > 1

@@ -10,6 +10,9 @@
 //! And (issue 15) the real pairs fused coarse to fine on one thread and on two: Cones and Teddy
 //! at block 4 (levels 8, 4) and Teddy at block 2 (levels 8, 4, 2).
 //!
+//! And (issue 13) windows of full-size Teddy at four sizes, fused coarse to fine down to full
+//! size on one thread, for the exponent of the full-size fusion's growth with area.
+//!
 //! And (issue 13) the sub-pixel location of a fusion's points on the full-size images: the
 //! committed block-4 fusions of Cones and Teddy (`data/fusions/`), about 5 500 points each.
 //!
@@ -242,6 +245,54 @@ fn fusion_threads(c: &mut Criterion) {
     group.finish();
 }
 
+/// Issue 13: the fusion's growth with image area at full size (no block averaging): centred
+/// windows of full-size Teddy, each twice the area of the last, fused coarse to fine (levels 8,
+/// 4, 2, 1) on one thread with the maximum disparity fixed at 64 full-size pixels (the
+/// scene's reach), so that the fitted exponent of time against area is the full size's.
+fn fusion_full_size(c: &mut Criterion) {
+    eyes::pool::set_threads(1);
+    let mut group = c.benchmark_group("fuse_full_size");
+    group.sample_size(10);
+    let open = |name: &str| {
+        image::open(tests::data(&format!("middlebury2003/teddy/{name}")))
+            .expect("the Teddy pair")
+            .into_luma8()
+    };
+    let (left, right) = (open("im2.png"), open("im6.png"));
+    for (w, h) in [(112, 94), (160, 133), (225, 188), (318, 265)] {
+        let window = |image: &image::GrayImage| {
+            let (x, y) = ((image.width() - w) / 2, (image.height() - h) / 2);
+            image::imageops::crop_imm(image, x, y, w, h).to_image()
+        };
+        let pyramid = |image: &image::GrayImage, side| -> Vec<protocol::RegionNetwork> {
+            [8, 4, 2, 1]
+                .iter()
+                .map(|&k| tests::network_of_image(&window(image), side, k))
+                .collect()
+        };
+        let (ln, rn) = (pyramid(&left, Side::Left), pyramid(&right, Side::Right));
+        let lv: Vec<View> = ln.iter().map(View::new).collect();
+        let rv: Vec<View> = rn.iter().map(View::new).collect();
+        let levels: Vec<(&View, &View)> = lv.iter().zip(&rv).collect();
+        let params = FusionParams::defaults(64);
+        let window = eyes::coarse_to_fine::DEFAULT_WINDOW;
+        let fuse_all = || eyes::coarse_to_fine::fuse_levels(&levels, params, window, None).unwrap();
+        let stats = fuse_all().stats;
+        eprintln!(
+            "teddy {w}×{h} at full size: {} + {} regions, {} match evaluations, {} made",
+            ln[3].regions.len(),
+            rn[3].regions.len(),
+            stats.evaluations,
+            stats.made
+        );
+        group.throughput(Throughput::Elements(u64::from(w * h)));
+        group.bench_function(BenchmarkId::new("teddy", format!("{w}x{h}")), |b| {
+            b.iter(fuse_all)
+        });
+    }
+    group.finish();
+}
+
 fn subpixel(c: &mut Criterion) {
     let mut group = c.benchmark_group("subpixel");
     group.sample_size(20);
@@ -284,6 +335,7 @@ criterion_group!(
     fusion_real,
     fusion_levels,
     fusion_threads,
+    fusion_full_size,
     subpixel
 );
 criterion_main!(benches);
