@@ -1538,18 +1538,7 @@ impl AloneEvaluation {
             self.deferred.is_none(),
             "a deferred evaluation without its match"
         );
-        let e = &self.evaluation;
-        self.weighed(bounds, |past| {
-            contextual_doubt_within(
-                &e.neighbor_pairs,
-                &e.occlusion_excuses,
-                &e.occlusion_shares,
-                &e.facings,
-                e.minimum_disparity,
-                context,
-                past,
-            )
-        })
+        self.weighed(bounds, |past| self.contextual_within(context, past))
     }
 
     /// The contextual doubt in `context`, unbounded. Not for a deferred evaluation.
@@ -1558,14 +1547,21 @@ impl AloneEvaluation {
             self.deferred.is_none(),
             "a deferred evaluation without its match"
         );
+        self.contextual_within(context, &Past::NEVER)
+            .expect("no bound is passed")
+    }
+
+    /// [`contextual_doubt_within`] of the evaluation's lists.
+    fn contextual_within(&self, context: &impl Context, past: &Past) -> Option<f64> {
         let e = &self.evaluation;
-        contextual_doubt(
+        contextual_doubt_within(
             &e.neighbor_pairs,
             &e.occlusion_excuses,
             &e.occlusion_shares,
             &e.facings,
             e.minimum_disparity,
             context,
+            past,
         )
     }
 
@@ -2632,10 +2628,6 @@ pub fn contextual_doubt(
     minimum_disparity: u32,
     context: &impl Context,
 ) -> f64 {
-    let unbounded = Past {
-        local: 0.0,
-        total: f64::INFINITY,
-    };
     contextual_doubt_within(
         pairs,
         excuses,
@@ -2643,7 +2635,7 @@ pub fn contextual_doubt(
         facings,
         minimum_disparity,
         context,
-        &unbounded,
+        &Past::NEVER,
     )
     .expect("no bound is passed")
 }
@@ -2657,6 +2649,12 @@ pub(crate) struct Past {
 }
 
 impl Past {
+    /// No bound: the whole sum is found.
+    pub const NEVER: Past = Past {
+        local: 0.0,
+        total: f64::INFINITY,
+    };
+
     /// Whether contextual doubt `sum` (exact) or more makes the total doubt pass the bound,
     /// computed as [`AloneEvaluation::in_context`] computes the total doubt.
     fn by(&self, sum: i64) -> bool {

@@ -3,8 +3,7 @@
 //! *now*.
 
 use crate::evaluate::{
-    contextual_doubt, contextual_doubt_within, points_on_line, Context, FusedPoint, Hypothesis,
-    MatchId, Past,
+    contextual_doubt_within, points_on_line, Context, FusedPoint, Hypothesis, MatchId, Past,
 };
 use crate::memo::{Key, Memo};
 use crate::steregion::Steregion;
@@ -176,37 +175,35 @@ impl SuperNetwork {
     /// Whether the total doubt of `m` in `context` ([`Self::total_in`]) is above `bound`,
     /// found without summing the rest of its contextual doubt once the terms so far pass it.
     pub fn total_in_above(&self, m: MatchId, context: &impl Context, bound: f64) -> bool {
-        let s = self.get(m);
+        let local = self.get(m).local_doubt;
         let past = Past {
-            local: s.local_doubt,
+            local,
             total: bound,
         };
-        match contextual_doubt_within(
+        match self.contextual_within(m, context, &past) {
+            None => true,
+            Some(contextual) => local + contextual > bound,
+        }
+    }
+
+    /// The total doubt of `m` in `context` (the current one, or one after a change).
+    pub fn total_in(&self, m: MatchId, context: &impl Context) -> f64 {
+        let contextual = self.contextual_within(m, context, &Past::NEVER);
+        self.get(m).local_doubt + contextual.expect("no bound is passed")
+    }
+
+    /// [`contextual_doubt_within`] of `m`'s lists in `context`.
+    fn contextual_within(&self, m: MatchId, context: &impl Context, past: &Past) -> Option<f64> {
+        let s = self.get(m);
+        contextual_doubt_within(
             &s.neighbor_pairs,
             &s.occlusion_excuses,
             &s.occlusion_shares,
             &s.facings,
             s.minimum_disparity,
             context,
-            &past,
-        ) {
-            None => true,
-            Some(contextual) => s.local_doubt + contextual > bound,
-        }
-    }
-
-    /// The total doubt of `m` in `context` (the current one, or one after a change).
-    pub fn total_in(&self, m: MatchId, context: &impl Context) -> f64 {
-        let s = self.get(m);
-        s.local_doubt
-            + contextual_doubt(
-                &s.neighbor_pairs,
-                &s.occlusion_excuses,
-                &s.occlusion_shares,
-                &s.facings,
-                s.minimum_disparity,
-                context,
-            )
+            past,
+        )
     }
 }
 

@@ -259,7 +259,7 @@ fn fusion_full_size(c: &mut Criterion) {
             .into_luma8()
     };
     let (left, right) = (open("im2.png"), open("im6.png"));
-    for (w, h) in [(112, 94), (160, 133), (225, 188), (318, 265)] {
+    for (w, h) in [(80, 67), (112, 94), (160, 133), (225, 188)] {
         let window = |image: &image::GrayImage| {
             let (x, y) = ((image.width() - w) / 2, (image.height() - h) / 2);
             image::imageops::crop_imm(image, x, y, w, h).to_image()
