@@ -41,7 +41,12 @@
 //!   its doubt after). The finder keeps, per
 //!   unfused region and opposing region, what is hopeless in any context (the 1-to-1 match
 //!   impossible, the expansion of a given match impossible or above that match's local
-//!   doubt) and does not ask again.
+//!   doubt) and does not ask again. A kept 1-to-1's contextual doubt is summed again only when
+//!   a region it reads changed its binding since it was last summed
+//!   ([`crate::state::SuperNetwork::unchanged_since`]); a contextual doubt stops summing once
+//!   past its bound; the disorder check reads only the entries of a line a point can cross
+//!   (`LineMatches`); and the common condition sums an affected match's doubt after a change
+//!   only when the new match is not already better than it.
 //! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off by default and
 //!   for the thesis's process): a grown match inherits which expansions could not lower its
 //!   predecessor's local doubt, and growth tries those again only where the added region
