@@ -475,14 +475,19 @@ pub const ONE_TO_ONE_BYTES: usize = 1 << 30;
 struct OneToOne {
     least_local_bound: f64,
     local_doubt: f64,
-    alone: Option<Arc<AloneEvaluation>>,
-    /// With `alone`: the regions its contextual doubt reads
-    /// ([`crate::evaluate::Evaluation::regions_read`]).
+    whole: Option<Whole>,
+}
+
+/// A 1-to-1 evaluation kept whole, with what its contextual doubt reads and its last value.
+#[derive(Clone)]
+struct Whole {
+    alone: Arc<AloneEvaluation>,
+    /// The regions its contextual doubt reads ([`crate::evaluate::Evaluation::regions_read`]).
     read: Box<[u32]>,
-    /// With `alone`, once found: its contextual doubt and the time of the clock it was found
-    /// at. The match finder asks for it at every attempt of the region, and at full size it
-    /// is the same nearly every time (Teddy's 450×128 strip: 94 % of the asks); while none of
-    /// the regions it reads changed its binding since, it stands and is not summed again.
+    /// Once found: its contextual doubt and the time of the clock it was found at. The match
+    /// finder asks for it at every attempt of the region, and at full size it is the same
+    /// nearly every time (Teddy's 450×128 strip: 94 % of the asks); while none of the regions
+    /// it reads changed its binding since, it stands and is not summed again.
     contextual: Option<(u64, f64)>,
 }
 
@@ -772,10 +777,12 @@ impl<'a> Fuser<'a> {
         one_to_one: Option<(Side, u32, u32)>,
     ) -> Result<Option<Evaluated>, Hopeless> {
         local.evaluations += 1;
-        let known = one_to_one.and_then(|(side, r, i)| {
-            self.one_to_one[side_index(side)][r as usize][i as usize].as_ref()
+        let known = one_to_one.and_then(|slot @ (side, r, i)| {
+            self.one_to_one[side_index(side)][r as usize][i as usize]
+                .as_ref()
+                .map(|known| (slot, known))
         });
-        if let Some(known) = known {
+        if let Some((slot, known)) = known {
             // The bounds first, from the entry itself (the evaluation is elsewhere in memory):
             // as `in_context` tests them.
             if known.least_local_bound > bounds.local {
@@ -786,10 +793,15 @@ impl<'a> Fuser<'a> {
                 local.hits += 1;
                 return Ok(None);
             }
-            if let (Some(alone), Some(slot)) = (&known.alone, one_to_one) {
+            if let Some(Whole {
+                alone,
+                read,
+                contextual,
+            }) = &known.whole
+            {
                 local.hits += 1;
-                return Ok(alone.in_context_known(bounds, || match known.contextual {
-                    Some((time, doubt)) if self.net.unchanged_since(&known.read, time) => {
+                return Ok(alone.in_context_known(bounds, || match *contextual {
+                    Some((time, doubt)) if self.net.unchanged_since(read, time) => {
                         debug_assert_eq!(doubt, alone.contextual_in(&self.net));
                         doubt
                     }
@@ -890,23 +902,34 @@ impl<'a> Fuser<'a> {
             if slot.is_some() {
                 continue;
             }
-            let read = alone.evaluation().regions_read();
-            let bytes = crate::memo::evaluation_bytes(&alone) + std::mem::size_of_val(&read[..]);
-            let fits = self.one_to_one_bytes + bytes <= ONE_TO_ONE_BYTES;
-            if fits {
-                self.one_to_one_bytes += bytes;
-            }
+            let (least_local_bound, local_doubt) =
+                (alone.least_local_bound(), alone.evaluation().local_doubt);
+            // Kept whole while it fits, with the regions it reads; what they read is found only
+            // for an evaluation that may fit.
+            let evaluation_bytes = crate::memo::evaluation_bytes(&alone);
+            let whole = (self.one_to_one_bytes + evaluation_bytes <= ONE_TO_ONE_BYTES)
+                .then(|| alone.evaluation().regions_read())
+                .and_then(|read| {
+                    let bytes = evaluation_bytes + std::mem::size_of_val(&read[..]);
+                    (self.one_to_one_bytes + bytes <= ONE_TO_ONE_BYTES).then(|| {
+                        self.one_to_one_bytes += bytes;
+                        Whole {
+                            alone,
+                            read: read.into(),
+                            contextual: None,
+                        }
+                    })
+                });
             *slot = Some(OneToOne {
-                least_local_bound: alone.least_local_bound(),
-                local_doubt: alone.evaluation().local_doubt,
-                read: if fits { read.into() } else { Box::new([]) },
-                alone: fits.then_some(alone),
-                contextual: None,
+                least_local_bound,
+                local_doubt,
+                whole,
             });
         }
         for ((side, r, i), time, doubt) in local.contextual {
-            if let Some(kept) = &mut self.one_to_one[side_index(side)][r as usize][i as usize] {
-                kept.contextual = Some((time, doubt));
+            let kept = &mut self.one_to_one[side_index(side)][r as usize][i as usize];
+            if let Some(whole) = kept.as_mut().and_then(|k| k.whole.as_mut()) {
+                whole.contextual = Some((time, doubt));
             }
         }
     }
