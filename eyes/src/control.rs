@@ -44,7 +44,8 @@
 //!   doubt) and does not ask again. A kept 1-to-1's contextual doubt is summed again only when
 //!   a region it reads changed its binding since it was last summed
 //!   ([`crate::state::SuperNetwork::unchanged_since`]); a contextual doubt stops summing once
-//!   past its bound; the disorder check reads only the entries of a line a point can cross
+//!   past its bound, and a kept 1-to-1 so cut short keeps the terms summed, which answer
+//!   every ask they pass while what it reads stands; the disorder check reads only the entries of a line a point can cross
 //!   (`LineMatches`); and the common condition sums an affected match's doubt after a change
 //!   only when the new match is not already better than it.
 //! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off by default and
@@ -484,11 +485,21 @@ struct Whole {
     alone: Arc<AloneEvaluation>,
     /// The regions its contextual doubt reads ([`crate::evaluate::Evaluation::regions_read`]).
     read: Box<[u32]>,
-    /// Once found: its contextual doubt and the time of the clock it was found at. The match
-    /// finder asks for it at every attempt of the region, and at full size it is the same
-    /// nearly every time (Teddy's 450×128 strip: 94 % of the asks); while none of the regions
-    /// it reads changed its binding since, it stands and is not summed again.
-    contextual: Option<(u64, f64)>,
+    /// Once found: what is known of its contextual doubt and the time of the clock it was
+    /// found at. The match finder asks for it at every attempt of the region, and at full size
+    /// it is the same nearly every time (Teddy's 450×128 strip: 94 % of the asks); while none
+    /// of the regions it reads changed its binding since, it stands and is not summed again.
+    contextual: Option<(u64, KnownContextual)>,
+}
+
+/// What an ask found of a kept 1-to-1's contextual doubt.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum KnownContextual {
+    /// The doubt itself.
+    Exact(f64),
+    /// The terms summed before they passed the ask's bound (exact units): the doubt is at
+    /// least that, so an ask whose bound that sum passes is answered without a sum.
+    AtLeast(i64),
 }
 
 /// The match finder attempts this many regions per thread of the pool at once (measured:
@@ -519,7 +530,7 @@ struct Local {
     one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>)>,
     /// Contextual doubts of kept 1-to-1 evaluations found afresh: their slot (as above), the
     /// time of the clock and the doubt.
-    contextual: Vec<((Side, u32, u32), u64, f64)>,
+    contextual: Vec<((Side, u32, u32), u64, KnownContextual)>,
 }
 
 /// What a growth step learned of one of the match's expansions (lazy growth).
@@ -800,16 +811,37 @@ impl<'a> Fuser<'a> {
             }) = &known.whole
             {
                 local.hits += 1;
-                return Ok(alone.in_context_known(bounds, || match *contextual {
-                    Some((time, doubt)) if self.net.unchanged_since(read, time) => {
-                        debug_assert_eq!(doubt, alone.contextual_in(&self.net));
-                        doubt
+                return Ok(alone.in_context_known(bounds, |past| {
+                    let stands =
+                        contextual.filter(|&(time, _)| self.net.unchanged_since(read, time));
+                    match stands {
+                        Some((_, KnownContextual::Exact(doubt))) => {
+                            debug_assert_eq!(doubt, alone.contextual_in(&self.net));
+                            return Some(doubt);
+                        }
+                        Some((_, KnownContextual::AtLeast(sum))) if past.by(sum) => {
+                            debug_assert!(alone.contextual_sum(&self.net, past).is_err());
+                            return None;
+                        }
+                        _ => {}
                     }
-                    _ => {
-                        let doubt = alone.contextual_in(&self.net);
-                        local.contextual.push((slot, self.net.now, doubt));
-                        doubt
+                    // Summed afresh, only until it passes the bound.
+                    let (found, known) = match alone.contextual_sum(&self.net, past) {
+                        Ok(doubt) => (Some(doubt), KnownContextual::Exact(doubt)),
+                        Err(sum) => (None, KnownContextual::AtLeast(sum)),
+                    };
+                    // A lower bound found under a looser bound than one known is kept only
+                    // if it is more.
+                    let keep = match (stands, known) {
+                        (Some((_, KnownContextual::AtLeast(a))), KnownContextual::AtLeast(b)) => {
+                            b > a
+                        }
+                        _ => true,
+                    };
+                    if keep {
+                        local.contextual.push((slot, self.net.now, known));
                     }
+                    found
                 }));
             }
             // Only its doubts were kept: asked of the memo, or evaluated again.
@@ -926,10 +958,10 @@ impl<'a> Fuser<'a> {
                 whole,
             });
         }
-        for ((side, r, i), time, doubt) in local.contextual {
+        for ((side, r, i), time, known) in local.contextual {
             let kept = &mut self.one_to_one[side_index(side)][r as usize][i as usize];
             if let Some(whole) = kept.as_mut().and_then(|k| k.whole.as_mut()) {
-                whole.contextual = Some((time, doubt));
+                whole.contextual = Some((time, known));
             }
         }
     }

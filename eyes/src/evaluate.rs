@@ -1551,6 +1551,25 @@ impl AloneEvaluation {
             .expect("no bound is passed")
     }
 
+    /// [`contextual_sum_within`] of the evaluation's lists: the contextual doubt, or the terms
+    /// summed when it passed `past`.
+    pub(crate) fn contextual_sum(&self, context: &impl Context, past: &Past) -> Result<f64, i64> {
+        debug_assert!(
+            self.deferred.is_none(),
+            "a deferred evaluation without its match"
+        );
+        let e = &self.evaluation;
+        contextual_sum_within(
+            &e.neighbor_pairs,
+            &e.occlusion_excuses,
+            &e.occlusion_shares,
+            &e.facings,
+            e.minimum_disparity,
+            context,
+            past,
+        )
+    }
+
     /// [`contextual_doubt_within`] of the evaluation's lists.
     fn contextual_within(&self, context: &impl Context, past: &Past) -> Option<f64> {
         let e = &self.evaluation;
@@ -1566,13 +1585,14 @@ impl AloneEvaluation {
     }
 
     /// [`Self::in_context`], with the contextual doubt given by `contextual` (asked only when
-    /// the bounds let it count): one known to stand in the context, say.
-    pub fn in_context_known(
+    /// the bounds let it count, with where they pass; `None`: the doubt passes them): one
+    /// known to stand in the context, say.
+    pub(crate) fn in_context_known(
         self: &Arc<Self>,
         bounds: Bounds,
-        contextual: impl FnOnce() -> f64,
+        contextual: impl FnOnce(&Past) -> Option<f64>,
     ) -> Option<Evaluated> {
-        self.weighed(bounds, |_| Some(contextual()))
+        self.weighed(bounds, contextual)
     }
 
     /// [`Self::in_context`] of a deferred expansion, with `kept` its match's terms in
@@ -2657,7 +2677,7 @@ impl Past {
 
     /// Whether contextual doubt `sum` (exact) or more makes the total doubt pass the bound,
     /// computed as [`AloneEvaluation::in_context`] computes the total doubt.
-    fn by(&self, sum: i64) -> bool {
+    pub(crate) fn by(&self, sum: i64) -> bool {
         self.local + inexact(sum).min(MAX_DOUBT) > self.total
     }
 }
@@ -2672,13 +2692,36 @@ pub(crate) fn contextual_doubt_within(
     context: &impl Context,
     past: &Past,
 ) -> Option<f64> {
+    contextual_sum_within(
+        pairs,
+        excuses,
+        shares,
+        facings,
+        minimum_disparity,
+        context,
+        past,
+    )
+    .ok()
+}
+
+/// [`contextual_doubt_within`], with the terms summed when it stopped (exact, a lower bound
+/// of the whole sum) in place of `None`.
+pub(crate) fn contextual_sum_within(
+    pairs: &[NeighborPair],
+    excuses: &[OcclusionExcuse],
+    shares: &[(u32, f64)],
+    facings: &[Facing],
+    minimum_disparity: u32,
+    context: &impl Context,
+    past: &Past,
+) -> Result<f64, i64> {
     let mut sum: i64 = 0;
     if facings.is_empty() {
         for pair in pairs {
             let bound = cohesive((pair.left, pair.right), context).map(|m| context.local_doubt(m));
             sum += exact(pair.doubt_factor * bound.unwrap_or(MAX_DOUBT));
             if past.by(sum) {
-                return None;
+                return Err(sum);
             }
         }
     } else {
@@ -2686,7 +2729,7 @@ pub(crate) fn contextual_doubt_within(
             let pair = &pairs[f.pair as usize];
             sum += facing_term(f, (pair.left, pair.right), context);
             if past.by(sum) {
-                return None;
+                return Err(sum);
             }
         }
     }
@@ -2702,10 +2745,10 @@ pub(crate) fn contextual_doubt_within(
         }
         sum += exact(share * best.1);
         if past.by(sum) {
-            return None;
+            return Err(sum);
         }
     }
-    Some(inexact(sum).min(MAX_DOUBT))
+    Ok(inexact(sum).min(MAX_DOUBT))
 }
 
 /// Contextual doubt sums its terms exactly, each rounded once to 2⁻⁴⁰ (terms are at most 10 and
