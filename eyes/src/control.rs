@@ -527,7 +527,8 @@ struct Local {
     hits: u64,
     learned: Vec<(crate::memo::Key, Alone)>,
     /// 1-to-1 evaluations found possible: (image, region, index among its opposing regions).
-    one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>)>,
+    /// With the regions each reads, found where it may be kept whole (on the pool's threads).
+    one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>, Option<Vec<u32>>)>,
     /// Contextual doubts of kept 1-to-1 evaluations found afresh: their slot (as above), the
     /// time of the clock and the doubt.
     contextual: Vec<((Side, u32, u32), u64, KnownContextual)>,
@@ -811,19 +812,29 @@ impl<'a> Fuser<'a> {
             }) = &known.whole
             {
                 local.hits += 1;
+                let stands = contextual.filter(|&(time, _)| self.net.unchanged_since(read, time));
+                // What stands and passes the bound answers from the entry alone, as
+                // `in_context` would: most asks end so, and the evaluation is elsewhere in
+                // memory.
+                let past = crate::evaluate::Past {
+                    local: known.local_doubt,
+                    total: bounds.total,
+                };
+                let passed = match stands {
+                    Some((_, KnownContextual::Exact(doubt))) => {
+                        known.local_doubt + doubt > bounds.total
+                    }
+                    Some((_, KnownContextual::AtLeast(sum))) => past.by(sum),
+                    None => false,
+                };
+                if passed {
+                    debug_assert!(alone.in_context(&self.net, bounds).is_none());
+                    return Ok(None);
+                }
                 return Ok(alone.in_context_known(bounds, |past| {
-                    let stands =
-                        contextual.filter(|&(time, _)| self.net.unchanged_since(read, time));
-                    match stands {
-                        Some((_, KnownContextual::Exact(doubt))) => {
-                            debug_assert_eq!(doubt, alone.contextual_in(&self.net));
-                            return Some(doubt);
-                        }
-                        Some((_, KnownContextual::AtLeast(sum))) if past.by(sum) => {
-                            debug_assert!(alone.contextual_sum(&self.net, past).is_err());
-                            return None;
-                        }
-                        _ => {}
+                    if let Some((_, KnownContextual::Exact(doubt))) = stands {
+                        debug_assert_eq!(doubt, alone.contextual_in(&self.net));
+                        return Some(doubt);
                     }
                     // Summed afresh, only until it passes the bound.
                     let (found, known) = match alone.contextual_sum(&self.net, past) {
@@ -906,7 +917,12 @@ impl<'a> Fuser<'a> {
             }
         };
         if let (Some(slot), Alone::Possible(alone), None) = (one_to_one, &alone, known) {
-            local.one_to_one.push((slot, Arc::clone(alone)));
+            // The regions it reads, if it may be kept whole: the bytes kept only grow, so one
+            // that fits when committed fits now.
+            let fits =
+                self.one_to_one_bytes + crate::memo::evaluation_bytes(alone) <= ONE_TO_ONE_BYTES;
+            let read = fits.then(|| alone.evaluation().regions_read());
+            local.one_to_one.push((slot, Arc::clone(alone), read));
         }
         match alone {
             Alone::Possible(alone) if alone.least_local_bound() <= bounds.local => {
@@ -929,7 +945,7 @@ impl<'a> Fuser<'a> {
         for (key, alone) in local.learned {
             self.memo.learn(key, alone);
         }
-        for ((side, r, i), alone) in local.one_to_one {
+        for ((side, r, i), alone, read) in local.one_to_one {
             let slot = &mut self.one_to_one[side_index(side)][r as usize][i as usize];
             if slot.is_some() {
                 continue;
@@ -940,7 +956,7 @@ impl<'a> Fuser<'a> {
             // for an evaluation that may fit.
             let evaluation_bytes = crate::memo::evaluation_bytes(&alone);
             let whole = (self.one_to_one_bytes + evaluation_bytes <= ONE_TO_ONE_BYTES)
-                .then(|| alone.evaluation().regions_read())
+                .then(|| read.unwrap_or_else(|| alone.evaluation().regions_read()))
                 .and_then(|read| {
                     let bytes = evaluation_bytes + std::mem::size_of_val(&read[..]);
                     (self.one_to_one_bytes + bytes <= ONE_TO_ONE_BYTES).then(|| {
@@ -1273,17 +1289,23 @@ impl<'a> Fuser<'a> {
         // grows) are its parts, and so neither its neighbours nor its occluders: breaking it
         // leaves the new match's context as it is now.
         let within = now.filter(|_| removed.iter().all(|&b| self.lies_within(b, left, right)));
+        // The change must beat every match it breaks by the margin: below the least of them.
+        let limit = breaks
+            .iter()
+            .map(|&b| self.breakable_below(b, left, right) - TIE)
+            .fold(f64::INFINITY, f64::min);
         let new_total = match within {
             Some(now) => {
                 debug_assert_eq!(now, self.total_after(left, right, evaluation, &removed));
                 now
             }
-            None => self.total_after(left, right, evaluation, &removed),
+            // Summed only until it reaches the limit.
+            None => match self.total_after_below(left, right, evaluation, &removed, limit) {
+                Some(total) => total,
+                None => return false,
+            },
         };
-        if breaks
-            .iter()
-            .any(|&b| new_total >= self.breakable_below(b, left, right) - TIE)
-        {
+        if new_total >= limit {
             return false;
         }
         let after = Hypothetical {
@@ -1325,6 +1347,46 @@ impl<'a> Fuser<'a> {
                 .into_iter()
                 .any(|w| w)
         })
+    }
+
+    /// [`Self::total_after`] if it is below `limit`; `None` once its terms reach it.
+    fn total_after_below(
+        &self,
+        left: &[u32],
+        right: &[u32],
+        evaluation: Doubts,
+        removed: &[MatchId],
+        limit: f64,
+    ) -> Option<f64> {
+        let after = Hypothetical {
+            base: &self.net,
+            removed,
+            left,
+            right,
+            local: evaluation.local,
+            minimum_disparity: evaluation.minimum_disparity,
+            points: evaluation.points,
+        };
+        // Past a bound is above it; reaching `limit` is above the float just below it.
+        let past = crate::evaluate::Past {
+            local: evaluation.local,
+            total: limit.next_down(),
+        };
+        let total = crate::evaluate::contextual_doubt_within(
+            evaluation.pairs,
+            evaluation.excuses,
+            evaluation.shares,
+            evaluation.facings,
+            evaluation.minimum_disparity,
+            &after,
+            &past,
+        )
+        .map(|contextual| evaluation.local + contextual);
+        debug_assert_eq!(
+            total,
+            Some(self.total_after(left, right, evaluation, removed)).filter(|&t| t < limit)
+        );
+        total
     }
 
     /// The total doubt of a new match of `left`/`right` with `evaluation` once `removed` are
