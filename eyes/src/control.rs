@@ -517,6 +517,10 @@ fn batch_size(threads: usize) -> usize {
     }
 }
 
+/// A 1-to-1 evaluation found possible: its slot (image, region, index among its opposing
+/// regions), the evaluation, and the regions it reads if it may be kept whole.
+type FoundOneToOne = ((Side, u32, u32), Arc<AloneEvaluation>, Option<Vec<u32>>);
+
 /// What evaluations made while the fusion is only read (on the pool's threads) found, for
 /// [`Fuser::commit`]: counts, and the memo's entries to make (fresh answers, and answers of its
 /// older generation to bring back), in the order found.
@@ -528,9 +532,9 @@ struct Local {
     learned: Vec<(crate::memo::Key, Alone)>,
     /// 1-to-1 evaluations found possible: (image, region, index among its opposing regions).
     /// With the regions each reads, found where it may be kept whole (on the pool's threads).
-    one_to_one: Vec<((Side, u32, u32), Arc<AloneEvaluation>, Option<Vec<u32>>)>,
+    one_to_one: Vec<FoundOneToOne>,
     /// Contextual doubts of kept 1-to-1 evaluations found afresh: their slot (as above), the
-    /// time of the clock and the doubt.
+    /// time of the clock and what was found of the doubt.
     contextual: Vec<((Side, u32, u32), u64, KnownContextual)>,
 }
 

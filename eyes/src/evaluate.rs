@@ -15,7 +15,9 @@
 //!   area (the thesis's implementation), found by dynamic programming; a line's geometric
 //!   doubt is the mean over its groups (refinement 1: each interval's share is normalised by
 //!   the number of intervals). Lines with more than `MAX_DISTRIBUTION` interval pairs are
-//!   taken as one group.
+//!   taken as one group. The distribution depends only on the intervals' extents and covered
+//!   pixels, so that of a line with many intervals is kept per thread and found again when a
+//!   large match's expansions ask for the same line (an economy: the same groups).
 //! - Widening (exception 2): an edge pair whose disparity is negative, or above the maximum
 //!   disparity, is brought into range by moving the edge of one image outward, never inward:
 //!   the virtual image is never smaller than the actual one.
@@ -1162,6 +1164,79 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Groups {
     if n == 1 && m == 1 || n * m > MAX_DISTRIBUTION {
         return Groups::One(group(Span::join(left), Span::join(right), max_d));
     }
+    let build = |steps: &[(u16, u16)]| {
+        let (mut i, mut j) = (0, 0);
+        let groups = steps
+            .iter()
+            .map(|&(a, b)| {
+                let (a, b) = (a as usize, b as usize);
+                let g = group(
+                    Span::join(&left[i..i + a]),
+                    Span::join(&right[j..j + b]),
+                    max_d,
+                );
+                i += a;
+                j += b;
+                g
+            })
+            .collect();
+        Groups::Many(groups)
+    };
+    if n * m < DISTRIBUTIONS_KEPT_FROM {
+        return build(&distribution_steps(left, right, max_d));
+    }
+    // The same line of intervals is distributed again and again: a large match's expansions
+    // on the lines a growth step did not touch ask for the distributions they asked for
+    // before. What the steps depend on is the intervals' extents and covered pixels.
+    DISTRIBUTIONS.with(|kept| {
+        let mut kept = kept.borrow_mut();
+        let key = || {
+            [n as i64, m as i64, max_d].into_iter().chain(
+                left.iter()
+                    .chain(right)
+                    .flat_map(|s| [s.west, s.east, s.covered]),
+            )
+        };
+        let hash = key().fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+            (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+        let slot = (hash >> 40) as usize % DISTRIBUTION_SLOTS;
+        if kept.is_empty() {
+            kept.resize_with(DISTRIBUTION_SLOTS, || None);
+        }
+        if let Some((k, steps)) = &kept[slot] {
+            if k.iter().copied().eq(key()) {
+                debug_assert_eq!(*steps, distribution_steps(left, right, max_d));
+                return build(steps);
+            }
+        }
+        let steps = distribution_steps(left, right, max_d);
+        let groups = build(&steps);
+        kept[slot] = Some((key().collect(), steps));
+        groups
+    })
+}
+
+/// Lines with at least this many (left × right) intervals have their distributions kept.
+const DISTRIBUTIONS_KEPT_FROM: usize = 64;
+
+/// The distributions kept per thread (direct-mapped: a new one takes its slot).
+const DISTRIBUTION_SLOTS: usize = 4096;
+
+/// The distribution of a line's intervals: a key of the intervals' extents, and its steps.
+type KeptDistribution = (Vec<i64>, Vec<(u16, u16)>);
+
+thread_local! {
+    /// Each thread's kept distributions ([`distribute`]): a pure function of its key, so
+    /// the same whichever thread found it.
+    static DISTRIBUTIONS: std::cell::RefCell<Vec<Option<KeptDistribution>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The steps of [`distribute`]'s least doubtful distribution: how many left and right
+/// intervals each group takes, west to east.
+fn distribution_steps(left: &[Span], right: &[Span], max_d: i64) -> Vec<(u16, u16)> {
+    let (n, m) = (left.len(), right.len());
     // best[i * (m + 1) + j]: (cost, groups, next step) from intervals (i, j) to the end.
     let at = |i: usize, j: usize| i * (m + 1) + j;
     let mut best = vec![(f64::INFINITY, usize::MAX, (0usize, 0usize)); (n + 1) * (m + 1)];
@@ -1203,19 +1278,15 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Groups {
             }
         }
     }
-    let mut groups = Vec::new();
+    let mut steps = Vec::new();
     let (mut i, mut j) = (0, 0);
     while i < n || j < m {
         let (a, b) = best[at(i, j)].2;
-        groups.push(group(
-            Span::join(&left[i..i + a]),
-            Span::join(&right[j..j + b]),
-            max_d,
-        ));
+        steps.push((a as u16, b as u16));
         i += a;
         j += b;
     }
-    Groups::Many(groups)
+    steps
 }
 
 /// A line's groups: nearly always one, kept inline (no allocation per line and evaluation).
