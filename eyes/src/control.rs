@@ -1362,30 +1362,12 @@ impl<'a> Fuser<'a> {
         removed: &[MatchId],
         limit: f64,
     ) -> Option<f64> {
-        let after = Hypothetical {
-            base: &self.net,
-            removed,
-            left,
-            right,
-            local: evaluation.local,
-            minimum_disparity: evaluation.minimum_disparity,
-            points: evaluation.points,
-        };
         // Past a bound is above it; reaching `limit` is above the float just below it.
         let past = crate::evaluate::Past {
             local: evaluation.local,
             total: limit.next_down(),
         };
-        let total = crate::evaluate::contextual_doubt_within(
-            evaluation.pairs,
-            evaluation.excuses,
-            evaluation.shares,
-            evaluation.facings,
-            evaluation.minimum_disparity,
-            &after,
-            &past,
-        )
-        .map(|contextual| evaluation.local + contextual);
+        let total = self.total_after_within(left, right, evaluation, removed, &past);
         debug_assert_eq!(
             total,
             Some(self.total_after(left, right, evaluation, removed)).filter(|&t| t < limit)
@@ -1402,6 +1384,25 @@ impl<'a> Fuser<'a> {
         evaluation: Doubts,
         removed: &[MatchId],
     ) -> f64 {
+        self.total_after_within(
+            left,
+            right,
+            evaluation,
+            removed,
+            &crate::evaluate::Past::NEVER,
+        )
+        .expect("no bound is passed")
+    }
+
+    /// The total doubt after the change ([`Self::total_after`]), or `None` once it is `past`.
+    fn total_after_within(
+        &self,
+        left: &[u32],
+        right: &[u32],
+        evaluation: Doubts,
+        removed: &[MatchId],
+        past: &crate::evaluate::Past,
+    ) -> Option<f64> {
         let after = Hypothetical {
             base: &self.net,
             removed,
@@ -1411,15 +1412,17 @@ impl<'a> Fuser<'a> {
             minimum_disparity: evaluation.minimum_disparity,
             points: evaluation.points,
         };
-        evaluation.local
-            + contextual_doubt(
-                evaluation.pairs,
-                evaluation.excuses,
-                evaluation.shares,
-                evaluation.facings,
-                evaluation.minimum_disparity,
-                &after,
-            )
+        crate::evaluate::contextual_sum_within(
+            evaluation.pairs,
+            evaluation.excuses,
+            evaluation.shares,
+            evaluation.facings,
+            evaluation.minimum_disparity,
+            &after,
+            past,
+        )
+        .ok()
+        .map(|contextual| evaluation.local + contextual)
     }
 
     /// The alive matches (other than `exclude`) with which a match of these fused lines would

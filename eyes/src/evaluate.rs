@@ -1641,18 +1641,9 @@ impl AloneEvaluation {
         )
     }
 
-    /// [`contextual_doubt_within`] of the evaluation's lists.
+    /// [`contextual_sum_within`] of the evaluation's lists, `None` once past.
     fn contextual_within(&self, context: &impl Context, past: &Past) -> Option<f64> {
-        let e = &self.evaluation;
-        contextual_doubt_within(
-            &e.neighbor_pairs,
-            &e.occlusion_excuses,
-            &e.occlusion_shares,
-            &e.facings,
-            e.minimum_disparity,
-            context,
-            past,
-        )
+        self.contextual_sum(context, past).ok()
     }
 
     /// [`Self::in_context`], with the contextual doubt given by `contextual` (asked only when
@@ -2719,7 +2710,7 @@ pub fn contextual_doubt(
     minimum_disparity: u32,
     context: &impl Context,
 ) -> f64 {
-    contextual_doubt_within(
+    contextual_sum_within(
         pairs,
         excuses,
         shares,
@@ -2753,30 +2744,8 @@ impl Past {
     }
 }
 
-/// [`contextual_doubt`], or `None` as soon as it makes the total doubt `past` its bound.
-pub(crate) fn contextual_doubt_within(
-    pairs: &[NeighborPair],
-    excuses: &[OcclusionExcuse],
-    shares: &[(u32, f64)],
-    facings: &[Facing],
-    minimum_disparity: u32,
-    context: &impl Context,
-    past: &Past,
-) -> Option<f64> {
-    contextual_sum_within(
-        pairs,
-        excuses,
-        shares,
-        facings,
-        minimum_disparity,
-        context,
-        past,
-    )
-    .ok()
-}
-
-/// [`contextual_doubt_within`], with the terms summed when it stopped (exact, a lower bound
-/// of the whole sum) in place of `None`.
+/// [`contextual_doubt`], or, as soon as it makes the total doubt `past` its bound, the terms
+/// summed so far (exact, a lower bound of the whole sum).
 pub(crate) fn contextual_sum_within(
     pairs: &[NeighborPair],
     excuses: &[OcclusionExcuse],

@@ -3,7 +3,7 @@
 //! *now*.
 
 use crate::evaluate::{
-    contextual_doubt_within, points_on_line, Context, FusedPoint, Hypothesis, MatchId, Past,
+    contextual_sum_within, points_on_line, Context, FusedPoint, Hypothesis, MatchId, Past,
 };
 use crate::memo::{Key, Memo};
 use crate::steregion::Steregion;
@@ -192,10 +192,10 @@ impl SuperNetwork {
         self.get(m).local_doubt + contextual.expect("no bound is passed")
     }
 
-    /// [`contextual_doubt_within`] of `m`'s lists in `context`.
+    /// [`contextual_sum_within`] of `m`'s lists in `context`, `None` once past.
     fn contextual_within(&self, m: MatchId, context: &impl Context, past: &Past) -> Option<f64> {
         let s = self.get(m);
-        contextual_doubt_within(
+        contextual_sum_within(
             &s.neighbor_pairs,
             &s.occlusion_excuses,
             &s.occlusion_shares,
@@ -204,6 +204,7 @@ impl SuperNetwork {
             context,
             past,
         )
+        .ok()
     }
 }
 
