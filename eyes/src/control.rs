@@ -45,9 +45,10 @@
 //!   a region it reads changed its binding since it was last summed
 //!   ([`crate::state::SuperNetwork::unchanged_since`]); a contextual doubt stops summing once
 //!   past its bound, and a kept 1-to-1 so cut short keeps the terms summed, which answer
-//!   every ask they pass while what it reads stands; the disorder check reads only the entries of a line a point can cross
-//!   (`LineMatches`); and the common condition sums an affected match's doubt after a change
-//!   only when the new match is not already better than it.
+//!   every ask they pass while what it reads stands; the disorder check reads only the
+//!   entries of a line a point can cross (`LineMatches`); the common condition sums an
+//!   affected match's doubt after a change only when the new match is not already better
+//!   than it, and the new match's only until it reaches the least breakable doubt.
 //! - Economy, an approximation (issue 13, `FusionParams::carried_growth`, off by default and
 //!   for the thesis's process): a grown match inherits which expansions could not lower its
 //!   predecessor's local doubt, and growth tries those again only where the added region
