@@ -846,8 +846,8 @@ impl<'a> Fuser<'a> {
                         Ok(doubt) => (Some(doubt), KnownContextual::Exact(doubt)),
                         Err(sum) => (None, KnownContextual::AtLeast(sum)),
                     };
-                    // A lower bound found under a looser bound than one known is kept only
-                    // if it is more.
+                    // A lower bound replaces one that still stands only if it is more (a
+                    // tighter bound stops the sum earlier).
                     let keep = match (stands, known) {
                         (Some((_, KnownContextual::AtLeast(a))), KnownContextual::AtLeast(b)) => {
                             b > a
