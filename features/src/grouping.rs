@@ -521,35 +521,40 @@ fn consume(
                 continue;
             }
             let x = i - row;
-            let mut point = Point {
-                run: r,
-                cell: i as u32,
-                candidates: [u64::MAX; 4],
-            };
             // The edges a point may be consumed across, keyed by gradient and then by the
             // order the scan weighs them in (north, east, south, west): the weakest edge to a
-            // region of more than one cell wins, ties to the earlier.
-            for (order, (step, q)) in [
-                (ArrowDirection::North, (y > 0).then(|| i - w)),
-                (ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
-                (ArrowDirection::South, (y + 1 < h).then(|| i + w)),
-                (ArrowDirection::West, (x > 0).then(|| i - 1)),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                let Some(q) = q else { continue };
+            // region of more than one cell wins, ties to the earlier. Branch-free (points are
+            // many and their edges a coin toss): a missing neighbour reads the cell itself and
+            // is then masked off.
+            let (this, cell) = (px[i], code[i]);
+            let key = |order: u64, step: ArrowDirection, q: Option<usize>| -> u64 {
+                let (exists, q) = (q.is_some(), q.unwrap_or(i));
+                let gradient = this.abs_diff(px[q]);
                 // Into a uniform region only across an arrowless edge.
-                if claimed[q] && code[i].has_arrow(step) {
-                    continue;
+                let open = !(claimed[q] & cell.has_arrow(step));
+                let key = ((gradient as u64) << 2 | order) << 32 | (q + w - i) as u64;
+                if exists & open & (gradient <= limit) {
+                    key
+                } else {
+                    u64::MAX
                 }
-                let gradient = px[i].abs_diff(px[q]);
-                if gradient <= limit {
-                    point.candidates[order] =
-                        ((gradient as u64) << 2 | order as u64) << 32 | (q + w - i) as u64;
-                }
+            };
+            let mut c = [
+                key(0, ArrowDirection::North, (y > 0).then(|| i - w)),
+                key(1, ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
+                key(2, ArrowDirection::South, (y + 1 < h).then(|| i + w)),
+                key(3, ArrowDirection::West, (x > 0).then(|| i - 1)),
+            ];
+            // Sorted by a network of five compare-exchanges.
+            for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+                let (lo, hi) = (c[a].min(c[b]), c[a].max(c[b]));
+                (c[a], c[b]) = (lo, hi);
             }
-            point.candidates.sort_unstable();
+            let point = Point {
+                run: r,
+                cell: i as u32,
+                candidates: c,
+            };
             if point.candidates[0] != u64::MAX {
                 points.push(point);
             }
