@@ -143,10 +143,17 @@ pub fn characterize(
         };
         *slot += 1;
     }
+    // A trace has about two positions per interval of its region (one down each side), and a
+    // point one: sized so that the pools rarely grow (and copy) while they are filled.
+    let traced = 2 * runs.len() + n;
     let mut out = Characterization {
         stats: Vec::with_capacity(n),
         intervals,
         interval_spans,
+        trace_codes: Vec::with_capacity(traced),
+        trace_spans: Vec::with_capacity(n),
+        positions: Vec::with_capacity(traced),
+        position_spans: Vec::with_capacity(n),
         ..Characterization::default()
     };
     out.padded = Padded::new(labels, w, h);

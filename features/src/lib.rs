@@ -77,11 +77,14 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
     // The pools are sized before they are filled: insiders and outsiders are each at most the
-    // adjacency's contacts, and a trace position rarely starts more than one interface span.
+    // adjacency's contacts, and a trace position rarely starts more than one interface span
+    // beside those its region's outsiders start.
     network.regions.reserve_exact(n);
     network.insiders.reserve(adjacency.contacts());
     network.outsiders.reserve(adjacency.contacts());
-    network.interfaces.reserve(ch.positions.len());
+    network
+        .interfaces
+        .reserve(ch.positions.len() + adjacency.contacts());
     let mut outsiders = Vec::new();
     let mut scratch = network::OutsiderScratch::new(n);
     for (r, stats) in ch.stats.iter().enumerate() {
