@@ -197,7 +197,7 @@ fn north_links(cells: &Cells, runs: &Runs, contrast: i16) -> UnionFind {
         for ((&linked, &here), &there) in link.iter().zip(below).zip(over) {
             let pair = (here, there);
             if linked && pair != united {
-                sets.union(pair.0, pair.1);
+                sets.union_unconstrained(pair.0, pair.1);
                 united = pair;
             }
         }

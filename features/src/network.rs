@@ -195,6 +195,20 @@ pub fn outsiders_into(
     interfaces: &mut Vec<TraceSpan>,
     pool: &mut Vec<Outsider>,
 ) {
+    // A point (a trace of one position): every outsider touches its one pixel.
+    if positions.len() == 1 {
+        for &region in outsiders {
+            pool.push(Outsider {
+                region,
+                interface: Span {
+                    start: interfaces.len() as u32,
+                    len: 1,
+                },
+            });
+            interfaces.push(TraceSpan { start: 0, len: 1 });
+        }
+        return;
+    }
     if scratch.spans.len() < outsiders.len() {
         scratch.spans.resize_with(outsiders.len(), Vec::new);
     }
@@ -232,7 +246,10 @@ pub fn outsiders_into(
     for (k, &region) in outsiders.iter().enumerate() {
         scratch.slot[region as usize] = 0;
         let start = interfaces.len();
-        interfaces.extend_from_slice(&scratch.spans[k]);
+        // Pushed one by one: a copy call per outsider costs more than its span or two.
+        for &span in &scratch.spans[k] {
+            interfaces.push(span);
+        }
         pool.push(Outsider {
             region,
             interface: Span {

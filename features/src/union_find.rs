@@ -119,6 +119,20 @@ impl UnionFind {
         false
     }
 
+    /// Merges the regions of `a` and `b` while no constraint exists yet (steps 1-3 of grouping):
+    /// [`UnionFind::union`] without the constraint lists, small enough to inline where the
+    /// unions are many.
+    #[inline]
+    pub(crate) fn union_unconstrained(&mut self, a: u32, b: u32) {
+        debug_assert!(self.other.is_empty(), "constraints exist");
+        let (ra, rb) = (self.find(a), self.find(b));
+        let (big, small) = (ra.min(rb) as usize, ra.max(rb) as usize);
+        if big != small {
+            self.parent[small] = big as u32;
+            self.size[big] += self.size[small];
+        }
+    }
+
     /// Merges the regions of `a` and `b` unless a constraint forbids it; returns the new root,
     /// or `None` if they were not merged (forbidden or already one).
     pub(crate) fn union(&mut self, a: u32, b: u32) -> Option<u32> {
