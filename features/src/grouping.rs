@@ -510,54 +510,56 @@ fn consume(
     }
     // Points (a point is a run of one cell that is a set of its own), with their candidate
     // edges. A dot (arrows on all four edges, all out or all in) is a feature at the
-    // resolution, not a trendless gradient: it keeps its identity.
+    // resolution, not a trendless gradient: it keeps its identity. The runs that may be points
+    // are gathered first, branch-free (whether a run is one is a coin toss), in raster order.
+    let count = run_start.len() - 1;
+    let mut maybe = vec![0u32; count];
+    let mut found = 0;
+    for r in 0..count as u32 {
+        let c = code[run_start[r as usize] as usize].0;
+        maybe[found] = r;
+        found += (sets.is_singleton(r) & (c != 0x55) & (c != 0xAA)) as usize;
+    }
     let mut points: Vec<Point> = Vec::new();
-    for y in 0..h {
-        let row = y * w;
-        for r in run_of[row]..=run_of[row + w - 1] {
-            let i = run_start[r as usize] as usize;
-            let c = code[i].0;
-            if !sets.is_singleton(r) || c == 0x55 || c == 0xAA {
-                continue;
+    for &r in &maybe[..found] {
+        let i = run_start[r as usize] as usize;
+        let (y, x) = (i / w, i % w);
+        // The edges a point may be consumed across, keyed by gradient and then by the
+        // order the scan weighs them in (north, east, south, west): the weakest edge to a
+        // region of more than one cell wins, ties to the earlier. Branch-free (points are
+        // many and their edges a coin toss): a missing neighbour reads the cell itself and
+        // is then masked off.
+        let (this, cell) = (px[i], code[i]);
+        let key = |order: u64, step: ArrowDirection, q: Option<usize>| -> u64 {
+            let (exists, q) = (q.is_some(), q.unwrap_or(i));
+            let gradient = this.abs_diff(px[q]);
+            // Into a uniform region only across an arrowless edge.
+            let open = !(claimed[q] & cell.has_arrow(step));
+            let key = ((gradient as u64) << 2 | order) << 32 | (q + w - i) as u64;
+            if exists & open & (gradient <= limit) {
+                key
+            } else {
+                u64::MAX
             }
-            let x = i - row;
-            // The edges a point may be consumed across, keyed by gradient and then by the
-            // order the scan weighs them in (north, east, south, west): the weakest edge to a
-            // region of more than one cell wins, ties to the earlier. Branch-free (points are
-            // many and their edges a coin toss): a missing neighbour reads the cell itself and
-            // is then masked off.
-            let (this, cell) = (px[i], code[i]);
-            let key = |order: u64, step: ArrowDirection, q: Option<usize>| -> u64 {
-                let (exists, q) = (q.is_some(), q.unwrap_or(i));
-                let gradient = this.abs_diff(px[q]);
-                // Into a uniform region only across an arrowless edge.
-                let open = !(claimed[q] & cell.has_arrow(step));
-                let key = ((gradient as u64) << 2 | order) << 32 | (q + w - i) as u64;
-                if exists & open & (gradient <= limit) {
-                    key
-                } else {
-                    u64::MAX
-                }
-            };
-            let mut c = [
-                key(0, ArrowDirection::North, (y > 0).then(|| i - w)),
-                key(1, ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
-                key(2, ArrowDirection::South, (y + 1 < h).then(|| i + w)),
-                key(3, ArrowDirection::West, (x > 0).then(|| i - 1)),
-            ];
-            // Sorted by a network of five compare-exchanges.
-            for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
-                let (lo, hi) = (c[a].min(c[b]), c[a].max(c[b]));
-                (c[a], c[b]) = (lo, hi);
-            }
-            let point = Point {
-                run: r,
-                cell: i as u32,
-                candidates: c,
-            };
-            if point.candidates[0] != u64::MAX {
-                points.push(point);
-            }
+        };
+        let mut c = [
+            key(0, ArrowDirection::North, (y > 0).then(|| i - w)),
+            key(1, ArrowDirection::East, (x + 1 < w).then(|| i + 1)),
+            key(2, ArrowDirection::South, (y + 1 < h).then(|| i + w)),
+            key(3, ArrowDirection::West, (x > 0).then(|| i - 1)),
+        ];
+        // Sorted by a network of five compare-exchanges.
+        for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+            let (lo, hi) = (c[a].min(c[b]), c[a].max(c[b]));
+            (c[a], c[b]) = (lo, hi);
+        }
+        let point = Point {
+            run: r,
+            cell: i as u32,
+            candidates: c,
+        };
+        if point.candidates[0] != u64::MAX {
+            points.push(point);
         }
     }
     // (point, the neighbour cell's run, the neighbour's root when the round began)

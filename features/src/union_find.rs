@@ -70,7 +70,8 @@ impl UnionFind {
 
     /// True if `x` is a region of one cell (one element of one cell).
     pub(crate) fn is_singleton(&self, x: u32) -> bool {
-        self.parent[x as usize] == x && self.size[x as usize] == 1
+        // Both read, so that a loop of it needs no branch.
+        (self.parent[x as usize] == x) & (self.size[x as usize] == 1)
     }
 
     pub(crate) fn size_of_root(&self, root: u32) -> u32 {
