@@ -169,17 +169,38 @@ pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
 
 /// Reusable memory of [`outsiders_into`].
 pub struct OutsiderScratch {
-    /// Per region: index in the current `outsiders` list plus one, 0 if not an outsider.
-    slot: Vec<u32>,
-    /// Per outsider of the current region: its interface spans so far.
-    spans: Vec<Vec<TraceSpan>>,
+    /// Per region, what the walk of the current region's trace knows of it (all zero for a
+    /// region that is not one of its outsiders), so that a side of a trace pixel finds its
+    /// outsider's state in one read.
+    state: Vec<Touching>,
+    /// The interface spans closed so far, each with the one its outsider closed before it (as
+    /// `Touching::closed`).
+    closed: Vec<(TraceSpan, u32)>,
+}
+
+/// An outsider of the region being walked: its index in the outsiders list plus one (0 for a
+/// region that is not an outsider), its interface span being extended, and the last span it
+/// closed (an index into `OutsiderScratch::closed` plus one, 0 for none).
+#[derive(Debug, Clone, Copy)]
+struct Touching {
+    slot: u32,
+    open: TraceSpan,
+    closed: u32,
+}
+
+impl Touching {
+    const NONE: Touching = Touching {
+        slot: 0,
+        open: TraceSpan { start: 0, len: 0 },
+        closed: 0,
+    };
 }
 
 impl OutsiderScratch {
     pub fn new(regions: usize) -> Self {
         OutsiderScratch {
-            slot: vec![0; regions],
-            spans: Vec::new(),
+            state: vec![Touching::NONE; regions],
+            closed: Vec::new(),
         }
     }
 }
@@ -209,47 +230,58 @@ pub fn outsiders_into(
         }
         return;
     }
-    if scratch.spans.len() < outsiders.len() {
-        scratch.spans.resize_with(outsiders.len(), Vec::new);
-    }
+    let (state, closed) = (&mut scratch.state, &mut scratch.closed);
     for (k, &q) in outsiders.iter().enumerate() {
-        scratch.slot[q as usize] = k as u32 + 1;
-        scratch.spans[k].clear();
+        state[q as usize].slot = k as u32 + 1;
     }
+    closed.clear();
     let four = padded.four();
     for (i, &(x, y)) in positions.iter().enumerate() {
         let at = padded.index(x, y);
         let i = i as u32;
         // West, east, north, south (Freeman 4, 0, 2, 6), those of another label only; the
-        // frame (`u32::MAX`) has no slot.
+        // frame (`u32::MAX`) has no state.
         let alike = padded.alike(at);
         for (step, bit) in four.into_iter().zip([4, 0, 2, 6]) {
             if alike & (1 << bit) != 0 {
                 continue;
             }
             let label = padded.at(at.wrapping_add_signed(step));
-            let Some(&k) = scratch.slot.get(label as usize) else {
+            let Some(touching) = state.get_mut(label as usize) else {
                 continue;
             };
-            if k == 0 {
+            if touching.slot == 0 {
                 continue;
             }
-            let spans = &mut scratch.spans[k as usize - 1];
-            match spans.last_mut() {
-                Some(span) if span.start + span.len == i => span.len += 1,
-                // Already counted: this pixel touches the neighbour on two sides.
-                Some(span) if span.start + span.len == i + 1 => {}
-                _ => spans.push(TraceSpan { start: i, len: 1 }),
+            let span = &mut touching.open;
+            let end = span.start + span.len;
+            if span.len > 0 && end == i {
+                span.len += 1;
+            } else if span.len == 0 || end != i + 1 {
+                // Not a pixel already counted (it touches the neighbour on two sides): the
+                // open span closes, and a new one opens.
+                if span.len > 0 {
+                    closed.push((*span, touching.closed));
+                    touching.closed = closed.len() as u32;
+                }
+                *span = TraceSpan { start: i, len: 1 };
             }
         }
     }
-    for (k, &region) in outsiders.iter().enumerate() {
-        scratch.slot[region as usize] = 0;
+    for &region in outsiders {
+        let touching = std::mem::replace(&mut state[region as usize], Touching::NONE);
         let start = interfaces.len();
-        // Pushed one by one: a copy call per outsider costs more than its span or two.
-        for &span in &scratch.spans[k] {
-            interfaces.push(span);
+        if touching.open.len > 0 {
+            interfaces.push(touching.open);
         }
+        // Last closed first: reversed into trace order.
+        let mut entry = touching.closed;
+        while entry != 0 {
+            let (span, before) = closed[entry as usize - 1];
+            interfaces.push(span);
+            entry = before;
+        }
+        interfaces[start..].reverse();
         pool.push(Outsider {
             region,
             interface: Span {
