@@ -13,6 +13,8 @@ fn main() {
         },
     )
     .unwrap();
+    // As l_eye and the bench do: a frame's buffers are kept for the next.
+    protocol::process::keep_freed_memory();
     let params = features::default_params();
     for _ in 0..3 {
         let t = Instant::now();
