@@ -77,8 +77,8 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
     // The pools are sized before they are filled: insiders and outsiders are each at most the
-    // adjacency's contacts, and a trace position rarely starts more than one interface span
-    // beside those its region's outsiders start.
+    // adjacency's contacts, and the interface spans rarely exceed one per trace position plus
+    // one per outsider.
     network.regions.reserve_exact(n);
     network.insiders.reserve(adjacency.contacts());
     network.outsiders.reserve(adjacency.contacts());
