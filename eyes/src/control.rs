@@ -587,7 +587,7 @@ impl Heritage {
 type Standing = (usize, (Side, u32), Vec<u32>, Vec<u32>, Evaluated);
 
 /// An expansion's evaluation ([`Fuser::eval`]) with its parts, left and right.
-type Expanded = (Result<Option<Evaluated>, Hopeless>, Vec<u32>, Vec<u32>);
+type Expanded = Result<Option<Evaluated>, Hopeless>;
 
 /// Adds `region` on `side` to the match `of`.
 #[derive(Clone, Copy)]
@@ -1448,12 +1448,17 @@ impl<'a> Fuser<'a> {
 
     /// Evaluates every possible match of the unfused region `r`; returns the best candidates
     /// (several when ambiguous).
+    ///
+    /// What it learns of the opposing regions (a hypothesis hopeless in any context) goes to
+    /// `learned`, each entry's index with its new value, for the caller to keep: the list is
+    /// only read here, so an attempt on a pool thread neither copies it nor hands a copy back.
     fn best_for(
         &self,
         r: RegionRef,
-        opposing: &mut [Opposing],
+        opposing: &[Opposing],
         only_changed: bool,
         local: &mut Local,
+        learned: &mut Vec<(u32, Opposing)>,
     ) -> Vec<Candidate> {
         // III E, time: unless R_u itself (or what it waits for) was touched since its last
         // attempt, only the opposing regions touched since, and its last best, can have changed
@@ -1462,7 +1467,8 @@ impl<'a> Fuser<'a> {
         let other = other_side(r.side);
         let mut best: Vec<Candidate> = Vec::new();
         let mut best_total = f64::INFINITY;
-        for (i, o) in opposing.iter_mut().enumerate() {
+        for (i, &before) in opposing.iter().enumerate() {
+            let mut o = before;
             let (q, ratio) = (o.region, o.ratio);
             let slot = (r.side, r.region, i as u32);
             // Lines of the virtual height outside the fusable height are exclusively virtual:
@@ -1570,38 +1576,45 @@ impl<'a> Fuser<'a> {
                         f64::INFINITY,
                         None,
                     );
+                    if o.impossible {
+                        learned.push((i as u32, o));
+                    }
                 }
                 Some(m) => {
                     // R_u with a matched region, breaking its match; and R_u expanding that match.
                     if !o.impossible {
                         o.impossible =
                             !consider(self, local, &left, &right, &[m], None, f64::INFINITY, None);
+                        if o.impossible {
+                            learned.push((i as u32, o));
+                        }
                     }
                     if o.hopeless_expansion_of == Some(m) {
                         continue;
                     }
                     let s = self.net.get(m);
                     let ceiling = s.local_doubt + TIE;
-                    let (left, right) = expanded(&s.left_parts, &s.right_parts, r.side, r.region);
                     let adding = Adding {
                         of: m,
                         side: r.side,
                         region: r.region,
                     };
-                    if !consider(
-                        self,
-                        local,
-                        &left,
-                        &right,
-                        &[m],
-                        None,
-                        ceiling,
-                        Some(adding),
-                    ) {
+                    let possible =
+                        with_expanded(&s.left_parts, &s.right_parts, r.side, r.region, |l, rt| {
+                            consider(self, local, l, rt, &[m], None, ceiling, Some(adding))
+                        });
+                    if !possible {
                         o.hopeless_expansion_of = Some(m);
+                        learned.push((i as u32, o));
                     }
                 }
             }
+            debug_assert!(
+                (o.impossible, o.hopeless_expansion_of)
+                    == (before.impossible, before.hopeless_expansion_of)
+                    || learned.last().is_some_and(|&(k, _)| k == i as u32),
+                "every change to an opposing region is handed back"
+            );
         }
         best
     }
@@ -1644,15 +1657,16 @@ impl<'a> Fuser<'a> {
             self.lines_ready();
             let attempts = self.pool.map(batch.len(), |i| {
                 let (k, r, full) = batch[i];
-                let mut opposing = self.opposing[side_index(r.side)][r.region as usize].clone();
+                let opposing = &self.opposing[side_index(r.side)][r.region as usize];
                 let mut local = Local::default();
-                let best = self.best_for(r, &mut opposing, !full, &mut local);
-                (k, r, opposing, best, local)
+                let mut learned = Vec::new();
+                let best = self.best_for(r, opposing, !full, &mut local, &mut learned);
+                (k, r, learned, best, local)
             });
             let mut attempts = attempts.into_iter();
-            while let Some((_, r, opposing, best, local)) = attempts.next() {
+            while let Some((_, r, learned, best, local)) = attempts.next() {
                 self.commit(local);
-                self.opposing[side_index(r.side)][r.region as usize] = opposing;
+                self.learn_opposing(r, learned);
                 if self.decide(r, best) {
                     // Dropped unseen: dirty again, for the changed fusion.
                     for (k, ..) in attempts {
@@ -1661,6 +1675,14 @@ impl<'a> Fuser<'a> {
                     return true;
                 }
             }
+        }
+    }
+
+    /// Keeps what an attempt of `r` learned of its opposing regions ([`Fuser::best_for`]).
+    fn learn_opposing(&mut self, r: RegionRef, learned: Vec<(u32, Opposing)>) {
+        let opposing = &mut self.opposing[side_index(r.side)][r.region as usize];
+        for (k, o) in learned {
+            opposing[k as usize] = o;
         }
     }
 
@@ -1723,13 +1745,13 @@ impl<'a> Fuser<'a> {
             return false;
         }
         let r = waiting[(self.rng.next_u64() % waiting.len() as u64) as usize];
-        let mut opposing =
-            std::mem::take(&mut self.opposing[side_index(r.side)][r.region as usize]);
         self.lines_ready();
         let mut local = Local::default();
-        let best = self.best_for(r, &mut opposing, false, &mut local);
+        let mut learned = Vec::new();
+        let opposing = &self.opposing[side_index(r.side)][r.region as usize];
+        let best = self.best_for(r, opposing, false, &mut local, &mut learned);
         self.commit(local);
-        self.opposing[side_index(r.side)][r.region as usize] = opposing;
+        self.learn_opposing(r, learned);
         let Some(candidate) = best.into_iter().next() else {
             self.unfused.entry_mut(r).waiting_for = None;
             return true;
@@ -1973,18 +1995,20 @@ impl<'a> Fuser<'a> {
         let bounds = Bounds { local, total };
         let s = self.net.get(m);
         let (parts_left, parts_right) = (&s.left_parts, &s.right_parts);
-        // Each expansion's parts made on the thread that evaluates it.
+        // Each expansion's parts made on the thread that evaluates it, in its scratch lists:
+        // only the evaluation comes back.
         let evaluate = |k: usize| {
             let (side, region) = tried[k];
-            let (left, right) = expanded(parts_left, parts_right, side, region);
             let mut found = Local::default();
             let adding = Adding {
                 of: m,
                 side,
                 region,
             };
-            let evaluation = self.eval(&mut found, &left, &right, bounds, Some(adding), None);
-            ((evaluation, left, right), found)
+            let evaluation = with_expanded(parts_left, parts_right, side, region, |l, r| {
+                self.eval(&mut found, l, r, bounds, Some(adding), None)
+            });
+            (evaluation, found)
         };
         let evaluated = self.pool.map(tried.len(), evaluate);
         evaluated
@@ -2105,9 +2129,7 @@ impl<'a> Fuser<'a> {
                 // narrower bound cuts off.
                 let regions: Vec<(Side, u32)> = tried.iter().map(|&(_, c)| c).collect();
                 let evaluated = self.expansions_of(m, &regions, local_bound, total_bound);
-                for ((order, (side, q)), (evaluation, left, right)) in
-                    tried.drain(..).zip(evaluated)
-                {
+                for ((order, (side, q)), evaluation) in tried.drain(..).zip(evaluated) {
                     self.stats.growth_evaluations += 1;
                     // Local doubt is context-free: an expansion that does not lower it now never
                     // will, and is not tried again for this match.
@@ -2138,6 +2160,7 @@ impl<'a> Fuser<'a> {
                     if evaluation.total_doubt >= s.total_doubt - TIE {
                         continue;
                     }
+                    let (left, right) = expanded(&s.left_parts, &s.right_parts, side, q);
                     standing.push((order, (side, q), left, right, evaluation));
                 }
                 standing.sort_by(|a, b| ranked((b.0, b.4.total_doubt), (a.0, a.4.total_doubt)));
@@ -2364,6 +2387,35 @@ fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u
     } else {
         (left.to_vec(), with(right))
     }
+}
+
+/// `f` of the parts of a match (`left`, `right`) with `q` added on `side`, the grown list made
+/// in this thread's scratch list (no allocation once it is long enough).
+fn with_expanded<T>(
+    left: &[u32],
+    right: &[u32],
+    side: Side,
+    q: u32,
+    f: impl FnOnce(&[u32], &[u32]) -> T,
+) -> T {
+    thread_local! {
+        static SCRATCH: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
+    }
+    // Taken out while in use (a nested use would find it empty and allocate its own).
+    let mut with = SCRATCH.with(|s| s.take());
+    let grown = if side == Side::Left { left } else { right };
+    let at = grown.partition_point(|&p| p < q);
+    with.clear();
+    with.extend_from_slice(&grown[..at]);
+    with.push(q);
+    with.extend_from_slice(&grown[at..]);
+    let out = if side == Side::Left {
+        f(&with, right)
+    } else {
+        f(left, &with)
+    };
+    SCRATCH.with(|s| s.set(with));
+    out
 }
 
 /// The exterior, non-enclosing neighbours of part `p` of a match whose parts on `p`'s side are
