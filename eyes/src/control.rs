@@ -503,10 +503,13 @@ enum KnownContextual {
     AtLeast(i64),
 }
 
-/// The match finder attempts this many regions per thread of the pool at once (measured:
-/// ARCHITECTURE.md, session 11, "Threads"): more spreads the work more evenly, and wastes more
-/// attempts made after a change.
-const BATCH_PER_THREAD: usize = 4;
+/// The match finder hands out up to this many regions' attempts per thread of the pool at
+/// once, looking at them as they come ([`Pool::map_until`]): longer batches wait less often
+/// for their last attempt, and make more attempts ahead of one that turns out to change the
+/// fusion, all dropped. Measured on the top half of full-size Cones, two threads
+/// (ARCHITECTURE.md, "Session 30"): 4 a thread as before the attempts were looked at as they
+/// come, 16 a tenth to a fifth quicker, 64 slower.
+const BATCH_PER_THREAD: usize = 16;
 
 /// How many independent items to make at once on `threads` threads: one on one thread (so
 /// that a caller stopping at the first that decides makes no more), else
@@ -1090,6 +1093,7 @@ impl<'a> Fuser<'a> {
 
     /// Runs the process until it halts.
     pub fn run(mut self) -> Result<Fusion, FusionError> {
+        let started = std::time::Instant::now();
         let regions = (self.left.network.regions.len() + self.right.network.regions.len()) as u64;
         let limit = 64 * regions + 1024;
         loop {
@@ -1118,6 +1122,19 @@ impl<'a> Fuser<'a> {
         let (unfused_left, unfused_right) = (unfused(0), unfused(1));
         self.stats.remembered += self.memo.hits;
         let s = self.stats;
+        // With helpers: the time outside batches is the serial work left (issue 15).
+        let usage = self.pool.usage();
+        let wall = started.elapsed().as_secs_f64();
+        tracing::debug!(
+            threads = self.pool.threads(),
+            wall_s = wall,
+            serial_s = wall - usage.in_batches,
+            batches = usage.batches,
+            items = usage.items,
+            waiting_s = usage.waiting,
+            helping_s = usage.helping,
+            "fusion's threads"
+        );
         tracing::debug!(
             evaluations = s.evaluations,
             growth_evaluations = s.growth_evaluations,
@@ -1623,10 +1640,11 @@ impl<'a> Fuser<'a> {
     /// attempt; true if it changed the super-network.
     ///
     /// Until a change is made, every attempt reads the same super-network, so the next few
-    /// regions' attempts ([`BATCH_PER_THREAD`] per thread of the pool) are made at once and
-    /// then decided in order, as one by one; those after the first that makes a change are
-    /// dropped unseen (they stay dirty and are attempted again in the changed fusion). So the
-    /// fusion is the same with any number of threads.
+    /// regions' attempts ([`BATCH_PER_THREAD`] per thread of the pool) are made at once, looked
+    /// at in order as they come ([`decision`] foresees which one changes the fusion), then
+    /// decided in order, as one by one; those after the first that makes a change are dropped
+    /// unseen (they stay dirty and are attempted again in the changed fusion). So the fusion is
+    /// the same with any number of threads.
     fn find_pass(&mut self) -> bool {
         let _span = tracing::trace_span!("find").entered();
         let batch_size = batch_size(self.pool.threads());
@@ -1655,21 +1673,44 @@ impl<'a> Fuser<'a> {
                 return false;
             }
             self.lines_ready();
-            let attempts = self.pool.map(batch.len(), |i| {
-                let (k, r, full) = batch[i];
-                let opposing = &self.opposing[side_index(r.side)][r.region as usize];
-                let mut local = Local::default();
-                let mut learned = Vec::new();
-                let best = self.best_for(r, opposing, !full, &mut local, &mut learned);
-                (k, r, learned, best, local)
-            });
-            let mut attempts = attempts.into_iter();
-            while let Some((_, r, learned, best, local)) = attempts.next() {
+            // What the decisions looked at so far wrote of whom each waits for: a decision reads
+            // only its partner's entry, and until the first change a decision writes only its
+            // own region's (see `Fuser::decide`).
+            let mut waits: Vec<(RegionRef, Option<RegionRef>, bool)> = Vec::new();
+            let attempts = self.pool.map_until(
+                batch.len(),
+                |i| {
+                    let (k, r, full) = batch[i];
+                    let opposing = &self.opposing[side_index(r.side)][r.region as usize];
+                    let mut local = Local::default();
+                    let mut learned = Vec::new();
+                    let best = self.best_for(r, opposing, !full, &mut local, &mut learned);
+                    (k, r, learned, best, local)
+                },
+                |(_, r, _, best, _)| {
+                    let entry = |x: RegionRef| {
+                        waits.iter().rev().find(|w| w.0 == x).map_or_else(
+                            || {
+                                let e = self.unfused.entry(x);
+                                (e.waiting_for, e.unique)
+                            },
+                            |w| (w.1, w.2),
+                        )
+                    };
+                    let (change, wait) = decision(*r, best, entry);
+                    waits.extend(wait.map(|(w, unique)| (*r, w, unique)));
+                    change
+                },
+            );
+            let decided = attempts.len();
+            for (i, (_, r, learned, best, local)) in attempts.into_iter().enumerate() {
                 self.commit(local);
                 self.learn_opposing(r, learned);
-                if self.decide(r, best) {
+                let changed = self.decide(r, best);
+                debug_assert_eq!(changed, i + 1 == decided && changed, "as foreseen");
+                if changed {
                     // Dropped unseen: dirty again, for the changed fusion.
-                    for (k, ..) in attempts {
+                    for &(k, ..) in &batch[decided..] {
                         self.dirty.insert(k);
                     }
                     return true;
@@ -1687,9 +1728,13 @@ impl<'a> Fuser<'a> {
     }
 
     /// What the match finder does with `best`, the best candidates of the unfused region `r`
-    /// it has just attempted; true if it made a change.
+    /// it has just attempted; true if it made a change ([`decision`] says which).
     fn decide(&mut self, r: RegionRef, best: Vec<Candidate>) -> bool {
         let now = self.net.now.max(1);
+        let (change, wait) = decision(r, &best, |x| {
+            let e = self.unfused.entry(x);
+            (e.waiting_for, e.unique)
+        });
         let entry = self.unfused.entry_mut(r);
         entry.last_time = now;
         entry.best = best.first().map(|c| {
@@ -1700,32 +1745,15 @@ impl<'a> Fuser<'a> {
             };
             parts[0]
         });
-        match best.len() {
-            0 => {
-                entry.waiting_for = None;
-            }
-            1 => {
-                let candidate = best.into_iter().next().expect("one");
-                if let Some(partner) = candidate.partner {
-                    let waited = self.unfused.entry(partner).waiting_for == Some(r)
-                        && self.unfused.entry(partner).unique;
-                    if !waited {
-                        let entry = self.unfused.entry_mut(r);
-                        entry.waiting_for = Some(partner);
-                        entry.unique = true;
-                        return false;
-                    }
-                }
-                self.apply(candidate);
-                return true;
-            }
-            _ => {
-                // Ambiguous: postponed, waiting for one of the equally good partners.
-                entry.waiting_for = best.iter().find_map(|c| c.partner);
-                entry.unique = false;
-            }
+        if let Some((waiting_for, unique)) = wait {
+            // Postponed: waiting for the partner (or one of the equally good partners).
+            entry.waiting_for = waiting_for;
+            entry.unique = unique;
         }
-        false
+        if change {
+            self.apply(best.into_iter().next().expect("one candidate"));
+        }
+        change
     }
 
     /// When every unfused region is postponed: match one, chosen at random among those that
@@ -2386,6 +2414,27 @@ fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u
         (with(left), right.to_vec())
     } else {
         (left.to_vec(), with(right))
+    }
+}
+
+/// What [`Fuser::decide`] will do with the best candidates `best` of unfused region `r`, given
+/// `entry`, whom a region waits for and whether uniquely: whether it makes a change, and
+/// otherwise what it writes of whom `r` waits for (and whether uniquely) if it writes that.
+/// Read only, so that the finder knows which attempt ends a batch as the attempts come in.
+fn decision(
+    r: RegionRef,
+    best: &[Candidate],
+    entry: impl Fn(RegionRef) -> (Option<RegionRef>, bool),
+) -> (bool, Option<(Option<RegionRef>, bool)>) {
+    match best {
+        [] => (false, Some((None, entry(r).1))),
+        [candidate] => match candidate.partner {
+            Some(partner) if entry(partner) != (Some(r), true) => {
+                (false, Some((Some(partner), true)))
+            }
+            _ => (true, None),
+        },
+        _ => (false, Some((best.iter().find_map(|c| c.partner), false))),
     }
 }
 

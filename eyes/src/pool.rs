@@ -61,6 +61,21 @@ struct Job<'f> {
     done: AtomicUsize,
 }
 
+/// Where a pool's time went, for the share of a fusion's work left serial (issue 15): the
+/// batches handed out, the calling thread's time within them (working on items, then waiting
+/// for the last ones), and the helpers' time on items. The time outside batches is serial.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Usage {
+    pub batches: u64,
+    pub items: u64,
+    /// The calling thread's time within batches, in seconds.
+    pub in_batches: f64,
+    /// Of which waiting for items on other threads, in seconds.
+    pub waiting: f64,
+    /// The helpers' time on items, in seconds, all helpers together.
+    pub helping: f64,
+}
+
 struct Shared {
     /// The batch being worked on (null: none), a `Job` on the stack of the thread in `map`.
     job: AtomicPtr<Job<'static>>,
@@ -71,12 +86,16 @@ struct Shared {
     sleeping: AtomicUsize,
     panicked: AtomicBool,
     stop: AtomicBool,
+    /// The helpers' time on items, in nanoseconds.
+    helping: AtomicU64,
 }
 
 /// The calling thread and `threads − 1` helpers, for the duration of one fusion.
 pub struct Pool {
     shared: Arc<Shared>,
     helpers: Vec<JoinHandle<()>>,
+    /// The calling thread's [`Usage`] (only it hands out batches).
+    usage: std::sync::Mutex<Usage>,
 }
 
 impl Pool {
@@ -89,6 +108,7 @@ impl Pool {
             sleeping: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
             stop: AtomicBool::new(false),
+            helping: AtomicU64::new(0),
         });
         let helpers = (1..threads.max(1))
             .filter_map(|k| {
@@ -99,7 +119,19 @@ impl Pool {
                     .ok()
             })
             .collect();
-        Pool { shared, helpers }
+        Pool {
+            shared,
+            helpers,
+            usage: Default::default(),
+        }
+    }
+
+    /// Where the pool's time went so far (none is counted with no helper).
+    pub fn usage(&self) -> Usage {
+        Usage {
+            helping: self.shared.helping.load(SeqCst) as f64 * 1e-9,
+            ..*self.usage.lock().unwrap_or_else(|e| e.into_inner())
+        }
     }
 
     /// The threads in all.
@@ -137,6 +169,7 @@ impl Pool {
             done: AtomicUsize::new(0),
         };
         let shared = &*self.shared;
+        let start = Instant::now();
         // SAFETY: the lifetime is erased for the helpers' sake only: `job` is withdrawn, and
         // every helper that may have seen it has let go of it (`active` back to 0), before
         // this function returns and `job` and `run` die.
@@ -152,6 +185,7 @@ impl Pool {
         // The last items may be on a helper the system has set aside for another process:
         // after a while, give it this thread's core.
         let since = Instant::now();
+        let worked = since - start;
         while job.done.load(SeqCst) < n {
             if since.elapsed() < SPIN {
                 std::hint::spin_loop();
@@ -163,6 +197,14 @@ impl Pool {
         while shared.active.load(SeqCst) > 0 {
             std::hint::spin_loop();
         }
+        {
+            let mut usage = self.usage.lock().unwrap_or_else(|e| e.into_inner());
+            usage.batches += 1;
+            usage.items += n as u64;
+            let elapsed = start.elapsed();
+            usage.in_batches += elapsed.as_secs_f64();
+            usage.waiting += (elapsed - worked).as_secs_f64();
+        }
         if shared.panicked.swap(false, SeqCst) {
             panic!("an evaluation panicked on a helper thread");
         }
@@ -170,6 +212,120 @@ impl Pool {
             .into_iter()
             .map(|s| s.0.into_inner().expect("every item was made"))
             .collect()
+    }
+}
+
+impl Pool {
+    /// `f(k)` for `k` in `0..n`, made on every thread of the pool and looked at in order by
+    /// `stop` on this thread as they come: the results up to the first that `stop` is true of
+    /// (that one included), or all. Items past it are not started, or made and dropped; which
+    /// depends on the threads, the results never do. So a batch can be as long as the work
+    /// that may follow, with no wait for items it will not use.
+    pub fn map_until<T: Send>(
+        &self,
+        n: usize,
+        f: impl Fn(usize) -> T + Sync,
+        mut stop: impl FnMut(&T) -> bool,
+    ) -> Vec<T> {
+        let mut out = Vec::new();
+        if self.helpers.is_empty() || n < 2 || IN_BATCH.with(|b| b.get()) {
+            for k in 0..n {
+                let value = f(k);
+                let done = stop(&value);
+                out.push(value);
+                if done {
+                    break;
+                }
+            }
+            return out;
+        }
+        let slots: Vec<Slot<T>> = (0..n).map(|_| Slot(UnsafeCell::new(None))).collect();
+        let ready: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+        let run = |k: usize| {
+            let outer = IN_BATCH.with(|b| b.replace(true));
+            let value = f(k);
+            IN_BATCH.with(|b| b.set(outer));
+            // SAFETY: index k is claimed by exactly one thread, and its slot is read only once
+            // `ready[k]` says it is written.
+            unsafe { *slots[k].0.get() = Some(value) };
+            ready[k].store(true, SeqCst);
+        };
+        let job = Job {
+            run: &run,
+            n,
+            next: AtomicUsize::new(0),
+            done: AtomicUsize::new(0),
+        };
+        let shared = &*self.shared;
+        let start = Instant::now();
+        let mut waited = Duration::ZERO;
+        // SAFETY: as in `map`: `job` is withdrawn, and every helper has let go of it, before
+        // this function returns.
+        let erased = &job as *const Job as *mut Job<'static>;
+        shared.job.store(erased, SeqCst);
+        shared.epoch.fetch_add(1, SeqCst);
+        if shared.sleeping.load(SeqCst) > 0 {
+            for helper in &self.helpers {
+                helper.thread().unpark();
+            }
+        }
+        let mut seen = 0;
+        'looking: loop {
+            // The results made so far, in order.
+            while seen < n && ready[seen].load(SeqCst) {
+                // SAFETY: written, and no thread writes it again.
+                let value = unsafe { (*slots[seen].0.get()).take() }.expect("a ready result");
+                seen += 1;
+                let done = stop(&value);
+                out.push(value);
+                if done {
+                    break 'looking;
+                }
+            }
+            if seen == n || shared.panicked.load(SeqCst) {
+                break;
+            }
+            // Then one more item on this thread, or, with none left, a wait for the next.
+            let k = job.next.fetch_add(1, SeqCst);
+            if k < n {
+                if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(k))).is_err() {
+                    shared.panicked.store(true, SeqCst);
+                }
+                job.done.fetch_add(1, SeqCst);
+            } else {
+                let since = Instant::now();
+                while !ready[seen].load(SeqCst) && !shared.panicked.load(SeqCst) {
+                    std::hint::spin_loop();
+                }
+                waited += since.elapsed();
+            }
+        }
+        // No item is handed out from now on; those handed out are waited for.
+        let claimed = job.next.swap(n, SeqCst).min(n);
+        let since = Instant::now();
+        while job.done.load(SeqCst) < claimed {
+            if since.elapsed() < SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        waited += since.elapsed();
+        shared.job.store(std::ptr::null_mut(), SeqCst);
+        while shared.active.load(SeqCst) > 0 {
+            std::hint::spin_loop();
+        }
+        {
+            let mut usage = self.usage.lock().unwrap_or_else(|e| e.into_inner());
+            usage.batches += 1;
+            usage.items += claimed as u64;
+            usage.in_batches += start.elapsed().as_secs_f64();
+            usage.waiting += waited.as_secs_f64();
+        }
+        if shared.panicked.swap(false, SeqCst) {
+            panic!("an evaluation panicked on a helper thread");
+        }
+        out
     }
 }
 
@@ -234,9 +390,12 @@ fn help(shared: &Shared) {
         shared.active.fetch_add(1, SeqCst);
         let job = shared.job.load(SeqCst);
         if !job.is_null() {
+            let start = Instant::now();
             // SAFETY: registered as active before reading the pointer, so the batch outlives
             // this use of it (see `Pool::map`).
             work(unsafe { &*job }, shared);
+            let nanos = start.elapsed().as_nanos() as u64;
+            shared.helping.fetch_add(nanos, SeqCst);
         }
         shared.active.fetch_sub(1, SeqCst);
     }
@@ -269,6 +428,29 @@ mod tests {
             total += sums.iter().sum::<u64>();
         }
         assert_eq!(total, 2000 * (63 * 64 / 2) + 4 * (1999 * 2000 / 2));
+    }
+
+    #[test]
+    fn results_until_the_first_stop_whatever_the_threads() {
+        for threads in 1..=3 {
+            let pool = Pool::new(threads);
+            for round in 0..500usize {
+                let n = round % 40;
+                let at = (round * 7) % 50;
+                let mut looked = Vec::new();
+                let got = pool.map_until(
+                    n,
+                    |k| k * 3,
+                    |&v| {
+                        looked.push(v);
+                        v / 3 == at
+                    },
+                );
+                let expected: Vec<usize> = (0..n.min(at + 1)).map(|k| k * 3).collect();
+                assert_eq!(got, expected);
+                assert_eq!(looked, expected, "looked at in order, once each");
+            }
+        }
     }
 
     #[test]
