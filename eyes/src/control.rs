@@ -400,6 +400,11 @@ pub struct Fuser<'a> {
     /// Per image and region: the positions in the unfused list that touching it makes dirty
     /// (its own and its opposing regions'; the relation is symmetric).
     touches: [Vec<Box<[u32]>>; 2],
+    /// The regions touched since the match finder last looked at `dirty`, each once, and per
+    /// image and region whether it is among them: their `touches` are made dirty only when the
+    /// finder looks (between two looks, growth touches the same regions step after step).
+    touched: [Vec<u32>; 2],
+    is_touched: [Vec<bool>; 2],
     /// Per line: the alive matches with fused points on it, each with its west-most point
     /// there (for the disorder check).
     line_matches: Vec<LineMatches>,
@@ -626,6 +631,11 @@ impl<'a> Fuser<'a> {
             opposing: [Vec::new(), Vec::new()],
             dirty,
             touches: [Vec::new(), Vec::new()],
+            touched: [Vec::new(), Vec::new()],
+            is_touched: [
+                vec![false; left.network.regions.len()],
+                vec![false; right.network.regions.len()],
+            ],
             line_matches: vec![LineMatches::default(); left.height() as usize],
             rng: SplitMix64(params.seed),
             stats: FusionStats::default(),
@@ -697,11 +707,26 @@ impl<'a> Fuser<'a> {
     }
 
     /// Marks `region` touched: it and every region that counts it among its opposing regions
-    /// must be reconsidered by the match finder.
+    /// must be reconsidered by the match finder (made dirty when it looks, [`Fuser::dirty`]).
     fn touch(&mut self, side: Side, region: u32) {
-        for &k in &self.touches[side_index(side)][region as usize] {
-            self.dirty.insert(k as usize);
+        let s = side_index(side);
+        if !std::mem::replace(&mut self.is_touched[s][region as usize], true) {
+            self.touched[s].push(region);
         }
+    }
+
+    /// The positions the match finder must reconsider, with those of every region touched
+    /// since it last looked.
+    fn dirty(&mut self) -> &mut Positions {
+        for s in 0..2 {
+            for region in self.touched[s].drain(..) {
+                self.is_touched[s][region as usize] = false;
+                for &k in &self.touches[s][region as usize] {
+                    self.dirty.insert(k as usize);
+                }
+            }
+        }
+        &mut self.dirty
     }
 
     /// Whether the per-line index holds exactly the alive matches, each once on every line of
@@ -1359,16 +1384,12 @@ impl<'a> Fuser<'a> {
             let before = self.net.get(m).total_doubt;
             new_total >= before - TIE && self.net.total_in_above(m, &after, before + TIE)
         };
-        // Independent reads of the same state: a batch at a time on the pool's threads
-        // (one at a time on one thread, or within the match finder's batch of attempts, which
-        // stops at the first worsened).
-        let batch = batch_size(self.pool.threads_here());
-        !affected.chunks(batch).any(|chunk| {
-            self.pool
-                .map(chunk.len(), |k| worsened(chunk[k]))
-                .into_iter()
-                .any(|w| w)
-        })
+        // Independent reads of the same state, on the pool's threads, looked at as they come
+        // until the first worsened.
+        !self
+            .pool
+            .map_until(affected.len(), |k| worsened(affected[k]), |&w| w)
+            .contains(&true)
     }
 
     /// [`Self::total_after`] if it is below `limit`; `None` once its terms reach it.
@@ -1485,6 +1506,10 @@ impl<'a> Fuser<'a> {
         let mut best: Vec<Candidate> = Vec::new();
         let mut best_total = f64::INFINITY;
         for (i, &before) in opposing.iter().enumerate() {
+            // An attempt past the one that changes the fusion is dropped unseen: no need to end it.
+            if self.pool.cancelled() {
+                break;
+            }
             let mut o = before;
             let (q, ratio) = (o.region, o.ratio);
             let slot = (r.side, r.region, i as u32);
@@ -1652,7 +1677,7 @@ impl<'a> Fuser<'a> {
             // The next dirty regions still unfused, front first.
             let mut batch: Vec<(usize, RegionRef, bool)> = Vec::new();
             while batch.len() < batch_size {
-                let Some(k) = self.dirty.pop_first() else {
+                let Some(k) = self.dirty().pop_first() else {
                     break;
                 };
                 let r = self.unfused.entries[k].region;

@@ -88,6 +88,8 @@ struct Shared {
     stop: AtomicBool,
     /// The helpers' time on items, in nanoseconds.
     helping: AtomicU64,
+    /// Set while `map_until` waits for items whose results it will drop ([`Pool::cancelled`]).
+    cancel: AtomicBool,
 }
 
 /// The calling thread and `threads − 1` helpers, for the duration of one fusion.
@@ -109,6 +111,7 @@ impl Pool {
             panicked: AtomicBool::new(false),
             stop: AtomicBool::new(false),
             helping: AtomicU64::new(0),
+            cancel: AtomicBool::new(false),
         });
         let helpers = (1..threads.max(1))
             .filter_map(|k| {
@@ -124,6 +127,14 @@ impl Pool {
             helpers,
             usage: Default::default(),
         }
+    }
+
+    /// Whether the item being made belongs to a [`Pool::map_until`] that has stopped: its result
+    /// will be dropped unseen, so it may end early with any result.
+    pub fn cancelled(&self) -> bool {
+        self.shared
+            .cancel
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// Where the pool's time went so far (none is counted with no helper).
@@ -300,7 +311,9 @@ impl Pool {
                 waited += since.elapsed();
             }
         }
-        // No item is handed out from now on; those handed out are waited for.
+        // No item is handed out from now on; those handed out are waited for, told that their
+        // results will be dropped.
+        shared.cancel.store(true, SeqCst);
         let claimed = job.next.swap(n, SeqCst).min(n);
         let since = Instant::now();
         while job.done.load(SeqCst) < claimed {
@@ -311,6 +324,7 @@ impl Pool {
             }
         }
         waited += since.elapsed();
+        shared.cancel.store(false, SeqCst);
         shared.job.store(std::ptr::null_mut(), SeqCst);
         while shared.active.load(SeqCst) > 0 {
             std::hint::spin_loop();
@@ -451,6 +465,41 @@ mod tests {
                 assert_eq!(looked, expected, "looked at in order, once each");
             }
         }
+    }
+
+    #[test]
+    fn items_past_the_stop_are_told_they_are_dropped() {
+        let pool = Pool::new(2);
+        let cut = std::sync::atomic::AtomicUsize::new(0);
+        for _ in 0..200 {
+            assert!(!pool.cancelled());
+            let got = pool.map_until(
+                64,
+                |k| {
+                    let since = std::time::Instant::now();
+                    if k == 0 {
+                        // Long enough for the helper to take the next item.
+                        while since.elapsed().as_micros() < 500 {
+                            std::hint::spin_loop();
+                        }
+                    } else {
+                        // Long items, cut short once told.
+                        while since.elapsed().as_millis() < 50 {
+                            if pool.cancelled() {
+                                cut.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                                break;
+                            }
+                            std::hint::spin_loop();
+                        }
+                    }
+                    k
+                },
+                |&k| k == 0,
+            );
+            assert_eq!(got, vec![0]);
+        }
+        assert!(!pool.cancelled());
+        assert!(cut.into_inner() > 0, "an item on the helper was told");
     }
 
     #[test]
