@@ -61,6 +61,17 @@ struct Job<'f> {
     done: AtomicUsize,
 }
 
+impl<'f> Job<'f> {
+    fn new(run: &'f (dyn Fn(usize) + Sync), n: usize) -> Self {
+        Job {
+            run,
+            n,
+            next: AtomicUsize::new(0),
+            done: AtomicUsize::new(0),
+        }
+    }
+}
+
 /// Where a pool's time went, for the share of a fusion's work left serial (issue 15): the
 /// batches handed out, the calling thread's time within them (working on items, then waiting
 /// for the last ones), and the helpers' time on items. The time outside batches is serial.
@@ -173,52 +184,13 @@ impl Pool {
             // and no one reads the slots until every item is done.
             unsafe { *slots[k].0.get() = Some(value) };
         };
-        let job = Job {
-            run: &run,
-            n,
-            next: AtomicUsize::new(0),
-            done: AtomicUsize::new(0),
-        };
+        let job = Job::new(&run, n);
         let shared = &*self.shared;
         let start = Instant::now();
-        // SAFETY: the lifetime is erased for the helpers' sake only: `job` is withdrawn, and
-        // every helper that may have seen it has let go of it (`active` back to 0), before
-        // this function returns and `job` and `run` die.
-        let erased = &job as *const Job as *mut Job<'static>;
-        shared.job.store(erased, SeqCst);
-        shared.epoch.fetch_add(1, SeqCst);
-        if shared.sleeping.load(SeqCst) > 0 {
-            for helper in &self.helpers {
-                helper.thread().unpark();
-            }
-        }
+        self.hand_out(&job);
         work(&job, shared);
-        // The last items may be on a helper the system has set aside for another process:
-        // after a while, give it this thread's core.
-        let since = Instant::now();
-        let worked = since - start;
-        while job.done.load(SeqCst) < n {
-            if since.elapsed() < SPIN {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
-        }
-        shared.job.store(std::ptr::null_mut(), SeqCst);
-        while shared.active.load(SeqCst) > 0 {
-            std::hint::spin_loop();
-        }
-        {
-            let mut usage = self.usage.lock().unwrap_or_else(|e| e.into_inner());
-            usage.batches += 1;
-            usage.items += n as u64;
-            let elapsed = start.elapsed();
-            usage.in_batches += elapsed.as_secs_f64();
-            usage.waiting += (elapsed - worked).as_secs_f64();
-        }
-        if shared.panicked.swap(false, SeqCst) {
-            panic!("an evaluation panicked on a helper thread");
-        }
+        let waited = self.withdraw(&job, n);
+        self.account(start, n, waited);
         slots
             .into_iter()
             .map(|s| s.0.into_inner().expect("every item was made"))
@@ -227,6 +199,59 @@ impl Pool {
 }
 
 impl Pool {
+    /// Hands `job` to the helpers (waking those asleep).
+    fn hand_out(&self, job: &Job) {
+        let shared = &*self.shared;
+        // SAFETY: the lifetime is erased for the helpers' sake only: `job` is withdrawn, and
+        // every helper that may have seen it has let go of it (`active` back to 0), before
+        // the batch's function returns and `job` and its `run` die (`withdraw`).
+        let erased = job as *const Job as *mut Job<'static>;
+        shared.job.store(erased, SeqCst);
+        shared.epoch.fetch_add(1, SeqCst);
+        if shared.sleeping.load(SeqCst) > 0 {
+            for helper in &self.helpers {
+                helper.thread().unpark();
+            }
+        }
+    }
+
+    /// Waits until the first `claimed` items of `job` are done, then takes it back from the
+    /// helpers; the time waited.
+    fn withdraw(&self, job: &Job, claimed: usize) -> Duration {
+        let shared = &*self.shared;
+        // The last items may be on a helper the system has set aside for another process:
+        // after a while, give it this thread's core.
+        let since = Instant::now();
+        while job.done.load(SeqCst) < claimed {
+            if since.elapsed() < SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        let waited = since.elapsed();
+        shared.job.store(std::ptr::null_mut(), SeqCst);
+        while shared.active.load(SeqCst) > 0 {
+            std::hint::spin_loop();
+        }
+        waited
+    }
+
+    /// Counts a batch of `items` begun at `start` that waited `waited` in all; then, if one of
+    /// its items panicked, panics.
+    fn account(&self, start: Instant, items: usize, waited: Duration) {
+        {
+            let mut usage = self.usage.lock().unwrap_or_else(|e| e.into_inner());
+            usage.batches += 1;
+            usage.items += items as u64;
+            usage.in_batches += start.elapsed().as_secs_f64();
+            usage.waiting += waited.as_secs_f64();
+        }
+        if self.shared.panicked.swap(false, SeqCst) {
+            panic!("an evaluation panicked on a helper thread");
+        }
+    }
+
     /// `f(k)` for `k` in `0..n`, made on every thread of the pool and looked at in order by
     /// `stop` on this thread as they come: the results up to the first that `stop` is true of
     /// (that one included), or all. Items past it are not started, or made and dropped; which
@@ -261,25 +286,11 @@ impl Pool {
             unsafe { *slots[k].0.get() = Some(value) };
             ready[k].store(true, SeqCst);
         };
-        let job = Job {
-            run: &run,
-            n,
-            next: AtomicUsize::new(0),
-            done: AtomicUsize::new(0),
-        };
+        let job = Job::new(&run, n);
         let shared = &*self.shared;
         let start = Instant::now();
         let mut waited = Duration::ZERO;
-        // SAFETY: as in `map`: `job` is withdrawn, and every helper has let go of it, before
-        // this function returns.
-        let erased = &job as *const Job as *mut Job<'static>;
-        shared.job.store(erased, SeqCst);
-        shared.epoch.fetch_add(1, SeqCst);
-        if shared.sleeping.load(SeqCst) > 0 {
-            for helper in &self.helpers {
-                helper.thread().unpark();
-            }
-        }
+        self.hand_out(&job);
         let mut seen = 0;
         'looking: loop {
             // The results made so far, in order.
@@ -315,30 +326,9 @@ impl Pool {
         // results will be dropped.
         shared.cancel.store(true, SeqCst);
         let claimed = job.next.swap(n, SeqCst).min(n);
-        let since = Instant::now();
-        while job.done.load(SeqCst) < claimed {
-            if since.elapsed() < SPIN {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
-        }
-        waited += since.elapsed();
+        waited += self.withdraw(&job, claimed);
         shared.cancel.store(false, SeqCst);
-        shared.job.store(std::ptr::null_mut(), SeqCst);
-        while shared.active.load(SeqCst) > 0 {
-            std::hint::spin_loop();
-        }
-        {
-            let mut usage = self.usage.lock().unwrap_or_else(|e| e.into_inner());
-            usage.batches += 1;
-            usage.items += claimed as u64;
-            usage.in_batches += start.elapsed().as_secs_f64();
-            usage.waiting += waited.as_secs_f64();
-        }
-        if shared.panicked.swap(false, SeqCst) {
-            panic!("an evaluation panicked on a helper thread");
-        }
+        self.account(start, claimed, waited);
         out
     }
 }
