@@ -594,7 +594,7 @@ impl Heritage {
 /// region added, its parts (left, right) and its evaluation.
 type Standing = (usize, (Side, u32), Vec<u32>, Vec<u32>, Evaluated);
 
-/// An expansion's evaluation ([`Fuser::eval`]) with its parts, left and right.
+/// An expansion's evaluation ([`Fuser::eval`]).
 type Expanded = Result<Option<Evaluated>, Hopeless>;
 
 /// Adds `region` on `side` to the match `of`.
@@ -1702,6 +1702,7 @@ impl<'a> Fuser<'a> {
             // only its partner's entry, and until the first change a decision writes only its
             // own region's (see `Fuser::decide`).
             let mut waits: Vec<(RegionRef, Option<RegionRef>, bool)> = Vec::new();
+            let mut foreseen = Vec::new();
             let attempts = self.pool.map_until(
                 batch.len(),
                 |i| {
@@ -1724,6 +1725,7 @@ impl<'a> Fuser<'a> {
                     };
                     let (change, wait) = decision(*r, best, entry);
                     waits.extend(wait.map(|(w, unique)| (*r, w, unique)));
+                    foreseen.push(change);
                     change
                 },
             );
@@ -1732,7 +1734,7 @@ impl<'a> Fuser<'a> {
                 self.commit(local);
                 self.learn_opposing(r, learned);
                 let changed = self.decide(r, best);
-                debug_assert_eq!(changed, i + 1 == decided && changed, "as foreseen");
+                debug_assert_eq!(changed, foreseen[i], "as foreseen");
                 if changed {
                     // Dropped unseen: dirty again, for the changed fusion.
                     for &(k, ..) in &batch[decided..] {
