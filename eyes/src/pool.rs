@@ -315,9 +315,14 @@ impl Pool {
                 }
                 job.done.fetch_add(1, SeqCst);
             } else {
+                // (As in `withdraw`: past a while, the helper may need this thread's core.)
                 let since = Instant::now();
                 while !ready[seen].load(SeqCst) && !shared.panicked.load(SeqCst) {
-                    std::hint::spin_loop();
+                    if since.elapsed() < SPIN {
+                        std::hint::spin_loop();
+                    } else {
+                        std::thread::yield_now();
+                    }
                 }
                 waited += since.elapsed();
             }
