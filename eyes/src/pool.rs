@@ -248,7 +248,7 @@ impl Pool {
             usage.waiting += waited.as_secs_f64();
         }
         if self.shared.panicked.swap(false, SeqCst) {
-            panic!("an evaluation panicked on a helper thread");
+            panic!("an evaluation panicked in a batch of the pool's threads");
         }
     }
 
@@ -298,7 +298,13 @@ impl Pool {
                 // SAFETY: written, and no thread writes it again.
                 let value = unsafe { (*slots[seen].0.get()).take() }.expect("a ready result");
                 seen += 1;
-                let done = stop(&value);
+                // A panic here must not leave the batch with the helpers: it is raised once
+                // they have let go of it (`account`).
+                let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stop(&value)))
+                    .unwrap_or_else(|_| {
+                        shared.panicked.store(true, SeqCst);
+                        true
+                    });
                 out.push(value);
                 if done {
                     break 'looking;
@@ -495,6 +501,27 @@ mod tests {
         }
         assert!(!pool.cancelled());
         assert!(cut.into_inner() > 0, "an item on the helper was told");
+    }
+
+    #[test]
+    fn a_panic_in_a_batch_comes_back_to_its_caller_once_the_helpers_let_go() {
+        let pool = Pool::new(2);
+        for at in [0, 5, 63] {
+            let item = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                pool.map_until(64, |k| assert_ne!(k, at, "item"), |_| false)
+            }));
+            assert!(item.is_err());
+            let stop = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                pool.map_until(64, |k| k, |&k| k == at || panic!("stop"))
+            }));
+            assert!(stop.is_err() || at == 0);
+        }
+        // The pool is whole afterwards.
+        assert_eq!(
+            pool.map_until(8, |k| k, |_| false),
+            (0..8).collect::<Vec<_>>()
+        );
+        assert!(!pool.cancelled());
     }
 
     #[test]
