@@ -1715,13 +1715,11 @@ impl<'a> Fuser<'a> {
                 },
                 |(_, r, _, best, _)| {
                     let entry = |x: RegionRef| {
-                        waits.iter().rev().find(|w| w.0 == x).map_or_else(
-                            || {
-                                let e = self.unfused.entry(x);
-                                (e.waiting_for, e.unique)
-                            },
-                            |w| (w.1, w.2),
-                        )
+                        waits
+                            .iter()
+                            .rev()
+                            .find(|w| w.0 == x)
+                            .map_or_else(|| self.unfused.wait_of(x), |w| (w.1, w.2))
                     };
                     let (change, wait) = decision(*r, best, entry);
                     waits.extend(wait.map(|(w, unique)| (*r, w, unique)));
@@ -1758,10 +1756,7 @@ impl<'a> Fuser<'a> {
     /// it has just attempted; true if it made a change ([`decision`] says which).
     fn decide(&mut self, r: RegionRef, best: Vec<Candidate>) -> bool {
         let now = self.net.now.max(1);
-        let (change, wait) = decision(r, &best, |x| {
-            let e = self.unfused.entry(x);
-            (e.waiting_for, e.unique)
-        });
+        let (change, wait) = decision(r, &best, |x| self.unfused.wait_of(x));
         let entry = self.unfused.entry_mut(r);
         entry.last_time = now;
         entry.best = best.first().map(|c| {
@@ -2430,11 +2425,8 @@ impl Fuser<'_> {
 /// The parts of a match (each ascending) with `q` added on `side`, still ascending.
 fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u32>) {
     let with = |parts: &[u32]| {
-        let at = parts.partition_point(|&p| p < q);
         let mut v = Vec::with_capacity(parts.len() + 1);
-        v.extend_from_slice(&parts[..at]);
-        v.push(q);
-        v.extend_from_slice(&parts[at..]);
+        insert_into(&mut v, parts, q);
         v
     };
     if side == Side::Left {
@@ -2442,6 +2434,14 @@ fn expanded(left: &[u32], right: &[u32], side: Side, q: u32) -> (Vec<u32>, Vec<u
     } else {
         (left.to_vec(), with(right))
     }
+}
+
+/// Appends the ascending `parts` with `q` in its place to `into`.
+fn insert_into(into: &mut Vec<u32>, parts: &[u32], q: u32) {
+    let at = parts.partition_point(|&p| p < q);
+    into.extend_from_slice(&parts[..at]);
+    into.push(q);
+    into.extend_from_slice(&parts[at..]);
 }
 
 /// What [`Fuser::decide`] will do with the best candidates `best` of unfused region `r`, given
@@ -2479,12 +2479,8 @@ fn with_expanded<T>(
     }
     // Taken out while in use (a nested use would find it empty and allocate its own).
     let mut with = SCRATCH.with(|s| s.take());
-    let grown = if side == Side::Left { left } else { right };
-    let at = grown.partition_point(|&p| p < q);
     with.clear();
-    with.extend_from_slice(&grown[..at]);
-    with.push(q);
-    with.extend_from_slice(&grown[at..]);
+    insert_into(&mut with, if side == Side::Left { left } else { right }, q);
     let out = if side == Side::Left {
         f(&with, right)
     } else {

@@ -97,6 +97,12 @@ impl UnfusedList {
         &self.entries[self.position[crate::state::side_index(region.side)][region.region as usize]]
     }
 
+    /// Whom `region` waits for, and whether as its uniquely best match.
+    pub fn wait_of(&self, region: RegionRef) -> (Option<RegionRef>, bool) {
+        let e = self.entry(region);
+        (e.waiting_for, e.unique)
+    }
+
     pub fn entry_mut(&mut self, region: RegionRef) -> &mut Entry {
         &mut self.entries
             [self.position[crate::state::side_index(region.side)][region.region as usize]]
