@@ -12,9 +12,11 @@
 //! it depends only on the order of intensities, so a gain or an offset between the cameras
 //! changes nothing. The disparities tried are the fused one ± [`SEARCH`] pixels of the fused
 //! image (each image's boundary may be off by a pixel of the fused image: at block k, ± k·SEARCH
-//! full-size pixels). Where the best of them is at the search's end and the cost still falls
-//! beyond it, the cost is followed downhill to its minimum (at most [`DESCENT`] fused pixels
-//! out): the optimum nearest the fused disparity, which the fusion's disparity leads to, not
+//! full-size pixels), and never fewer than block 4's ([`FULL_SIZE_SEARCH`]: a finer fusion's
+//! disparities are no surer). Where the best of them is at the search's end and the cost still
+//! falls beyond it, the cost is followed downhill to its minimum (at most [`DESCENT`] fused
+//! pixels out, and [`FULL_SIZE_DESCENT`] full-size ones): the optimum nearest the fused
+//! disparity, which the fusion's disparity leads to, not
 //! the best over the whole range, which would replace the fusion's decision. A parabola through
 //! the best one and its two neighbours gives the fraction. Where the descent reaches its end,
 //! or the window is flat (no evidence where the point is), the fused disparity stays as it
@@ -29,13 +31,26 @@
 use crate::view::{census, View};
 use protocol::{FusedPoint, GreyImage, RegionNetwork};
 
-/// How far (pixels of the fused image) from its fused disparity a point's disparity is searched.
+/// How far (pixels of the fused image) from its fused disparity a point's disparity is searched,
+/// and at least [`FULL_SIZE_SEARCH`] full-size pixels.
 pub const SEARCH: i64 = 2;
 /// How far (pixels of the fused image) a point's cost is followed downhill beyond [`SEARCH`],
-/// where the best within it is at its end. Measured: the same points at 4 as at 12.
+/// where the best within it is at its end, and at least [`FULL_SIZE_DESCENT`] full-size
+/// pixels. Measured at block 4: the same points at 4 as at 12.
 pub const DESCENT: i64 = 4;
-// A located point must stay within what the protocol accepts.
+/// The least search, in full-size pixels: block 4's. A finer fusion's boundaries are drawn to a
+/// finer pixel, but its disparities are no surer: at block 1, of the fused points in right
+/// matches, a sixth of Teddy's are more than a pixel off. Measured at block 1 (`locate_points`
+/// on full-size fusions), within 1 px with the reach in fused pixels (± 2, descent to 4) and in
+/// full-size pixels as at block 4 (± 8, to 16): Teddy 79.6 → 83.2 %, Cones 85.0 → 87.9 %; the
+/// synthetic suite at block 1 the same (91.0 %), at block 4 unchanged by construction.
+pub const FULL_SIZE_SEARCH: i64 = 4 * SEARCH;
+/// The least descent, in full-size pixels: block 4's (see [`FULL_SIZE_SEARCH`]).
+pub const FULL_SIZE_DESCENT: i64 = 4 * DESCENT;
+// A located point must stay within what the protocol accepts, at every block factor (the reach
+// in fused pixels is the larger of DESCENT and FULL_SIZE_DESCENT / block).
 const _: () = assert!(DESCENT as f32 + 0.5 <= protocol::MAX_SUBPIXEL_SHIFT);
+const _: () = assert!(FULL_SIZE_DESCENT as f32 + 0.5 <= protocol::MAX_SUBPIXEL_SHIFT);
 const HALF_WIDTH: i64 = 3;
 const HALF_HEIGHT: i64 = 2;
 
@@ -190,7 +205,8 @@ fn located(
         return None;
     }
     let d0 = (p.column_left as i64 - p.column_right as i64) * b;
-    let (search, max_d) = (SEARCH * b, max_disparity as i64 * b);
+    let search = (SEARCH * b).max(FULL_SIZE_SEARCH);
+    let max_d = max_disparity as i64 * b;
     // The window, clipped to the image, the same for every disparity tried.
     let (x0, x1) = ((xl - HALF_WIDTH).max(0), (xl + HALF_WIDTH).min(w - 1));
     let (y0, y1) = ((y - HALF_HEIGHT).max(0), (y + HALF_HEIGHT).min(h - 1));
@@ -220,7 +236,7 @@ fn located(
         }
         Some(sum)
     };
-    let reach = DESCENT * b;
+    let reach = (DESCENT * b).max(FULL_SIZE_DESCENT);
     let c = |k: i64| if k.abs() <= reach { cost(d0 + k) } else { None };
     // The best disparity within the search; ties go to the one nearest the fused disparity.
     let (mut best, mut here) = (-search..=search)
@@ -318,15 +334,22 @@ mod tests {
             4,
         );
         assert!((refined[0] - 2.5).abs() < 0.1, "{refined:?}");
-        // At block 1 the search reaches SEARCH pixels.
-        let near = FusedPoint {
+        // At block 1 the search reaches as many full-size pixels as at block 4: a point fused
+        // 1 or 7 pixels off the random texture's disparity (which has no slope to descend
+        // outside its optimum) is located on it, and one 9 off is not.
+        let off = |d: u32| FusedPoint {
             line: 12,
             column_left: 48,
-            column_right: 39,
+            column_right: 48 - d,
             east: false,
         };
-        let refined = refine_on(&[near], (image(&left), image(&right)), 1, 20, 4);
-        assert!((refined[0] - 10.0).abs() < 0.1, "{refined:?}");
+        let near = off(9);
+        for point in [near, off(3)] {
+            let refined = refine_on(&[point], (image(&left), image(&right)), 1, 20, 4);
+            assert!((refined[0] - 10.0).abs() < 0.1, "{point:?}: {refined:?}");
+        }
+        let far = refine_on(&[off(19)], (image(&left), image(&right)), 1, 20, 4);
+        assert!((far[0] - 10.0).abs() > 1.0, "{far:?}");
         // Where the window is flat there is no evidence: the fused disparity stays.
         let flat = vec![128; (w * h) as usize];
         assert_eq!(

@@ -21,8 +21,9 @@ use serde::{de::DeserializeOwned, Serialize};
 /// The first four bytes of every message.
 pub const MAGIC: [u8; 4] = *b"STRP";
 /// Bumped whenever a message type changes shape or what a valid one may hold (4: a sub-pixel
-/// disparity may lie up to [`crate::MAX_SUBPIXEL_SHIFT`] from its integer one).
-pub const PROTOCOL_VERSION: u16 = 4;
+/// disparity may lie up to [`crate::MAX_SUBPIXEL_SHIFT`] from its integer one; 5: that shift
+/// widened from 4.5 to 16.5 pixels for fusions finer than block 4).
+pub const PROTOCOL_VERSION: u16 = 5;
 /// Size of the fixed header that precedes every body.
 pub const HEADER_LEN: usize = 28;
 /// The largest body accepted (256 MiB): far above a network of a 64-megapixel image

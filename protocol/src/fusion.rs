@@ -53,9 +53,10 @@ pub struct Fusion {
     pub block: u32,
 }
 
-/// How far a point's sub-pixel disparity may lie from its integer one, in pixels: EYES's search
-/// and descent (`eyes::subpixel::DESCENT`, 4 fused pixels) and half a pixel of interpolation.
-pub const MAX_SUBPIXEL_SHIFT: f32 = 4.5;
+/// How far a point's sub-pixel disparity may lie from its integer one, in pixels of the fused
+/// image: EYES's search and descent (`eyes::subpixel::FULL_SIZE_DESCENT`, 16 full-size pixels,
+/// at block 1 as many fused ones) and half a pixel of interpolation.
+pub const MAX_SUBPIXEL_SHIFT: f32 = 16.5;
 
 impl Fusion {
     pub fn left_parts_of(&self, s: usize) -> &[u32] {

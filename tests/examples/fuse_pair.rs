@@ -9,7 +9,7 @@
 //! the fused points in wrong matches, in right matches within 1 px, and mislocated; within 1 px
 //! at full size, of all points and of those not occluded (by the left-right check of the truth,
 //! `disp6.png` beside GT's `disp2.png`); and how far the located points are from the full-size
-//! truth.
+//! truth. `POINTS=file` keeps the fused points for `locate_points`.
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
@@ -149,6 +149,19 @@ fn main() {
         .iter()
         .flat_map(|s| s.points.iter().copied())
         .collect();
+    // POINTS=file keeps the fused points, one a line (`locate_points` locates them again).
+    if let Ok(path) = std::env::var("POINTS") {
+        let text: String = points
+            .iter()
+            .map(|p| {
+                format!(
+                    "{} {} {} {}\n",
+                    p.line, p.column_left, p.column_right, p.east as u8
+                )
+            })
+            .collect();
+        std::fs::write(&path, text).expect("POINTS: a writable file");
+    }
     let t = Instant::now();
     let refined = eyes::subpixel::refine(&points, &lv, &rv, max_disparity);
     println!(
@@ -159,7 +172,9 @@ fn main() {
     let d = diagnose(Some(&refined));
     println!("{}", d.row("sub-pixel"));
     let gt_scale = args.get(3).map_or(4.0, |s| s.parse().unwrap());
-    error_histogram(&points, &refined, &gt_full, block, gt_scale);
+    tests::print_located_errors(&tests::located_errors(
+        &points, &refined, &gt_full, block, gt_scale,
+    ));
 }
 
 fn open_full(p: &str) -> image::GrayImage {
@@ -171,34 +186,4 @@ fn open_full(p: &str) -> image::GrayImage {
         },
     )
     .unwrap()
-}
-
-/// How far the located points are from the full-size ground truth (full-size pixels), split
-/// into those the sub-pixel step located and those it left at their fused disparity (flat
-/// window, or no optimum within its reach).
-fn error_histogram(
-    points: &[eyes::FusedPoint],
-    refined: &[f32],
-    gt_full: &image::GrayImage,
-    block: u32,
-    gt_scale: f32,
-) {
-    const BOUNDS: [f32; 5] = [1.0, 2.0, 4.0, 8.0, 16.0];
-    let mut counts = [[0u32; 6]; 2];
-    for (p, &r) in points.iter().zip(refined) {
-        let (x, y) = (
-            p.column_left * block + block / 2,
-            p.line * block + block / 2,
-        );
-        if x >= gt_full.width() || y >= gt_full.height() || gt_full.get_pixel(x, y)[0] == 0 {
-            continue;
-        }
-        let truth = gt_full.get_pixel(x, y)[0] as f32 / gt_scale;
-        let kept = r == p.column_left as f32 - p.column_right as f32;
-        let error = (r * block as f32 - truth).abs();
-        counts[kept as usize][BOUNDS.iter().take_while(|&&b| error > b).count()] += 1;
-    }
-    println!("error at full size (px):  <=1 <=2 <=4 <=8 <=16 >16");
-    println!("located:                  {:?}", counts[0]);
-    println!("left at the fused one:    {:?}", counts[1]);
 }

@@ -489,3 +489,45 @@ pub fn receive_within<M: protocol::Message>(
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// The bounds (full-size pixels) of [`located_errors`]' classes: at most 1, 2, 4, 8, 16, and more.
+pub const LOCATED_ERROR_BOUNDS: [f32; 5] = [1.0, 2.0, 4.0, 8.0, 16.0];
+
+/// How far located points (`refined`, in pixels of the image fused at `block`) are from the
+/// full-size truth `gt_full` (disparities times `gt_scale`, 0 unknown) at their pixel's centre,
+/// counted by [`LOCATED_ERROR_BOUNDS`]: first those the sub-pixel step located, then those it
+/// left at their fused disparity (a flat window, or no optimum within its reach).
+pub fn located_errors(
+    points: &[eyes::FusedPoint],
+    refined: &[f32],
+    gt_full: &image::GrayImage,
+    block: u32,
+    gt_scale: f32,
+) -> [[u32; 6]; 2] {
+    let mut counts = [[0u32; 6]; 2];
+    for (p, &r) in points.iter().zip(refined) {
+        let (x, y) = (
+            p.column_left * block + block / 2,
+            p.line * block + block / 2,
+        );
+        if x >= gt_full.width() || y >= gt_full.height() || gt_full.get_pixel(x, y)[0] == 0 {
+            continue;
+        }
+        let truth = gt_full.get_pixel(x, y)[0] as f32 / gt_scale;
+        let kept = r == p.column_left as f32 - p.column_right as f32;
+        let error = (r * block as f32 - truth).abs();
+        let class = LOCATED_ERROR_BOUNDS
+            .iter()
+            .take_while(|&&b| error > b)
+            .count();
+        counts[kept as usize][class] += 1;
+    }
+    counts
+}
+
+/// [`located_errors`] as two lines of a table.
+pub fn print_located_errors(counts: &[[u32; 6]; 2]) {
+    println!("error at full size (px):  <=1 <=2 <=4 <=8 <=16 >16");
+    println!("located:                  {:?}", counts[0]);
+    println!("left at the fused one:    {:?}", counts[1]);
+}
