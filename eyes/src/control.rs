@@ -2324,7 +2324,7 @@ impl<'a> Fuser<'a> {
             candidate.evaluation.into_evaluation(),
         ));
         self.keep_most_freed(grown);
-        if let Some(parent) = parent {
+        if let Some(mut parent) = parent {
             self.lines_ready();
             let g = self.net.get(grown);
             let hypothesis = Hypothesis {

@@ -528,6 +528,9 @@ pub struct LineCache {
     scans: Vec<Scan>,
     scan_starts: Vec<u32>,
     found: Vec<u32>,
+    /// Each search's excuse (image and occluders), interned: an expansion's lists are made
+    /// from these without hashing the lines it keeps ([`AloneEvaluation::with_lists_from`]).
+    excuses: InternedScans,
     /// The match's minimum disparity, at which its lines were searched (`None`: no line is
     /// possible, and nothing was searched).
     minimum_disparity: Option<u32>,
@@ -800,6 +803,81 @@ impl KeptSums {
     }
 }
 
+/// The occlusion excuses (image and occluders) a match's searches found, each once, numbered in
+/// the order first interned. A match hands its table to the match it grows into, so the keys
+/// of the lines the two share are hashed once, when first searched; the table may hold keys
+/// that no line of the match finds any more (those of the lines a growth step searched again).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ExcuseTable {
+    keys: Vec<(Side, std::ops::Range<u32>)>,
+    occluders: Vec<u32>,
+    /// The last key of each hash, and per key the previous one of the same hash (plus one; 0
+    /// for none).
+    index: HashMap<u64, u32, BuildHasherDefault<FxHasher>>,
+    same_hash: Vec<u32>,
+}
+
+impl ExcuseTable {
+    fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    fn key(&self, id: u32) -> (Side, &[u32]) {
+        let (side, ref range) = self.keys[id as usize];
+        (
+            side,
+            &self.occluders[range.start as usize..range.end as usize],
+        )
+    }
+
+    /// The number of the excuse of `side` and `occluders` (whose [`Excuses::hash`] is `hash`).
+    fn find(&self, side: Side, occluders: &[u32], hash: u64) -> Option<u32> {
+        let mut entry = self.index.get(&hash).map_or(0, |&k| k + 1);
+        while entry != 0 {
+            if self.key(entry - 1) == (side, occluders) {
+                return Some(entry - 1);
+            }
+            entry = self.same_hash[entry as usize - 1];
+        }
+        None
+    }
+
+    /// The number of the excuse of `side` and `occluders`, interned if new.
+    fn intern(&mut self, side: Side, occluders: &[u32]) -> u32 {
+        let hash = Excuses::hash(side, occluders);
+        if let Some(id) = self.find(side, occluders, hash) {
+            return id;
+        }
+        let id = self.keys.len() as u32;
+        let from = self.occluders.len() as u32;
+        self.occluders.extend_from_slice(occluders);
+        self.keys.push((side, from..self.occluders.len() as u32));
+        let previous = self.index.insert(hash, id);
+        self.same_hash.push(previous.map_or(0, |p| p + 1));
+        id
+    }
+}
+
+/// A match's searches' excuses: its [`ExcuseTable`] and, per search in order, its excuse's
+/// number there. Two are equal when their searches find the same excuses, whatever their
+/// tables' numbering (a match's lines made afresh and grown from its parent's are the same).
+#[derive(Debug, Clone, Default)]
+struct InternedScans {
+    table: ExcuseTable,
+    ids: Vec<u32>,
+}
+
+impl PartialEq for InternedScans {
+    fn eq(&self, other: &Self) -> bool {
+        self.ids.len() == other.ids.len()
+            && self
+                .ids
+                .iter()
+                .zip(&other.ids)
+                .all(|(&a, &b)| self.table.key(a) == other.table.key(b))
+    }
+}
+
 impl LineCache {
     /// The lines of `hypothesis` (which must have parts in both images).
     pub fn new(left: &View, right: &View, hypothesis: Hypothesis, params: EvaluatorParams) -> Self {
@@ -832,14 +910,16 @@ impl LineCache {
             lines,
             composites,
             None,
+            ExcuseTable::default(),
         )
     }
 
     /// The lines of `hypothesis`, which is this match with `region` of image `side` added: its
     /// lines but the region's rows are this match's, and where the minimum disparity stays, so
     /// are their searches for occluders and fused boundaries. The same as [`LineCache::new`].
+    /// The match's excuse table goes to the grown match's lines (this match's are left without).
     pub fn grown(
-        &self,
+        &mut self,
         left: &View,
         right: &View,
         hypothesis: Hypothesis,
@@ -897,6 +977,7 @@ impl LineCache {
         });
         // (The region itself is never asked of the parts.)
         composites[s].add(view, parts, region);
+        let table = std::mem::take(&mut self.excuses.table);
         let cache = LineCache::finished(
             (left, right),
             hypothesis,
@@ -906,6 +987,7 @@ impl LineCache {
             lines,
             composites,
             Some((self, a..b)),
+            table,
         );
         debug_assert!(
             cache == LineCache::new(left, right, hypothesis, params),
@@ -916,7 +998,8 @@ impl LineCache {
 
     /// A match's lines with what is made of them: the sums of their terms, the searches for
     /// occluders and the fused boundaries. A `parent` (the match without the region added, and
-    /// the region's rows) gives its lines' searches and boundaries where they are the same.
+    /// the region's rows) gives its lines' searches and boundaries where they are the same;
+    /// `table` is the parent's excuse table (empty without one), its keys' numbers kept.
     #[allow(clippy::too_many_arguments)]
     fn finished(
         (left, right): (&View, &View),
@@ -927,6 +1010,7 @@ impl LineCache {
         lines: Vec<Line>,
         composites: [Composite; 2],
         parent: Option<(&LineCache, std::ops::Range<usize>)>,
+        table: ExcuseTable,
     ) -> Self {
         let pixels = correlates(left, right, params);
         let per_line = MAX_DOUBT / (bottom - top + 1) as f64;
@@ -939,6 +1023,10 @@ impl LineCache {
             scans: Vec::new(),
             scan_starts: vec![0],
             found: Vec::new(),
+            excuses: InternedScans {
+                table,
+                ids: Vec::new(),
+            },
             minimum_disparity: None,
             facings: Vec::new(),
             facing_starts: vec![0],
@@ -989,6 +1077,7 @@ impl LineCache {
             match &parent {
                 Some((p, fresh)) if !fresh.contains(&k) => {
                     let (s0, s1) = (p.scan_starts[k] as usize, p.scan_starts[k + 1] as usize);
+                    cache.excuses.ids.extend_from_slice(&p.excuses.ids[s0..s1]);
                     for scan in &p.scans[s0..s1] {
                         let from = cache.found.len() as u32;
                         cache.found.extend_from_slice(
@@ -1012,6 +1101,8 @@ impl LineCache {
                             Side::Right => (right, parts[1]),
                         };
                         occluders_into(view, parts, line.y, range, &mut found);
+                        let id = cache.excuses.table.intern(side, &found);
+                        cache.excuses.ids.push(id);
                         let from = cache.found.len() as u32;
                         cache.found.extend_from_slice(&found);
                         cache.scans.push(Scan {
@@ -1547,24 +1638,14 @@ impl AloneEvaluation {
         let (a, b) = ((d.rows.0 - d.top) as usize, (d.rows.1 - d.top) as usize + 1);
         let h = lines.lines.len();
         let cached = |k: usize| lines.scan_starts[k] as usize;
-        let cached_scan = |s: &Scan| {
-            (
-                s.side,
-                s.share,
-                &lines.found[s.found.start as usize..s.found.end as usize],
-            )
-        };
-        let kept_scans = lines.scans[..cached(a)].iter().map(cached_scan);
-        let fresh_scans = d
-            .scans
-            .iter()
-            .map(|(side, share, f)| (*side, *share, &d.found[f.start as usize..f.end as usize]));
-        let below_scans = lines.scans[cached(b)..cached(h)].iter().map(cached_scan);
-        let mut excuses = Excuses::with_capacity(cached(a) + d.scans.len() + cached(h) - cached(b));
-        for (side, share, occluders) in kept_scans.chain(fresh_scans).chain(below_scans) {
-            excuses.add(side, occluders, share);
-        }
-        let (occlusion_excuses, occlusion_shares) = excuses.finish();
+        let (occlusion_excuses, occlusion_shares) = interned_lists(
+            &lines.excuses,
+            &lines.scans,
+            (cached(a), cached(b), cached(h)),
+            d.scans.iter().map(|(side, share, f)| {
+                (*side, *share, &d.found[f.start as usize..f.end as usize])
+            }),
+        );
         let faced = |k: usize| lines.facing_starts[k] as usize;
         let boundaries = lines.facings[..faced(a)]
             .iter()
@@ -2265,6 +2346,75 @@ fn evaluate_lines(
     }))
 }
 
+/// The excuses and searches' shares of an expansion, as [`Excuses`] makes them from its
+/// searches in order: its match's searches `scans` before `a` and from `b` to `h` (with their
+/// interned excuses, `interned`), and the `fresh` searches of the lines between. The match's
+/// searches are numbered by their table numbers, not hashed: only the fresh ones are (a large
+/// match's thousands of searches were hashed at every growth step: a quarter of a full-size
+/// fusion's serial work). The same lists as `Excuses`: the same first appearances, in order,
+/// and each excuse's shares summed in the same order.
+fn interned_lists<'s>(
+    interned: &InternedScans,
+    scans: &[Scan],
+    (a, b, h): (usize, usize, usize),
+    fresh: impl Iterator<Item = (Side, f64, &'s [u32])>,
+) -> (Vec<OcclusionExcuse>, Vec<(u32, f64)>) {
+    const NONE: u32 = u32::MAX;
+    let table = &interned.table;
+    // Fresh excuses the table does not know, numbered after its own.
+    let mut extra = ExcuseTable::default();
+    // Per table (then extra) number, the excuse's place in the list (NONE: not yet found).
+    let mut place = vec![NONE; table.len()];
+    let mut list: Vec<(u32, f64)> = Vec::with_capacity(h - b + a);
+    let mut shares: Vec<(u32, f64)> = Vec::with_capacity(h - b + a);
+    let mut add = |id: u32, share: f64, place: &mut Vec<u32>| {
+        let slot = &mut place[id as usize];
+        if *slot == NONE {
+            *slot = list.len() as u32;
+            list.push((id, share));
+        } else {
+            list[*slot as usize].1 += share;
+        }
+        shares.push((*slot, share));
+    };
+    for (&id, scan) in interned.ids[..a].iter().zip(&scans[..a]) {
+        add(id, scan.share, &mut place);
+    }
+    for (side, share, occluders) in fresh {
+        let id = match table.find(side, occluders, Excuses::hash(side, occluders)) {
+            Some(id) => id,
+            None => {
+                let id = table.len() as u32 + extra.intern(side, occluders);
+                if place.len() <= id as usize {
+                    place.resize(id as usize + 1, NONE);
+                }
+                id
+            }
+        };
+        add(id, share, &mut place);
+    }
+    for (&id, scan) in interned.ids[b..h].iter().zip(&scans[b..h]) {
+        add(id, scan.share, &mut place);
+    }
+    shares.sort_by_key(|&(e, _)| e);
+    let key = |id: u32| match id.checked_sub(table.len() as u32) {
+        None => table.key(id),
+        Some(e) => extra.key(e),
+    };
+    let excuses = list
+        .into_iter()
+        .map(|(id, doubt_factor)| {
+            let (side, occluders) = key(id);
+            OcclusionExcuse {
+                side,
+                occluders: occluders.to_vec(),
+                doubt_factor,
+            }
+        })
+        .collect();
+    (excuses, shares)
+}
+
 /// The neighbour pairs of an evaluation as its fused boundaries are added: one per pair, in
 /// order of first appearance, with the boundaries' summed shares. A line's neighbours are
 /// mostly the line above's, so a short list is searched from its end; but a large match faces
@@ -2340,17 +2490,6 @@ impl Excuses {
     /// Below this many excuses a search from the list's end is quicker than a hash (most
     /// repeat the line above's).
     const INDEXED: usize = 32;
-
-    /// For `scans` searches: no list, share or index grows past what they can need.
-    fn with_capacity(scans: usize) -> Self {
-        let indexed = if scans >= Excuses::INDEXED { scans } else { 0 };
-        Excuses {
-            list: Vec::with_capacity(scans),
-            shares: Vec::with_capacity(scans),
-            index: HashMap::with_capacity_and_hasher(indexed, Default::default()),
-            same_hash: Vec::with_capacity(indexed),
-        }
-    }
 
     fn hash(side: Side, occluders: &[u32]) -> u64 {
         let mut h = FxHasher::default();
