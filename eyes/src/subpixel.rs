@@ -39,11 +39,14 @@ pub const SEARCH: i64 = 2;
 /// pixels. Measured at block 4: the same points at 4 as at 12.
 pub const DESCENT: i64 = 4;
 /// The least search, in full-size pixels: block 4's. A finer fusion's boundaries are drawn to a
-/// finer pixel, but its disparities are no surer: at block 1, of the fused points in right
-/// matches, a sixth of Teddy's are more than a pixel off. Measured at block 1 (`locate_points`
-/// on full-size fusions), within 1 px with the reach in fused pixels (± 2, descent to 4) and in
-/// full-size pixels as at block 4 (± 8, to 16): Teddy 79.6 → 83.2 %, Cones 85.0 → 87.9 %; the
-/// synthetic suite at block 1 the same (91.0 %), at block 4 unchanged by construction.
+/// finer pixel, but its points' errors beyond a pixel are not only a pixel or two: at block 1,
+/// a fifth of Teddy's and a sixth of Cones' points in right matches are more than a pixel off
+/// before location (`fuse_pair`'s diagnosis), many of them 3–8 px. The reach is still the one
+/// session 14 judged to place the fusion's points rather than replace them (± 8 full-size
+/// pixels, not the whole range). Measured at block 1 (`locate_points` on full-size fusions),
+/// within 1 px with the reach in fused pixels (± 2, descent to 4) and in full-size pixels as at
+/// block 4 (± 8, to 16): Teddy 79.6 → 83.2 %, Cones 85.0 → 87.9 %; the synthetic suite at
+/// block 1 the same (91.0 %), at block 4 unchanged by construction.
 pub const FULL_SIZE_SEARCH: i64 = 4 * SEARCH;
 /// The least descent, in full-size pixels: block 4's (see [`FULL_SIZE_SEARCH`]).
 pub const FULL_SIZE_DESCENT: i64 = 4 * DESCENT;
