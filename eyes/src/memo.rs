@@ -69,6 +69,17 @@ pub struct Memo {
     /// Evaluations answered from memory, and the times a generation was forgotten.
     pub hits: u64,
     pub resets: u64,
+    /// The thread freeing the generation forgotten last, if one does ([`Memo::forget`]).
+    forgetting: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for Memo {
+    fn drop(&mut self) {
+        if let Some(thread) = self.forgetting.take() {
+            // Nothing is lost if it panicked: it only frees.
+            let _ = thread.join();
+        }
+    }
 }
 
 impl Default for Memo {
@@ -87,7 +98,26 @@ impl Memo {
             budget,
             hits: 0,
             resets: 0,
+            forgetting: None,
         }
+    }
+
+    /// Frees a forgotten generation: on a thread of its own when the fusion has threads to
+    /// spare, so that the one thread that learns does not wait for tens of thousands of
+    /// evaluations to be freed (a twentieth of a full-size fusion's serial work, measured). One
+    /// generation at a time: the last must be freed before the next is handed over.
+    fn forget(&mut self, generation: Table) {
+        if let Some(thread) = self.forgetting.take() {
+            let _ = thread.join();
+        }
+        if crate::pool::threads() < 2 || generation.is_empty() {
+            return;
+        }
+        // A thread that cannot be made drops the generation here, with its closure.
+        self.forgetting = std::thread::Builder::new()
+            .name("eyes-forget".into())
+            .spawn(move || drop(generation))
+            .ok();
     }
 
     /// [`crate::evaluate::evaluate`], answered from memory where the hypothesis was evaluated
@@ -181,10 +211,12 @@ impl Memo {
             // The new generation will hold about as many: sized at once, not grown (each
             // growth rehashes the table).
             let capacity = self.entries.len();
-            self.older = std::mem::replace(
+            let newer = std::mem::replace(
                 &mut self.entries,
                 HashMap::with_capacity_and_hasher(capacity, Default::default()),
             );
+            let forgotten = std::mem::replace(&mut self.older, newer);
+            self.forget(forgotten);
             self.bytes = 0;
             self.resets += 1;
         }
