@@ -327,6 +327,10 @@ impl<'e> Doubts<'e> {
     }
 }
 
+/// From how many terms a new match's total after a change is summed on two threads
+/// ([`Fuser::total_after_within`]): below, a batch's hand-over costs more than half the sum.
+const SPLIT_TERMS: usize = 1024;
+
 const NEW: MatchId = MatchId(u32::MAX);
 
 /// Whether every element of ascending `a` is in ascending `b`.
@@ -1451,17 +1455,35 @@ impl<'a> Fuser<'a> {
             minimum_disparity: evaluation.minimum_disparity,
             points: evaluation.points,
         };
-        crate::evaluate::contextual_sum_within(
-            evaluation.pairs,
-            evaluation.excuses,
-            evaluation.shares,
-            evaluation.facings,
-            evaluation.minimum_disparity,
-            &after,
-            past,
-        )
-        .ok()
-        .map(|contextual| evaluation.local + contextual)
+        let (pairs, facings, shares) = (evaluation.pairs, evaluation.facings, evaluation.shares);
+        let smooth = !facings.is_empty();
+        let terms = if smooth { facings.len() } else { pairs.len() } + shares.len();
+        // A large match's lists are summed half on each thread (the new total was an eighth of
+        // a full-size fusion's serial work): the halves' exact sums add up to the whole, and a
+        // half past the bound alone puts the whole past it.
+        let halves = if terms >= SPLIT_TERMS { 2 } else { 1 };
+        let half = |k: usize| {
+            let part = |n: usize| (k * n / halves)..((k + 1) * n / halves);
+            let (pairs, facings) = if smooth {
+                (pairs, Some(&facings[part(facings.len())]))
+            } else {
+                (&pairs[part(pairs.len())], None)
+            };
+            crate::evaluate::contextual_terms(
+                pairs,
+                facings,
+                evaluation.excuses,
+                &shares[part(shares.len())],
+                evaluation.minimum_disparity,
+                &after,
+                past,
+            )
+        };
+        let mut sum = 0;
+        for part in self.pool.map(halves, half) {
+            sum += part.ok()?;
+        }
+        (!past.by(sum)).then(|| evaluation.local + crate::evaluate::doubt_of_terms(sum))
     }
 
     /// The alive matches (other than `exclude`) with which a match of these fused lines would

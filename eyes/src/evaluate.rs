@@ -2894,21 +2894,51 @@ pub(crate) fn contextual_sum_within(
     context: &impl Context,
     past: &Past,
 ) -> Result<f64, i64> {
+    let facings = (!facings.is_empty()).then_some(facings);
+    contextual_terms(
+        pairs,
+        facings,
+        excuses,
+        shares,
+        minimum_disparity,
+        context,
+        past,
+    )
+    .map(doubt_of_terms)
+}
+
+/// The exact sum of the contextual terms of `pairs` (without facings: the smoothness test is
+/// off) or of `facings` (each reading its pair in `pairs`), then of the searches' `shares`; or,
+/// as soon as the sum so far makes the total doubt `past` its bound, that sum. Any run of the
+/// lists may be summed so, and the runs' sums add up to the whole ([`exact`]).
+pub(crate) fn contextual_terms(
+    pairs: &[NeighborPair],
+    facings: Option<&[Facing]>,
+    excuses: &[OcclusionExcuse],
+    shares: &[(u32, f64)],
+    minimum_disparity: u32,
+    context: &impl Context,
+    past: &Past,
+) -> Result<i64, i64> {
     let mut sum: i64 = 0;
-    if facings.is_empty() {
-        for pair in pairs {
-            let bound = cohesive((pair.left, pair.right), context).map(|m| context.local_doubt(m));
-            sum += exact(pair.doubt_factor * bound.unwrap_or(MAX_DOUBT));
-            if past.by(sum) {
-                return Err(sum);
+    match facings {
+        None => {
+            for pair in pairs {
+                let bound =
+                    cohesive((pair.left, pair.right), context).map(|m| context.local_doubt(m));
+                sum += exact(pair.doubt_factor * bound.unwrap_or(MAX_DOUBT));
+                if past.by(sum) {
+                    return Err(sum);
+                }
             }
         }
-    } else {
-        for f in facings {
-            let pair = &pairs[f.pair as usize];
-            sum += facing_term(f, (pair.left, pair.right), context);
-            if past.by(sum) {
-                return Err(sum);
+        Some(facings) => {
+            for f in facings {
+                let pair = &pairs[f.pair as usize];
+                sum += facing_term(f, (pair.left, pair.right), context);
+                if past.by(sum) {
+                    return Err(sum);
+                }
             }
         }
     }
@@ -2927,7 +2957,12 @@ pub(crate) fn contextual_sum_within(
             return Err(sum);
         }
     }
-    Ok(inexact(sum).min(MAX_DOUBT))
+    Ok(sum)
+}
+
+/// The contextual doubt of its terms' exact sum.
+pub(crate) fn doubt_of_terms(sum: i64) -> f64 {
+    inexact(sum).min(MAX_DOUBT)
 }
 
 /// Contextual doubt sums its terms exactly, each rounded once to 2⁻⁴⁰ (terms are at most 10 and
