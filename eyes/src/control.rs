@@ -1973,10 +1973,15 @@ impl<'a> Fuser<'a> {
         if !check_conflicts {
             return;
         }
-        for n in direct {
-            if n == m || !self.net.get(n).alive || !self.net.get(m).alive || !self.conflicts(m, n) {
+        // Which neighbours conflict, found for all of them in one pass over m's lists (a large
+        // match's, once per neighbour, was a sixteenth of a full-size fusion's serial work),
+        // and found again after a break, which rebinds regions.
+        let mut conflicting = self.conflicting(m, &direct);
+        for (k, &n) in direct.iter().enumerate() {
+            if n == m || !self.net.get(n).alive || !self.net.get(m).alive || !conflicting[k] {
                 continue;
             }
+            debug_assert!(self.conflicts(m, n));
             let s = self.net.get(m);
             let doubts = Doubts {
                 local: s.local_doubt,
@@ -1991,8 +1996,42 @@ impl<'a> Fuser<'a> {
             if self.breakable_as(&s.left_parts, &s.right_parts, doubts, &[n], Some(m), None) {
                 self.break_and_unsettle(n, true);
                 self.net.refresh_total(m);
+                conflicting = self.conflicting(m, &direct);
             }
         }
+    }
+
+    /// [`Self::conflicts`] of `c` with each of `neighbours` (ascending), in one pass over
+    /// `c`'s lists.
+    fn conflicting(&self, c: MatchId, neighbours: &[MatchId]) -> Vec<bool> {
+        const INTERFACE: u8 = 1;
+        const COHESIVE: u8 = 2;
+        const EXCUSED: u8 = 4;
+        let mut flags = vec![0u8; neighbours.len()];
+        let mut mark = |n: Option<MatchId>, flag: u8| {
+            if let Some(k) = n.and_then(|n| neighbours.binary_search(&n).ok()) {
+                flags[k] |= flag;
+            }
+        };
+        let sc = self.net.get(c);
+        let of = |side: Side, region: Option<u32>| region.and_then(|q| self.net.match_of(side, q));
+        for pair in &sc.neighbor_pairs {
+            let (l, r) = (of(Side::Left, pair.left), of(Side::Right, pair.right));
+            if l.is_some() && l == r {
+                mark(l, COHESIVE);
+            }
+            mark(l, INTERFACE);
+            mark(r, INTERFACE);
+        }
+        for e in &sc.occlusion_excuses {
+            for &q in &e.occluders {
+                let n = self.net.match_of(e.side, q);
+                if n.is_some_and(|n| self.net.get(n).minimum_disparity >= sc.minimum_disparity) {
+                    mark(n, EXCUSED);
+                }
+            }
+        }
+        flags.into_iter().map(|f| f == INTERFACE).collect()
     }
 
     /// M_c conflicts with its neighbour M_n when M_n satisfies none of M_c's occlusion
