@@ -113,3 +113,22 @@ fn the_image_path_survives_its_corpus_and_its_mutations() {
         features::fuzzing::image_to_network,
     );
 }
+
+/// The decoder's message seeds (`.bin`; the others are PFM files) speak this build's protocol:
+/// a version bump that left them behind would have every seed stop at the header, and the
+/// fuzzer never reach a body (seeds of version 2 did so from version 3 to 5).
+#[test]
+fn the_decoders_seeds_are_of_this_protocol_version() {
+    let messages = corpus("decode")
+        .into_iter()
+        .filter(|(path, _)| path.extension().is_some_and(|e| e == "bin"));
+    for (path, bytes) in messages {
+        if let Err(e) = protocol::decode_header(&bytes) {
+            panic!(
+                "{}: {e} (re-make the seeds at version {})",
+                path.display(),
+                protocol::PROTOCOL_VERSION
+            );
+        }
+    }
+}
