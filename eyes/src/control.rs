@@ -1978,10 +1978,17 @@ impl<'a> Fuser<'a> {
         // and found again after a break, which rebinds regions.
         let mut conflicting = self.conflicting(m, &direct);
         for (k, &n) in direct.iter().enumerate() {
-            if n == m || !self.net.get(n).alive || !self.net.get(m).alive || !conflicting[k] {
+            if n == m || !self.net.get(n).alive || !self.net.get(m).alive {
                 continue;
             }
-            debug_assert!(self.conflicts(m, n));
+            debug_assert_eq!(
+                conflicting[k],
+                self.conflicts(m, n),
+                "conflicts found at once"
+            );
+            if !conflicting[k] {
+                continue;
+            }
             let s = self.net.get(m);
             let doubts = Doubts {
                 local: s.local_doubt,
