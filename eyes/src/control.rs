@@ -1724,6 +1724,7 @@ impl<'a> Fuser<'a> {
             // only its partner's entry, and until the first change a decision writes only its
             // own region's (see `Fuser::decide`).
             let mut waits: Vec<(RegionRef, Option<RegionRef>, bool)> = Vec::new();
+            // (Debug builds: each foreseen decision, checked against `decide`.)
             let mut foreseen = Vec::new();
             let attempts = self.pool.map_until(
                 batch.len(),
@@ -1745,7 +1746,9 @@ impl<'a> Fuser<'a> {
                     };
                     let (change, wait) = decision(*r, best, entry);
                     waits.extend(wait.map(|(w, unique)| (*r, w, unique)));
-                    foreseen.push(change);
+                    if cfg!(debug_assertions) {
+                        foreseen.push(change);
+                    }
                     change
                 },
             );

@@ -219,17 +219,7 @@ impl Pool {
     /// helpers; the time waited.
     fn withdraw(&self, job: &Job, claimed: usize) -> Duration {
         let shared = &*self.shared;
-        // The last items may be on a helper the system has set aside for another process:
-        // after a while, give it this thread's core.
-        let since = Instant::now();
-        while job.done.load(SeqCst) < claimed {
-            if since.elapsed() < SPIN {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
-        }
-        let waited = since.elapsed();
+        let waited = wait_until(|| job.done.load(SeqCst) >= claimed);
         shared.job.store(std::ptr::null_mut(), SeqCst);
         while shared.active.load(SeqCst) > 0 {
             std::hint::spin_loop();
@@ -321,16 +311,7 @@ impl Pool {
                 }
                 job.done.fetch_add(1, SeqCst);
             } else {
-                // (As in `withdraw`: past a while, the helper may need this thread's core.)
-                let since = Instant::now();
-                while !ready[seen].load(SeqCst) && !shared.panicked.load(SeqCst) {
-                    if since.elapsed() < SPIN {
-                        std::hint::spin_loop();
-                    } else {
-                        std::thread::yield_now();
-                    }
-                }
-                waited += since.elapsed();
+                waited += wait_until(|| ready[seen].load(SeqCst) || shared.panicked.load(SeqCst));
             }
         }
         // No item is handed out from now on; those handed out are waited for, told that their
@@ -342,6 +323,20 @@ impl Pool {
         self.account(start, claimed, waited);
         out
     }
+}
+
+/// Spins until `done`, then, past [`SPIN`], yields this thread's core between looks: the items
+/// waited for may be on a helper the system has set aside for another process. The time waited.
+fn wait_until(done: impl Fn() -> bool) -> Duration {
+    let since = Instant::now();
+    while !done() {
+        if since.elapsed() < SPIN {
+            std::hint::spin_loop();
+        } else {
+            std::thread::yield_now();
+        }
+    }
+    since.elapsed()
 }
 
 impl Drop for Pool {
