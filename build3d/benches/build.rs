@@ -18,7 +18,7 @@ fn fusion(name: &str) -> protocol::Fusion {
 }
 
 fn bench(c: &mut Criterion) {
-    let params = BuildParams::default();
+    let params = BuildParams::at_block(4);
     for name in ["cones", "teddy"] {
         let f = fusion(name);
         let camera = Rig::nominal(f.width).camera(f.width, f.height);

@@ -33,7 +33,7 @@ fn main() {
         .expect("a valid fusion")
         .1;
     let camera = Rig::nominal(fusion.width).camera(fusion.width, fusion.height);
-    let model = build(&fusion, &camera, &BuildParams::default());
+    let model = build(&fusion, &camera, &BuildParams::at_block(4));
     let mold = disparity::disparity_map(&model, &camera);
     let image = |file: &str| {
         let path = format!("{data}/middlebury2003/{scene}/{file}");

@@ -39,8 +39,9 @@ struct Args {
     /// Impose order on whole matches (the thesis's filter) instead of boundaries line by line.
     #[arg(long)]
     whole_matches: bool,
-    /// Widest gap (pixels) a match reaches across to a cohesive neighbour; 0 turns it off.
-    #[arg(long, default_value_t = ScopeParams::default().reach_px)]
+    /// Widest gap a match reaches across to a cohesive neighbour, in pixels of the input
+    /// images (the fused images' are `--block` times fewer); 0 turns it off.
+    #[arg(long, default_value_t = build3d::scope::REACH_INPUT_PX)]
     reach: u32,
     /// The "point is in current plane" tolerance, pixels of disparity.
     #[arg(long, default_value_t = BuildParams::default().plane_tolerance_px)]
@@ -176,6 +177,7 @@ fn run(args: &Args) -> Result<()> {
     }
     files::check_writable(&args.out)?;
     let threads = protocol::process::threads(args.threads).map_err(anyhow::Error::msg)?;
+    let defaults = BuildParams::at_block(args.block);
     let params = BuildParams {
         order: if args.whole_matches {
             OrderRule::WholeMatches
@@ -183,8 +185,8 @@ fn run(args: &Args) -> Result<()> {
             OrderRule::Boundaries
         },
         scope: ScopeParams {
-            reach_px: args.reach,
-            ..ScopeParams::default()
+            reach_px: build3d::scope::reach_at_block(args.reach, args.block),
+            ..defaults.scope
         },
         plane_tolerance_px: args.plane_tolerance,
         gradient_limit: (args.gradient_limit > 0.0).then_some(args.gradient_limit),

@@ -20,14 +20,24 @@ pub struct BuildParams {
     pub gradient_limit: Option<f64>,
 }
 
-impl Default for BuildParams {
-    fn default() -> Self {
+impl BuildParams {
+    /// The defaults for a fusion of images block-averaged `block`×`block`: the surface scope's
+    /// distances are the input images' ([`ScopeParams::at_block`]); the plane tolerance stays
+    /// one fused pixel, the step of the disparities it absorbs.
+    pub fn at_block(block: u32) -> Self {
         BuildParams {
             order: OrderRule::default(),
-            scope: ScopeParams::default(),
+            scope: ScopeParams::at_block(block),
             plane_tolerance_px: 1.0,
             gradient_limit: Some(1.0),
         }
+    }
+}
+
+impl Default for BuildParams {
+    /// At the images' own size ([`BuildParams::at_block`] 1).
+    fn default() -> Self {
+        BuildParams::at_block(1)
     }
 }
 

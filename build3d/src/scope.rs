@@ -19,6 +19,7 @@
 
 use crate::outline::{Rung, StereoVertex};
 
+/// The rules' distances, in pixels of the fused images (the fusion's points' unit).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScopeParams {
     /// Largest disparity difference (pixels) at which two facing boundaries are cohesive.
@@ -28,12 +29,42 @@ pub struct ScopeParams {
     pub reach_px: u32,
 }
 
-impl Default for ScopeParams {
-    fn default() -> Self {
+/// The widest gap reached across, in pixels of the input images: the nearest relation's 16
+/// cells at the thesis's working size (block 4 of the 450-pixel Middlebury pairs, where the
+/// rule was built and measured). A gap between two surfaces is a distance in the scene's
+/// image, so a fusion at another block reaches as far in the input image: at full size four
+/// times as many fused pixels (session 32: with 16 there, full-size Cones' mold missed 4.5 %
+/// of its pixels in cohesive gaps of 17–64 pixels).
+pub const REACH_INPUT_PX: u32 = 64;
+
+/// The cohesion, in pixels of disparity of the input images: one pixel of the working size.
+/// Two facing boundaries of one surface differ by what the surface's slant over the gap and the
+/// points' error make, which are the scene's, not the block's.
+pub const COHESION_INPUT_PX: f64 = 4.0;
+
+impl ScopeParams {
+    /// The rules for a fusion of images block-averaged `block`×`block`: the input-pixel
+    /// distances above in its pixels, the cohesion never under one fused pixel (the step of
+    /// its integer disparities).
+    pub fn at_block(block: u32) -> Self {
         ScopeParams {
-            cohesion_px: 1.0,
-            reach_px: 16,
+            cohesion_px: (COHESION_INPUT_PX / block.max(1) as f64).max(1.0),
+            reach_px: reach_at_block(REACH_INPUT_PX, block),
         }
+    }
+}
+
+/// A reach of `input_px` pixels of the input images in pixels of images block-averaged
+/// `block`×`block`, to the nearest.
+pub fn reach_at_block(input_px: u32, block: u32) -> u32 {
+    let block = block.max(1);
+    (input_px + block / 2) / block
+}
+
+impl Default for ScopeParams {
+    /// At the images' own size ([`ScopeParams::at_block`] 1).
+    fn default() -> Self {
+        ScopeParams::at_block(1)
     }
 }
 
@@ -219,11 +250,26 @@ mod tests {
         ];
         let rungs = [rung(0, 0, 1, (0, 9)), rung(1, 2, 3, (10, 20))];
         let (out, welded, stats) =
-            surface_scope(&rungs, &vertices, &[2, 2], &ScopeParams::default());
+            surface_scope(&rungs, &vertices, &[2, 2], &ScopeParams::at_block(4));
         assert_eq!(stats.welds, 1);
         assert_eq!(welded.len(), 3);
         assert_eq!(out[0].east, out[1].west);
         assert_eq!(welded[out[0].east as usize].disparity, 5.5);
+    }
+
+    #[test]
+    fn the_rules_reach_as_far_in_the_input_images_at_every_block() {
+        let at = |block| {
+            let p = ScopeParams::at_block(block);
+            (p.reach_px, p.cohesion_px)
+        };
+        assert_eq!(at(1), (64, 4.0));
+        assert_eq!(at(2), (32, 2.0));
+        assert_eq!(at(3), (21, 4.0 / 3.0));
+        assert_eq!(at(4), (16, 1.0));
+        // Never cohesive under a step of the fused disparities.
+        assert_eq!(at(8), (8, 1.0));
+        assert_eq!(ScopeParams::default(), ScopeParams::at_block(1));
     }
 
     #[test]
@@ -241,7 +287,8 @@ mod tests {
             rung(1, 2, 3, (10, 13)),
             rung(2, 4, 5, (20, 23)),
         ];
-        let (out, _, stats) = surface_scope(&rungs, &vertices, &[2, 2, 2], &ScopeParams::default());
+        let (out, _, stats) =
+            surface_scope(&rungs, &vertices, &[2, 2, 2], &ScopeParams::at_block(4));
         assert_eq!(stats.reaches, 1);
         assert_eq!(out.len(), 4);
         let reach = out.iter().find(|r| r.partner.is_some()).unwrap();
@@ -270,12 +317,12 @@ mod tests {
         ];
         let mut size = vec![2; 10];
         size[9] = 500;
-        let (out, _, stats) = surface_scope(&rungs, &vertices, &size, &ScopeParams::default());
+        let (out, _, stats) = surface_scope(&rungs, &vertices, &size, &ScopeParams::at_block(4));
         assert_eq!((stats.dissolved, stats.reaches), (1, 1));
         assert!(out.iter().all(|r| r.owner != 9));
         let off = ScopeParams {
             reach_px: 0,
-            ..ScopeParams::default()
+            ..ScopeParams::at_block(4)
         };
         let (out, _, stats) = surface_scope(&rungs, &vertices, &size, &off);
         assert_eq!((stats.dissolved, stats.reaches, out.len()), (0, 0, 3));

@@ -53,16 +53,23 @@ fn main() {
     let camera = Rig::nominal(left.width()).camera(left.width(), left.height());
     println!("| order | scope | density | bad-1 | bad-2 | bad-1 est. | bad-2 est. | polygons | build ms |");
     println!("|---|---|---|---|---|---|---|---|---|");
+    let defaults = BuildParams::at_block(block);
+    let full_reach = defaults.scope.reach_px;
     for order in [OrderRule::WholeMatches, OrderRule::Boundaries] {
-        for (reach, gradient_limit) in [(0, None), (16, None), (0, Some(1.0)), (16, Some(1.0))] {
+        for (reach, gradient_limit) in [
+            (0, None),
+            (full_reach, None),
+            (0, Some(1.0)),
+            (full_reach, Some(1.0)),
+        ] {
             let params = BuildParams {
                 order,
                 scope: ScopeParams {
                     reach_px: reach,
-                    ..ScopeParams::default()
+                    ..defaults.scope
                 },
                 gradient_limit,
-                ..BuildParams::default()
+                ..defaults
             };
             let t = Instant::now();
             let model = build(&message, &camera, &params);
@@ -79,7 +86,7 @@ fn main() {
                 model.polygons.len()
             );
             if let Some(dir) = args.get(6) {
-                if params == BuildParams::default() {
+                if params == defaults {
                     std::fs::create_dir_all(dir).unwrap();
                     build3d::disparity::disparity_picture(&map, max_disparity)
                         .save(format!("{dir}/disparity.png"))

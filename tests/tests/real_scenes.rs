@@ -23,7 +23,7 @@ fn scored(scene: &str, params: &BuildParams) -> Score {
 fn the_molds_of_cones_and_teddy_meet_their_floors() {
     // (scene, least density, most bad-1 among estimated pixels)
     for (scene, density, bad) in [("cones", 0.78, 0.24), ("teddy", 0.83, 0.21)] {
-        let s = scored(scene, &BuildParams::default());
+        let s = scored(scene, &BuildParams::at_block(4));
         eprintln!(
             "{scene}: density {:.1} %, bad-1 {:.1} %, bad-1 among estimated {:.1} %",
             100.0 * s.density,
@@ -38,10 +38,10 @@ fn the_molds_of_cones_and_teddy_meet_their_floors() {
             order: OrderRule::WholeMatches,
             scope: ScopeParams {
                 reach_px: 0,
-                ..ScopeParams::default()
+                ..ScopeParams::at_block(4)
             },
             gradient_limit: None,
-            ..BuildParams::default()
+            ..BuildParams::at_block(4)
         };
         let t = scored(scene, &thesis);
         assert!(
