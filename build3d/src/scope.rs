@@ -37,10 +37,13 @@ pub struct ScopeParams {
 /// of its pixels in cohesive gaps of 17–64 pixels).
 pub const REACH_INPUT_PX: u32 = 64;
 
-/// The cohesion, in pixels of disparity of the input images: one pixel of the working size.
-/// Two facing boundaries of one surface differ by what the surface's slant over the gap and the
-/// points' error make, which are the scene's, not the block's.
-pub const COHESION_INPUT_PX: f64 = 4.0;
+/// The cohesion, in pixels of disparity of the input images. Two facing boundaries of one
+/// surface differ by what the surface's slant over the gap and the points' error make, which
+/// are the scene's, not the block's; at the working size the step of the fused disparities
+/// (4 input pixels) is the larger ([`ScopeParams::at_block`]). Measured at full size against 1
+/// and 4 (ARCHITECTURE.md, "3-BUILD"): 4 covers more of Cones and Teddy but fuses a random bar
+/// stereogram's bars across their steps.
+pub const COHESION_INPUT_PX: f64 = 2.0;
 
 impl ScopeParams {
     /// The rules for a fusion of images block-averaged `block`×`block`: the input-pixel
@@ -263,9 +266,9 @@ mod tests {
             let p = ScopeParams::at_block(block);
             (p.reach_px, p.cohesion_px)
         };
-        assert_eq!(at(1), (64, 4.0));
-        assert_eq!(at(2), (32, 2.0));
-        assert_eq!(at(3), (21, 4.0 / 3.0));
+        assert_eq!(at(1), (64, 2.0));
+        assert_eq!(at(2), (32, 1.0));
+        assert_eq!(at(3), (21, 1.0));
         assert_eq!(at(4), (16, 1.0));
         // Never cohesive under a step of the fused disparities.
         assert_eq!(at(8), (8, 1.0));

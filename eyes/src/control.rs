@@ -118,6 +118,18 @@ pub const FREE_ABSORPTIONS: u32 = 2;
 /// (see [`FusionParams::hysteresis`]; chosen by measurement: ARCHITECTURE.md, "Session 26").
 pub const DEFAULT_HYSTERESIS: f64 = 1.0;
 
+/// The largest share of a match that may be exclusively virtual unless asked otherwise
+/// ([`FusionParams::most_occluded`]). III D lets a match be partly occluded, and its geometric
+/// doubt grows with the share that must be; but a match is made whenever its total doubt beats
+/// the regions' being unmatched, so a hypothesis seen almost only in one image (local doubt
+/// 9.9 of 10) was made, and grew by the regions of that image it reached, none of which lowers
+/// or raises that doubt much: at full size such sinks held a third of Teddy's ground-truth
+/// pixels in wrong matches (a roof of 24 left regions against 3 right ones, fused on 2 of its
+/// 139 lines), and cost most of the fusion's time. With at most 0.8 (of the limits 0.5–0.95
+/// measured, ARCHITECTURE.md, "Session 32"), full-size Teddy's ground truth in wrong matches
+/// falls 33 → 11 %, the points within 1 px rise, and the synthetic suite keeps its mean.
+pub const DEFAULT_MOST_OCCLUDED: f64 = 0.8;
+
 /// How many times a region may be freed by breaks before the hysteresis of breaking holds its
 /// match. A fusion that changes its mind about a region once or twice is III E at work; one
 /// that frees it a ninth time is in a cycle (a 450×64 strip of full-size Teddy made the
@@ -154,6 +166,10 @@ pub struct FusionParams {
     /// lies in [0, 20], so with a hysteresis h > 0 no region is freed more than
     /// `FREE_RELEASES` + 20 / h + 1 times, and the breaks are bounded by that times the regions.
     pub hysteresis: f64,
+    /// The largest share of a match that may be exclusively virtual (issue 13; beyond the
+    /// thesis, 1 for its process): see [`EvaluatorParams::most_occluded`] and
+    /// [`DEFAULT_MOST_OCCLUDED`].
+    pub most_occluded: f64,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -173,6 +189,7 @@ impl FusionParams {
             carried_growth: DEFAULT_CARRIED_GROWTH,
             lazy_growth: DEFAULT_LAZY_GROWTH,
             hysteresis: DEFAULT_HYSTERESIS,
+            most_occluded: DEFAULT_MOST_OCCLUDED,
             seed: 1,
             stop_after: None,
         }
@@ -809,6 +826,7 @@ impl<'a> Fuser<'a> {
             intensity: self.params.intensity,
             smoothness: self.params.smoothness,
             photometric: self.params.photometric,
+            most_occluded: self.params.most_occluded,
         }
     }
 

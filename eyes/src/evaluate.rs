@@ -108,6 +108,11 @@ pub struct EvaluatorParams {
     /// the pixels have nothing to say). Measured against fixed shares of 0.5, 0.75 and 1 in
     /// ARCHITECTURE.md, "Seeing right". Needs both intensity images; without them it is off.
     pub photometric: bool,
+    /// The largest share of a hypothesis that may be exclusively virtual: its geometric doubt
+    /// (each line's W_O/W_V of both images, at most the line's 10/H) over [`MAX_DOUBT`]. A
+    /// hypothesis more occluded than that is impossible (1: no limit, the thesis's process).
+    /// See [`crate::DEFAULT_MOST_OCCLUDED`].
+    pub most_occluded: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -2090,6 +2095,11 @@ fn evaluate_lines(
         }
     };
     let geometric = inexact(geometric);
+    // Issue 13: a match almost wholly hidden in one image is a hypothesis with next to no
+    // evidence; beyond the limit it is impossible, in any context.
+    if params.most_occluded < 1.0 && geometric > params.most_occluded * MAX_DOUBT {
+        return Alone::Impossible;
+    }
     let kept = match &source {
         LineSource::Expansion { cache, .. } => Some(*cache),
         LineSource::Spans(..) => None,

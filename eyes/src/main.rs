@@ -34,6 +34,15 @@ fn hysteresis(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A share of a match: above 0, at most 1.
+fn share(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s > 0.0 && s <= 1.0 => Ok(s),
+        Ok(_) => Err("must be above 0 and at most 1".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Fuse the left and right region networks of each frame (thesis chapter III).
 #[derive(Debug, Parser)]
 #[command(version)]
@@ -75,6 +84,11 @@ struct Args {
     /// fusion cannot change its mind back and forth for ever.
     #[arg(long, default_value_t = eyes::DEFAULT_HYSTERESIS, value_parser = hysteresis)]
     hysteresis: f64,
+    /// The largest share of a match that may be exclusively virtual, seen in one image only
+    /// (issue 13, beyond the thesis; 1 for its process): a hypothesis more occluded than that
+    /// is impossible. Above 0, at most 1.
+    #[arg(long, default_value_t = eyes::DEFAULT_MOST_OCCLUDED, value_parser = share)]
+    most_occluded: f64,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
@@ -379,6 +393,7 @@ fn fuse_one(
         carried_growth: args.carried_growth,
         lazy_growth: args.lazy_growth,
         hysteresis: args.hysteresis,
+        most_occluded: args.most_occluded,
         stop_after: None,
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);

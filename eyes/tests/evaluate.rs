@@ -21,6 +21,8 @@ const PARAMS: EvaluatorParams = EvaluatorParams {
     intensity: eyes::IntensityComparison::LineByLine,
     smoothness: false,
     photometric: false,
+    // The thesis's evaluator: no limit on the share occluded (its doubts are what is tested).
+    most_occluded: 1.0,
 };
 
 /// A context in which some regions are bound to matches.

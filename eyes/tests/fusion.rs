@@ -150,6 +150,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
         lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
         hysteresis: eyes::DEFAULT_HYSTERESIS,
+        most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -66,7 +66,7 @@ proptest! {
         let (l, _) = network(Side::Left, &l_refs, shade);
         let (r, _) = network(Side::Right, &r_refs, shade);
         let (lv, rv) = (View::new(&l), View::new(&r));
-        let params = EvaluatorParams { max_disparity, intensity: eyes::IntensityComparison::LineByLine, smoothness, photometric: false };
+        let params = EvaluatorParams { max_disparity, intensity: eyes::IntensityComparison::LineByLine, smoothness, photometric: false, most_occluded: eyes::DEFAULT_MOST_OCCLUDED };
         // A budget of a few entries makes the memo forget again and again.
         let mut memo = if tiny { Memo::with_budget(2_000) } else { Memo::default() };
         for (lp, rp, local, total, matches, doubt) in queries {

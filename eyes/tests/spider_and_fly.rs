@@ -130,6 +130,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
         lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
         hysteresis: eyes::DEFAULT_HYSTERESIS,
+        most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -183,8 +183,9 @@ struct RunArgs {
     #[arg(long, default_value = "auto")]
     block: String,
     /// The thesis's own process, to study and compare it: no photometric evidence, no
-    /// sub-pixel points, no carried growth, no hysteresis of breaking, no coarse-to-fine
-    /// fusion, no per-pixel step (the mold's disparity map, carried to the input's size).
+    /// sub-pixel points, no carried growth, no hysteresis of breaking, no limit on a match's
+    /// occluded share, no coarse-to-fine fusion, no per-pixel step (the mold's disparity map,
+    /// carried to the input's size).
     #[arg(long)]
     thesis: bool,
     /// Coarse-to-fine fusion (issue 13): `auto` (block factors doubling from --block while

@@ -37,7 +37,8 @@ pub struct Plan {
     /// Record every message between stages into an MCAP file, serve Foxglove live, or both.
     pub taps: Taps,
     /// The thesis's own process (issue 13): no photometric evidence, no sub-pixel points, no
-    /// carried growth, no hysteresis of breaking, no coarse-to-fine fusion.
+    /// carried growth, no hysteresis of breaking, no limit on a match's occluded share, no
+    /// coarse-to-fine fusion.
     pub thesis: bool,
     /// The coarser block factors the eyes extract too, for coarse-to-fine fusion (coarsest
     /// first; empty: none).
@@ -212,6 +213,8 @@ impl Plan {
                 "false",
                 "--hysteresis",
                 "0",
+                "--most-occluded",
+                "1",
             ]);
         }
         if !self.hot_start {

@@ -48,6 +48,7 @@ fn fusion(c: &mut Criterion) {
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
+            most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -106,6 +107,7 @@ fn fusion_real(c: &mut Criterion) {
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
+            most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;
@@ -159,6 +161,7 @@ fn fusion_levels(c: &mut Criterion) {
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
+            most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             stop_after: None,
         };
         let thesis = FusionParams {
@@ -222,6 +225,7 @@ fn fusion_threads(c: &mut Criterion) {
             carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
+            most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             stop_after: None,
         };
         let window = eyes::coarse_to_fine::DEFAULT_WINDOW;

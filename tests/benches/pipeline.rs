@@ -24,6 +24,7 @@ const FUSION: FusionParams = FusionParams {
     carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
     lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
     hysteresis: eyes::DEFAULT_HYSTERESIS,
+    most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
     stop_after: None,
 };
 

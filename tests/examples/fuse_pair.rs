@@ -9,7 +9,8 @@
 //! the fused points in wrong matches, in right matches within 1 px, and mislocated; within 1 px
 //! at full size, of all points and of those not occluded (by the left-right check of the truth,
 //! `disp6.png` beside GT's `disp2.png`); and how far the located points are from the full-size
-//! truth. `POINTS=file` keeps the fused points for `locate_points`.
+//! truth. `POINTS=file` keeps the fused points for `locate_points`, `FUSION=file` the Fusion
+//! message for `mold_of`.
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
@@ -103,6 +104,11 @@ fn main() {
             hysteresis: std::env::var("HYSTERESIS").map_or(eyes::DEFAULT_HYSTERESIS, |v| {
                 v.parse().expect("HYSTERESIS: a number")
             }),
+            // MOST_OCCLUDED=s overrides the largest share of a match that may be exclusively virtual.
+            most_occluded: std::env::var("MOST_OCCLUDED")
+                .map_or(eyes::DEFAULT_MOST_OCCLUDED, |v| {
+                    v.parse().expect("MOST_OCCLUDED: a share")
+                }),
             stop_after: None,
         },
         window,
@@ -171,6 +177,25 @@ fn main() {
     );
     let d = diagnose(Some(&refined));
     println!("{}", d.row("sub-pixel"));
+    // FUSION=file keeps the Fusion message as the `eyes` process sends it (located points, the
+    // full-size images), for `mold_of`.
+    if let Ok(path) = std::env::var("FUSION") {
+        let grey = |i: &image::GrayImage| protocol::GreyImage {
+            width: i.width(),
+            height: i.height(),
+            pixels: i.as_raw().clone(),
+        };
+        let (w, h) = (ln.width, ln.height);
+        let mut message = fusion.to_message(0, w, h, max_disparity);
+        message.subpixel = refined.clone();
+        message.images = Some((grey(&full_left), grey(&full_right)));
+        message.block = block;
+        std::fs::write(
+            &path,
+            protocol::encode_to_vec(&message, 0).expect("an encodable fusion"),
+        )
+        .expect("FUSION: a writable file");
+    }
     let gt_scale = args.get(3).map_or(4.0, |s| s.parse().unwrap());
     tests::print_located_errors(&tests::located_errors(
         &points, &refined, &gt_full, block, gt_scale,

@@ -28,6 +28,10 @@ fn main() {
             v.parse().expect("HYSTERESIS: a number")
         }),
         seed: 1,
+        // MOST_OCCLUDED=s overrides the largest share of a match that may be exclusively virtual.
+        most_occluded: std::env::var("MOST_OCCLUDED").map_or(eyes::DEFAULT_MOST_OCCLUDED, |v| {
+            v.parse().expect("MOST_OCCLUDED: a share")
+        }),
         stop_after: None,
     };
     let mut sum = 0.0;

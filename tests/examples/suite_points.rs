@@ -59,6 +59,11 @@ fn main() {
                 lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
                 hysteresis: eyes::DEFAULT_HYSTERESIS,
                 seed: 1,
+                // MOST_OCCLUDED=s overrides the largest share of a match that may be exclusively virtual.
+                most_occluded: std::env::var("MOST_OCCLUDED")
+                    .map_or(eyes::DEFAULT_MOST_OCCLUDED, |v| {
+                        v.parse().expect("MOST_OCCLUDED: a share")
+                    }),
                 stop_after: None,
             },
         );

@@ -28,6 +28,7 @@ fn an_expansion_from_its_matchs_lines_is_its_full_evaluation() {
             intensity,
             smoothness: true,
             photometric: true,
+            most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
         };
         for s in fusion.steregions.iter().step_by(3) {
             let parent = Hypothesis {
@@ -106,6 +107,7 @@ fn a_deferred_expansion_weighs_as_its_full_evaluation() {
         intensity: IntensityComparison::Correlation,
         smoothness: true,
         photometric: true,
+        most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
     };
     let mut deferred = 0;
     for s in &fusion.steregions {

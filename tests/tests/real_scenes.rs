@@ -59,8 +59,11 @@ fn the_molds_of_cones_and_teddy_meet_their_floors() {
 #[test]
 fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
     // (scene, least share of ground-truth pixels in matched regions, least share of fused
-    // boundary points within 1 px)
-    for (scene, matched, within) in [("cones", 0.89, 0.68), ("teddy", 0.92, 0.66)] {
+    // boundary points within 1 px). Session 32: a match may be at most 80 % occluded
+    // (`eyes::DEFAULT_MOST_OCCLUDED`), and Cones' matched share fell 90.5 → 83.5 % with the
+    // regions its mostly occluded, mostly wrong matches had held: its ground truth in wrong
+    // matches 20.4 → 11.4 %, in right ones 70.1 → 72.1 % (`fuse_pair … 4 28 4`, located).
+    for (scene, matched, within) in [("cones", 0.82, 0.68), ("teddy", 0.92, 0.66)] {
         let open = |name: &str| block4(scene, name);
         let (left, right) = (open("im2.png"), open("im6.png"));
         let max_disparity = left.width() / 4;

@@ -66,11 +66,15 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
 fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
     use eyes::{FusionParams, View};
     // (scene, least share of fused points within 1 px of the full-size ground truth, the same
-    // of the points not occluded, most share of the ground-truth pixels in wrong matches):
-    // measured 77.9 / 81.7 %, 84.1 / 86.6 % and 12.2 / 13.8 % (session 15, points located by
-    // the census, downhill beyond the search).
-    let scenes = [("teddy", 0.76, 0.82, 0.14), ("cones", 0.80, 0.84, 0.15)];
-    for (scene, within, within_visible, wrong) in scenes {
+    // of the points not occluded, most share of the ground-truth pixels in wrong matches,
+    // least in right ones): measured 77.9 / 81.7 %, 84.1 / 86.6 % and 12.2 / 13.8 % (session
+    // 15, points located by the census, downhill beyond the search); session 32, at most 80 %
+    // of a match occluded, 78.2 / 82.8 %, 84.6 / 87.8 %, 11.1 / 10.8 % and 81.6 / 73.4 %.
+    let scenes = [
+        ("teddy", 0.76, 0.82, 0.13, 0.80),
+        ("cones", 0.80, 0.84, 0.13, 0.72),
+    ];
+    for (scene, within, within_visible, wrong, right_matched) in scenes {
         use protocol::Side::{Left, Right};
         let (ln, rn) = (
             network_at(scene, "im2.png", Left, 4),
@@ -138,9 +142,11 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
             share(d.within_1px_visible, d.points_visible) >= within_visible,
             "{scene}: {d:?}"
         );
-        // Ground-truth pixels not occluded in matched regions: measured 95.9 / 93.7 %.
+        // Ground-truth pixels in right matches (session 32: in matched regions, 95.9 / 93.7 %,
+        // counted the mostly occluded, mostly wrong matches that `eyes::DEFAULT_MOST_OCCLUDED`
+        // no longer makes; in right ones 82.5 / 75.6 % then, 81.6 / 73.4 % now).
         assert!(
-            share(d.gt_visible_matched, d.gt_visible) >= 0.92,
+            share(d.gt_matched - d.gt_in_wrong, d.gt_pixels) >= right_matched,
             "{scene}: {d:?}"
         );
         assert!(share(d.gt_in_wrong, d.gt_pixels) <= wrong, "{scene}: {d:?}");

@@ -60,6 +60,7 @@ fn fused(scene: &Scene, smoothness: bool, photometric: bool, growth: Growth) -> 
             carried_growth: growth.carried,
             lazy_growth: growth.lazy,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
+            most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             stop_after: None,
         },
     )

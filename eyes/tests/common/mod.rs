@@ -137,5 +137,6 @@ pub const FUSION: eyes::FusionParams = eyes::FusionParams {
     carried_growth: eyes::DEFAULT_CARRIED_GROWTH,
     lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
     hysteresis: eyes::DEFAULT_HYSTERESIS,
+    most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
     stop_after: None,
 };
