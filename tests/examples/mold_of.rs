@@ -239,120 +239,36 @@ fn diagnose(
         share(between),
         share(on)
     );
+    // The matched pixels by their match's local doubt (session 32: the mostly occluded
+    // matches, near the doubt of no match, held whole surfaces without points on their lines).
+    let mut by_doubt = [[0u64; 2]; 4];
+    for i in (0..w * h).filter(|&i| truth[i].is_some()) {
+        let s = owner[label[i] as usize];
+        if s == u32::MAX {
+            continue;
+        }
+        let k = match fusion.steregions[s as usize].local_doubt {
+            d if d < 5.0 => 0,
+            d if d < 8.0 => 1,
+            d if d < 9.5 => 2,
+            _ => 3,
+        };
+        by_doubt[k][0] += 1;
+        by_doubt[k][1] += map[i].is_finite() as u64;
+    }
+    for (k, name) in ["under 5", "5-8", "8-9.5", "9.5 or more"]
+        .iter()
+        .enumerate()
+    {
+        println!(
+            "  matches of local doubt {name}: {:.1} % of the pixels, {:.1} % of those in the mold",
+            share(by_doubt[k][0]),
+            100.0 * by_doubt[k][1] as f64 / by_doubt[k][0].max(1) as f64
+        );
+    }
     let mut worst: Vec<usize> = (0..by_match.len()).filter(|&s| by_match[s] > 0).collect();
     worst.sort_by_key(|&s| (std::cmp::Reverse(by_match[s]), s));
-    {
-        // Matched pixels by their match's local doubt: share, share the mold estimates, bad-1 there.
-        let mut b = [[0u64; 3]; 6];
-        for i in 0..w * h {
-            let Some(t) = truth[i] else { continue };
-            let s = owner[label[i] as usize];
-            if s == u32::MAX {
-                continue;
-            }
-            let d = fusion.steregions[s as usize].local_doubt;
-            let k = match d {
-                d if d < 5.0 => 0,
-                d if d < 8.0 => 1,
-                d if d < 9.0 => 2,
-                d if d < 9.5 => 3,
-                d if d < 9.8 => 4,
-                _ => 5,
-            };
-            b[k][0] += 1;
-            if map[i].is_finite() {
-                b[k][1] += 1;
-                b[k][2] += ((map[i] - t).abs() > 1.0) as u64;
-            }
-        }
-        for (k, name) in ["<5", "5-8", "8-9", "9-9.5", "9.5-9.8", ">=9.8"]
-            .iter()
-            .enumerate()
-        {
-            println!("    local doubt {name}: {:.1} % of pixels, {:.1} % of them estimated, bad-1 among estimated {:.1} %",
-                share(b[k][0]), 100.0 * b[k][1] as f64 / b[k][0].max(1) as f64, 100.0 * b[k][2] as f64 / b[k][1].max(1) as f64);
-        }
-    }
-    let right = std::env::var("RIGHT").ok().map(|p| {
-        protocol::decode::<protocol::RegionNetwork>(&std::fs::read(p).unwrap())
-            .unwrap()
-            .1
-    });
     for &s in worst.iter().take(5) {
-        if let Some(right) = &right {
-            let mut lines: std::collections::BTreeMap<u32, [(u32, u32); 2]> = Default::default();
-            for (k, (net, parts)) in [
-                (&network, fusion.left_parts_of(s)),
-                (right, fusion.right_parts_of(s)),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                for &r in parts {
-                    for iv in &net.intervals[net.regions[r as usize].intervals.range()] {
-                        let e = lines.entry(iv.line).or_insert([(u32::MAX, 0); 2]);
-                        e[k] = (e[k].0.min(iv.start), e[k].1.max(iv.end));
-                    }
-                }
-            }
-            // Where its left pixels are in the right image by the truth, and whose they are there.
-            let mut rlabel = vec![u32::MAX; w * h];
-            for (r, region) in right.regions.iter().enumerate() {
-                for iv in &right.intervals[region.intervals.range()] {
-                    for x in iv.start..=iv.end {
-                        rlabel[iv.line as usize * w + x as usize] = r as u32;
-                    }
-                }
-            }
-            let mut rowner = vec![u32::MAX; right.regions.len()];
-            for t in 0..fusion.steregions.len() {
-                for &r in fusion.right_parts_of(t) {
-                    rowner[r as usize] = t as u32;
-                }
-            }
-            let mut whose: std::collections::BTreeMap<u32, u64> = Default::default();
-            let mut unm = 0u64;
-            for i in 0..w * h {
-                if label[i] == u32::MAX || owner[label[i] as usize] != s as u32 {
-                    continue;
-                }
-                let Some(d) = truth[i] else { continue };
-                let xr = (i % w) as f32 - d;
-                if xr < 0.0 {
-                    continue;
-                }
-                let j = (i / w) * w + xr.round() as usize;
-                let q = rlabel[j];
-                if q == u32::MAX || rowner[q as usize] == u32::MAX {
-                    unm += 1;
-                } else {
-                    *whose.entry(rowner[q as usize]).or_default() += 1;
-                }
-            }
-            let mut wv: Vec<_> = whose.into_iter().collect();
-            wv.sort_by_key(|&(t, n)| (std::cmp::Reverse(n), t));
-            println!(
-                "    its pixels in the right image: unmatched regions {unm}, matches {:?}",
-                wv.iter()
-                    .take(4)
-                    .map(|&(t, n)| (
-                        t,
-                        n,
-                        fusion.steregions[t as usize].local_doubt,
-                        fusion.left_parts_of(t as usize).len(),
-                        fusion.right_parts_of(t as usize).len()
-                    ))
-                    .collect::<Vec<_>>()
-            );
-            let st = &fusion.steregions[s];
-            println!(
-                "    local doubt {}, total {}, minimum disparity {}",
-                st.local_doubt, st.total_doubt, st.minimum_disparity
-            );
-            for (y, [l, r]) in lines.iter().step_by(32) {
-                println!("    line {y}: left {:?} right {:?}", l, r);
-            }
-        }
         let lines = |parts: &[u32]| {
             let mut span = (u32::MAX, 0);
             for &r in parts {
