@@ -127,7 +127,10 @@ pub const DEFAULT_HYSTERESIS: f64 = 1.0;
 /// pixels in wrong matches (a roof of 24 left regions against 3 right ones, fused on 2 of its
 /// 139 lines), and cost most of the fusion's time. With at most 0.8 (of the limits 0.5–0.95
 /// measured, ARCHITECTURE.md, "Session 32"), full-size Teddy's ground truth in wrong matches
-/// falls 33 → 11 %, the points within 1 px rise, and the synthetic suite keeps its mean.
+/// falls 33 → 11 %, the per-pixel step's bad-1 7.2 → 6.4 % (Cones 3.6 → 3.2 %), full-size
+/// Cones fuses in 35 s instead of 205 s, and the synthetic suite keeps its mean (85.5 → 85.4
+/// %). What it costs: the regions those matches held are left unmatched, so the share of the
+/// truth in matched regions falls (Cones 93 → 71 %).
 pub const DEFAULT_MOST_OCCLUDED: f64 = 0.8;
 
 /// How many times a region may be freed by breaks before the hysteresis of breaking holds its
