@@ -25,6 +25,10 @@
 //!   parts of a match have been freed by breaks more than [`FREE_RELEASES`] times, a change
 //!   must beat it by a margin growing with every further free, so that a fusion which keeps
 //!   changing its mind settles instead of cycling (the breaks are then bounded).
+//! - Deviation (issue 13, [`FusionParams::most_occluded`]; none in the thesis's process): a
+//!   hypothesis of which more than 80 % must be occluded (its geometric doubt above 8) is
+//!   impossible, so that a match seen almost only in one image, whose doubt is just under
+//!   that of no match, is not made and does not grow into a sink of that image's regions.
 //! - From known to unknown (issue 13, [`crate::prior`]): given a prior (a coarser level's
 //!   fusion), a region's opposing regions lie within its known disparities widened by a
 //!   window, and growth does not add a region to a match whose fused disparities all lie

@@ -131,6 +131,53 @@ fn a_line_missing_in_one_image_must_be_occluded() {
 }
 
 #[test]
+fn a_match_mostly_occluded_is_impossible_beyond_the_limit() {
+    // Five lines in the left image, one of them in the right: four fifths must be occluded,
+    // a geometric doubt of 8 (issue 13, `EvaluatorParams::most_occluded`).
+    let (l, li) = network(
+        Side::Left,
+        &[
+            "....XXX...",
+            "....XXX...",
+            "....XXX...",
+            "....XXX...",
+            "....XXX...",
+        ],
+        grey,
+    );
+    let (r, ri) = network(
+        Side::Right,
+        &[
+            "..........",
+            "..........",
+            "..XXX.....",
+            "..........",
+            "..........",
+        ],
+        grey,
+    );
+    let (lv, rv) = (View::new(&l), View::new(&r));
+    let hypothesis = Hypothesis {
+        left: &[li[&'X']],
+        right: &[ri[&'X']],
+    };
+    let with = |most_occluded| {
+        let params = EvaluatorParams {
+            most_occluded,
+            ..PARAMS
+        };
+        evaluate(&lv, &rv, hypothesis, params, &NoContext, Bounds::NONE)
+    };
+    // The thesis's evaluator makes it possible, at a doubt of 8; so does a limit of 0.8.
+    let e = with(1.0).expect("possible without a limit");
+    assert!(close(e.local_doubt, 8.0), "{}", e.local_doubt);
+    assert!(with(0.8).is_some());
+    // Past the limit it is impossible.
+    assert!(with(0.75).is_none());
+    assert!(with(eyes::DEFAULT_MOST_OCCLUDED - 0.1).is_none());
+}
+
+#[test]
 fn edges_out_of_range_are_widened_and_need_an_excuse() {
     // Widths may differ within the range of disparity: no doubt.
     let (l, li) = network(
