@@ -4,14 +4,15 @@
 //! again for minutes.
 //!
 //! `cargo run --release -p tests --example mold_of -- FUSION GT_LEFT GT_RIGHT [SCALE] [PNG]`
-//! FUSION is an encoded `Fusion` (`build_pair`'s `fusion.bin`) or a `launch run --record`
-//! recording (`.mcap`: its first fusion, and its left network for `DIAG`); SCALE is the ground truth's grey levels per
-//! pixel (Middlebury 2003: 4); with PNG, the mold's disparity map in colour is written there.
+//! FUSION is an encoded `Fusion` (`build_pair`'s `fusion.bin`, `fuse_pair`'s `FUSION=file`) or
+//! a `launch run --record` recording (`.mcap`: its first fusion, and its left network for
+//! `DIAG`); SCALE is the ground truth's grey levels per pixel (Middlebury 2003: 4); with PNG,
+//! the mold's disparity map in colour is written there.
 //! `REACH`, `COHESION` (in pixels of the fused images), `TOLERANCE` and `GRADIENT` (0: none)
 //! set [`build3d::BuildParams`], whose defaults are those of the fusion's block (`BLOCK`
 //! overrides it: the committed block-4 fusions carry no images, so theirs reads 1).
-//! `REFINE=1` scores the per-pixel step too (a full-size fusion with its images); `DIAG=1`
-//! says where the mold misses pixels ([`diagnose`]).
+//! `REFINE=1` scores the per-pixel step too, and `DIAG=1` says where the mold misses pixels
+//! ([`diagnose`]): both of a full-size fusion (block 1; `REFINE` with its images).
 
 use build3d::{build, BuildParams, Rig, ScopeParams};
 use launch::eval::{non_occluded, score, upsample};
@@ -68,7 +69,12 @@ fn main() {
         model.polygons.len(),
         model.edges.len()
     );
-    if let (Ok(_), Some((left, right)), 1) = (std::env::var("REFINE"), &fusion.images, block) {
+    let full_size = block == 1 && (fusion.width, fusion.height) == (w, h);
+    if std::env::var("REFINE").is_ok() && (!full_size || fusion.images.is_none()) {
+        eprintln!("REFINE: needs a full-size fusion with its images; skipped");
+    }
+    if let (Ok(_), Some((left, right)), true) = (std::env::var("REFINE"), &fusion.images, full_size)
+    {
         let grey = |g: &protocol::GreyImage| {
             image::GrayImage::from_raw(g.width, g.height, g.pixels.clone()).expect("an image")
         };
@@ -87,7 +93,10 @@ fn main() {
             100.0 * r.bad2
         );
     }
-    if std::env::var("DIAG").is_ok() {
+    if std::env::var("DIAG").is_ok() && !full_size {
+        eprintln!("DIAG: needs a full-size fusion (block 1, the ground truth's size); skipped");
+    }
+    if std::env::var("DIAG").is_ok() && full_size {
         let network = std::env::var("NETWORK").map_or(network, |path| {
             Some(std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}")))
         });
