@@ -180,15 +180,13 @@ fn main() {
     // FUSION=file keeps the Fusion message as the `eyes` process sends it (located points, the
     // full-size images), for `mold_of`.
     if let Ok(path) = std::env::var("FUSION") {
-        let grey = |i: &image::GrayImage| protocol::GreyImage {
-            width: i.width(),
-            height: i.height(),
-            pixels: i.as_raw().clone(),
-        };
         let (w, h) = (ln.width, ln.height);
         let mut message = fusion.to_message(0, w, h, max_disparity);
         message.subpixel = refined.clone();
-        message.images = Some((grey(&full_left), grey(&full_right)));
+        message.images = Some((
+            tests::grey_image(&full_left),
+            tests::grey_image(&full_right),
+        ));
         message.block = block;
         std::fs::write(
             &path,

@@ -75,16 +75,8 @@ fn main() {
     }
     if let (Ok(_), Some((left, right)), true) = (std::env::var("REFINE"), &fusion.images, full_size)
     {
-        let grey = |g: &protocol::GreyImage| {
-            image::GrayImage::from_raw(g.width, g.height, g.pixels.clone()).expect("an image")
-        };
-        let refined = tests::per_pixel_step(
-            &model,
-            &camera,
-            &grey(left),
-            &grey(right),
-            fusion.max_disparity,
-        );
+        let refined =
+            tests::per_pixel_step_of(&model, &camera, (left, right), fusion.max_disparity);
         let r = score(&refined.values, &truth);
         println!(
             "per-pixel step: density {:.1} %, bad-1 {:.1} %, bad-2 {:.1} %",

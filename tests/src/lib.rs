@@ -160,12 +160,17 @@ pub fn network_of_image(
     };
     let mut network = features::extract(&averaged, side, 0, &params).network;
     network.intensity_image = Some(averaged.as_raw().clone());
-    network.original = (block > 1).then(|| protocol::GreyImage {
+    network.original = (block > 1).then(|| grey_image(image));
+    network
+}
+
+/// An image as the messages carry it.
+pub fn grey_image(image: &image::GrayImage) -> protocol::GreyImage {
+    protocol::GreyImage {
         width: image.width(),
         height: image.height(),
         pixels: image.as_raw().clone(),
-    });
-    network
+    }
 }
 
 /// How a fusion of a real pair scores against its ground truth (issue 3): `gt` is the left
@@ -419,16 +424,26 @@ pub fn per_pixel_step(
     right: &image::GrayImage,
     max_disparity: u32,
 ) -> build3d::disparity::DisparityMap {
-    let image = |i: &image::GrayImage| protocol::GreyImage {
-        width: i.width(),
-        height: i.height(),
-        pixels: i.as_raw().clone(),
-    };
+    per_pixel_step_of(
+        model,
+        camera,
+        (&grey_image(left), &grey_image(right)),
+        max_disparity,
+    )
+}
+
+/// [`per_pixel_step`] of the images as the messages carry them (a `Fusion`'s).
+pub fn per_pixel_step_of(
+    model: &build3d::Model,
+    camera: &build3d::Camera,
+    images: (&protocol::GreyImage, &protocol::GreyImage),
+    max_disparity: u32,
+) -> build3d::disparity::DisparityMap {
     let centre = build3d::surfaces::band_centre(model, camera, 1, &Default::default());
     build3d::refine::refine(
         &centre,
         1,
-        (&image(left), &image(right)),
+        images,
         max_disparity,
         &build3d::refine::RefineParams::default(),
     )
