@@ -20,7 +20,11 @@
 //!   it (the numbered-features test). Expanding by a non-neighbour (fragmentation) stays allowed.
 //! - Refinement: a match out of west-to-east order with an existing match on some line (west
 //!   of it in one image, east of it in the other) must break that match to be made (III C:
-//!   fusing disordered features defines illusionary surfaces).
+//!   fusing disordered features defines illusionary surfaces) — unless it crosses alive matches
+//!   on at most [`FusionParams::tolerated_disorder`] of its fused boundary points: such a
+//!   change is made beside them, and 3-BUILD dissolves the disorderly boundaries line by line,
+//!   as IV recommends ("Order is not imposed during the fusion process", III E; 1 for the
+//!   thesis's process).
 //! - Deviation (issue 13, [`FusionParams::hysteresis`]; none in the thesis's process): once the
 //!   parts of a match have been freed by breaks more than [`FREE_RELEASES`] times, a change
 //!   must beat it by a margin growing with every further free, so that a fusion which keeps
@@ -137,6 +141,21 @@ pub const DEFAULT_HYSTERESIS: f64 = 1.0;
 /// truth in matched regions falls (Cones 93 → 71 %).
 pub const DEFAULT_MOST_OCCLUDED: f64 = 0.8;
 
+/// The share of a change's fused boundary points that may cross alive matches without the
+/// change having to break them, unless asked otherwise ([`FusionParams::tolerated_disorder`]).
+/// III E imposes no order during fusion; this project's fusion does (III C's illusionary
+/// surfaces), and at full size that left a correct 1-to-1 of Teddy's roof unmade for good: its
+/// tall boundary crossed, on six of its lines, a small correct match of the head in front, which
+/// it could not beat. With half tolerated (of 0, 0.1, 0.25, 0.5 and 1 measured, ARCHITECTURE.md,
+/// "Session 33"), full-size Teddy's truth in matched regions rises 76 → 95 %, Cones' 71 → 92 %,
+/// 3-BUILD's own maps improve (bad-1 Teddy 36.0 → 27.1 %, Cones 26.8 → 23.9 %) and so does
+/// Teddy's per-pixel step (6.4 → 5.7 %), while the fused points stay nearly as right (Cones
+/// 88.6 → 87.6 %, Teddy 84.1 → 83.4 % within 1 px); with no order imposed (1) those fall to 83.5
+/// / 78.5 %. A change whose boundary crosses on most of its lines, the numbered features behind
+/// a sheet, must still break what it crosses. The cost: full-size Cones fuses about 45 % slower
+/// (its larger matches grow at greater expense).
+pub const DEFAULT_TOLERATED_DISORDER: f64 = 0.5;
+
 /// How many times a region may be freed by breaks before the hysteresis of breaking holds its
 /// match. A fusion that changes its mind about a region once or twice is III E at work; one
 /// that frees it a ninth time is in a cycle (a 450×64 strip of full-size Teddy made the
@@ -177,6 +196,11 @@ pub struct FusionParams {
     /// thesis, 1 for its process): see [`EvaluatorParams::most_occluded`] and
     /// [`DEFAULT_MOST_OCCLUDED`].
     pub most_occluded: f64,
+    /// The share of a change's fused boundary points that may cross alive matches without the
+    /// change having to break them (issue 13; beyond this project's reading of III C, 1 for
+    /// the thesis's process, where order is not imposed during fusion): see
+    /// [`DEFAULT_TOLERATED_DISORDER`] and `Fuser::disordered_with`.
+    pub tolerated_disorder: f64,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -197,6 +221,7 @@ impl FusionParams {
             lazy_growth: DEFAULT_LAZY_GROWTH,
             hysteresis: DEFAULT_HYSTERESIS,
             most_occluded: DEFAULT_MOST_OCCLUDED,
+            tolerated_disorder: DEFAULT_TOLERATED_DISORDER,
             seed: 1,
             stop_after: None,
         }
@@ -1514,10 +1539,17 @@ impl<'a> Fuser<'a> {
     /// The alive matches (other than `exclude`) with which a match of these fused lines would
     /// be out of west-to-east order on some line: west of one in the left image and east of
     /// it in the right. Fusing disordered features defines illusionary surfaces (III C, the
-    /// numbered features behind a sheet), so such a match must break them to be made.
+    /// numbered features behind a sheet), so such a match must break them to be made. None
+    /// when at most [`FusionParams::tolerated_disorder`] of its west boundary points (each
+    /// line's west point stands for its boundary pair there) cross any: a tall boundary that
+    /// crosses a small match on a few lines is partly wrong on those lines, which 3-BUILD's
+    /// dissolving of disorderly boundaries removes (IV), not a reason to refuse the rest.
     fn disordered_with(&self, evaluation: &Evaluated, exclude: &[MatchId]) -> Vec<MatchId> {
         let mut found: Vec<MatchId> = Vec::new();
+        let (mut checked, mut crossing) = (0usize, 0usize);
         for c in evaluation.points().iter().filter(|c| !c.east) {
+            checked += 1;
+            let before = found.len();
             for n in self.line_matches[c.line as usize].near(c.column_left, c.column_right) {
                 let crosses = (c.column_left < n.column_left && c.column_right > n.column_right)
                     || (c.column_left > n.column_left && c.column_right < n.column_right);
@@ -1525,6 +1557,10 @@ impl<'a> Fuser<'a> {
                     found.push(n.m);
                 }
             }
+            crossing += usize::from(found.len() > before);
+        }
+        if crossing as f64 <= self.params.tolerated_disorder * checked as f64 {
+            return Vec::new();
         }
         found.sort_unstable();
         found.dedup();

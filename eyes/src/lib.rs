@@ -27,7 +27,7 @@ pub mod view;
 pub use control::{
     fuse, fuse_with_prior, Fusion, FusionError, FusionParams, FusionStats, DEFAULT_CARRIED_GROWTH,
     DEFAULT_HYSTERESIS, DEFAULT_INTENSITY, DEFAULT_LAZY_GROWTH, DEFAULT_MOST_OCCLUDED,
-    DEFAULT_PHOTOMETRIC, DEFAULT_SMOOTHNESS,
+    DEFAULT_PHOTOMETRIC, DEFAULT_SMOOTHNESS, DEFAULT_TOLERATED_DISORDER,
 };
 pub use evaluate::{
     contextual_doubt, evaluate, Bounds, Context, Evaluation, EvaluatorParams, FusedPoint,

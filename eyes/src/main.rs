@@ -43,6 +43,14 @@ fn share(text: &str) -> Result<f64, String> {
     }
 }
 
+fn fraction(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if (0.0..=1.0).contains(&s) => Ok(s),
+        Ok(_) => Err("must be from 0 to 1".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// Fuse the left and right region networks of each frame (thesis chapter III).
 #[derive(Debug, Parser)]
 #[command(version)]
@@ -89,6 +97,12 @@ struct Args {
     /// is impossible. Above 0, at most 1.
     #[arg(long, default_value_t = eyes::DEFAULT_MOST_OCCLUDED, value_parser = share)]
     most_occluded: f64,
+    /// The share of a change's fused boundary points that may cross (be out of west-to-east
+    /// order with) alive matches without the change having to break them; 3-BUILD dissolves
+    /// what disorder is left (issue 13; 1 for the thesis's process, which imposes no order
+    /// during fusion). From 0 to 1.
+    #[arg(long, default_value_t = eyes::DEFAULT_TOLERATED_DISORDER, value_parser = fraction)]
+    tolerated_disorder: f64,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
@@ -394,6 +408,7 @@ fn fuse_one(
         lazy_growth: args.lazy_growth,
         hysteresis: args.hysteresis,
         most_occluded: args.most_occluded,
+        tolerated_disorder: args.tolerated_disorder,
         stop_after: None,
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);

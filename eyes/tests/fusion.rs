@@ -151,6 +151,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
         hysteresis: eyes::DEFAULT_HYSTERESIS,
         most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+        tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

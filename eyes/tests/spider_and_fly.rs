@@ -131,6 +131,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
         hysteresis: eyes::DEFAULT_HYSTERESIS,
         most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+        tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

@@ -215,6 +215,8 @@ impl Plan {
                 "0",
                 "--most-occluded",
                 "1",
+                "--tolerated-disorder",
+                "1",
             ]);
         }
         if !self.hot_start {

@@ -49,6 +49,7 @@ fn fusion(c: &mut Criterion) {
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+            tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -108,6 +109,7 @@ fn fusion_real(c: &mut Criterion) {
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+            tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;
@@ -162,6 +164,7 @@ fn fusion_levels(c: &mut Criterion) {
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+            tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
             stop_after: None,
         };
         let thesis = FusionParams {
@@ -226,6 +229,7 @@ fn fusion_threads(c: &mut Criterion) {
             lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+            tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
             stop_after: None,
         };
         let window = eyes::coarse_to_fine::DEFAULT_WINDOW;

@@ -25,6 +25,7 @@ const FUSION: FusionParams = FusionParams {
     lazy_growth: eyes::DEFAULT_LAZY_GROWTH,
     hysteresis: eyes::DEFAULT_HYSTERESIS,
     most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+    tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
     stop_after: None,
 };
 

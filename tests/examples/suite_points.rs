@@ -64,6 +64,11 @@ fn main() {
                     .map_or(eyes::DEFAULT_MOST_OCCLUDED, |v| {
                         v.parse().expect("MOST_OCCLUDED: a share")
                     }),
+                // TOLERATED_DISORDER=s overrides the share of a change's points that may cross matches.
+                tolerated_disorder: std::env::var("TOLERATED_DISORDER")
+                    .map_or(eyes::DEFAULT_TOLERATED_DISORDER, |v| {
+                        v.parse().expect("TOLERATED_DISORDER: a share")
+                    }),
                 stop_after: None,
             },
         );

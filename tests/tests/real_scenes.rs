@@ -63,7 +63,10 @@ fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
     // (`eyes::DEFAULT_MOST_OCCLUDED`), and Cones' matched share fell 90.5 → 83.5 % with the
     // regions its mostly occluded, mostly wrong matches had held: its ground truth in wrong
     // matches 20.4 → 11.4 %, in right ones 70.1 → 72.1 % (`fuse_pair … 4 28 4`, located).
-    for (scene, matched, within) in [("cones", 0.82, 0.68), ("teddy", 0.92, 0.66)] {
+    // Session 33: half of a change's boundary may cross other matches
+    // (`eyes::DEFAULT_TOLERATED_DISORDER`): matched 83.5 → 90.1 % (Cones), 95.2 % (Teddy), and
+    // 69.4 / 68.7 % of the points within 1 px.
+    for (scene, matched, within) in [("cones", 0.88, 0.68), ("teddy", 0.93, 0.66)] {
         let open = |name: &str| block4(scene, name);
         let (left, right) = (open("im2.png"), open("im6.png"));
         let max_disparity = left.width() / 4;

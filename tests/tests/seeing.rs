@@ -69,10 +69,12 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
     // of the points not occluded, most share of the ground-truth pixels in wrong matches,
     // least in right ones): measured 77.9 / 81.7 %, 84.1 / 86.6 % and 12.2 / 13.8 % (session
     // 15, points located by the census, downhill beyond the search); session 32, at most 80 %
-    // of a match occluded, 78.2 / 82.8 %, 84.6 / 87.8 %, 11.1 / 10.8 % and 81.6 / 73.4 %.
+    // of a match occluded, 78.2 / 82.8 %, 84.6 / 87.8 %, 11.1 / 10.8 % and 81.6 / 73.4 %;
+    // session 33, half of a boundary may cross other matches, 78.5 / 81.1 %, 85.0 / 86.7 %,
+    // 11.2 / 12.7 % and 84.3 / 77.7 %.
     let scenes = [
-        ("teddy", 0.76, 0.82, 0.13, 0.80),
-        ("cones", 0.80, 0.84, 0.13, 0.72),
+        ("teddy", 0.76, 0.82, 0.13, 0.82),
+        ("cones", 0.80, 0.84, 0.13, 0.75),
     ];
     for (scene, within, within_visible, wrong, right_matched) in scenes {
         use protocol::Side::{Left, Right};
@@ -151,4 +153,52 @@ fn coarse_to_fine_fusion_with_subpixel_points_keeps_its_floors() {
         );
         assert!(share(d.gt_in_wrong, d.gt_pixels) <= wrong, "{scene}: {d:?}");
     }
+}
+
+/// Issue 13 (`eyes::DEFAULT_TOLERATED_DISORDER`): at full size, a tall region whose boundary
+/// crosses, on a few of its lines, a small match already made is still matched. The 250×190
+/// window of Teddy's roof and the head in front of it, fused coarse to fine down to full size:
+/// the roof's 1-to-1 crossed a small correct match of the head on six of its lines, so with
+/// order imposed on every point (0) it was never made again once broken, and a third of the
+/// window's truth stayed unmatched (measured: 66.5 % of it in matched regions against 95.4 %
+/// with half tolerated, the fused points, before location, 69.9 and 68.8 % within 1 px).
+#[test]
+fn a_boundary_partly_out_of_order_leaves_no_surface_unmatched() {
+    use eyes::{FusionParams, View};
+    use protocol::Side::{Left, Right};
+    let open = |name: &str| {
+        let image = image::open(data(&format!("middlebury2003/teddy/{name}")))
+            .unwrap()
+            .into_luma8();
+        image::imageops::crop_imm(&image, 180, 110, 250, 190).to_image()
+    };
+    let (left, right, gt) = (open("im2.png"), open("im6.png"), open("disp2.png"));
+    let pyramid = |image: &image::GrayImage, side| -> Vec<protocol::RegionNetwork> {
+        [8, 4, 2, 1]
+            .iter()
+            .map(|&k| tests::network_of_image(image, side, k))
+            .collect()
+    };
+    let (ln, rn) = (pyramid(&left, Left), pyramid(&right, Right));
+    let lv: Vec<View> = ln.iter().map(View::new).collect();
+    let rv: Vec<View> = rn.iter().map(View::new).collect();
+    let levels: Vec<(&View, &View)> = lv.iter().zip(&rv).collect();
+    let score = |tolerated_disorder: f64| {
+        let params = FusionParams {
+            tolerated_disorder,
+            ..FusionParams::defaults(64)
+        };
+        let window = eyes::coarse_to_fine::DEFAULT_WINDOW;
+        let fusion =
+            eyes::coarse_to_fine::fuse_levels(&levels, params, window, None).expect("fusion halts");
+        tests::fusion_score(&ln[3], &fusion, &gt, 4.0)
+    };
+    let (tolerant, strict) = (score(eyes::DEFAULT_TOLERATED_DISORDER), score(0.0));
+    eprintln!("tolerated: {tolerant:?}\nnone tolerated: {strict:?}");
+    assert!(tolerant.matched >= 0.9, "{tolerant:?}");
+    assert!(strict.matched < 0.8, "{strict:?}");
+    assert!(
+        tolerant.within_1px >= strict.within_1px - 0.02,
+        "{tolerant:?} against {strict:?}"
+    );
 }

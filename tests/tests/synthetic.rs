@@ -61,6 +61,7 @@ fn fused(scene: &Scene, smoothness: bool, photometric: bool, growth: Growth) -> 
             lazy_growth: growth.lazy,
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
+            tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
             stop_after: None,
         },
     )
