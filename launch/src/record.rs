@@ -11,13 +11,11 @@
 use anyhow::{Context, Result};
 use protocol::{ipc, services, Side, PROTOCOL_VERSION};
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-pub const ENCODING: &str = "stereopsis-envelope";
-pub const RUN_METADATA: &str = "stereopsis.run";
+pub use launch::recording::{read, Recorded, Recording, ENCODING, RUN_METADATA};
 
 /// The recorded services: (canonical service name, message kind).
 pub fn channels() -> [(String, &'static str); 4] {
@@ -220,67 +218,6 @@ fn finish(mcap: Option<(McapHandle, String)>) -> Result<()> {
             .with_context(|| format!("{path}: cannot finish the recording"))?;
     }
     Ok(())
-}
-
-/// One recorded message.
-pub struct Recorded {
-    pub topic: String,
-    pub log_time: u64,
-    pub bytes: Vec<u8>,
-}
-
-/// A recording read back: its run metadata, our own messages in log-time order, and per
-/// other channel (Foxglove's) its schema and message count.
-pub struct Recording {
-    pub metadata: BTreeMap<String, String>,
-    pub messages: Vec<Recorded>,
-    pub others: BTreeMap<String, (String, u64, u64)>,
-}
-
-pub fn read(path: &Path) -> Result<Recording> {
-    let bytes = std::fs::read(path)
-        .with_context(|| format!("{}: cannot read the recording", path.display()))?;
-    let mut messages = Vec::new();
-    let mut others: BTreeMap<String, (String, u64, u64)> = BTreeMap::new();
-    for m in mcap::MessageStream::new(&bytes)
-        .with_context(|| format!("{}: not an MCAP recording", path.display()))?
-    {
-        let m = m.with_context(|| format!("{}: damaged recording", path.display()))?;
-        if m.channel.message_encoding != ENCODING {
-            let schema = m
-                .channel
-                .schema
-                .as_ref()
-                .map_or("-".into(), |s| s.name.clone());
-            let entry = others
-                .entry(m.channel.topic.clone())
-                .or_insert((schema, 0, 0));
-            entry.1 += 1;
-            entry.2 += m.data.len() as u64;
-            continue;
-        }
-        messages.push(Recorded {
-            topic: m.channel.topic.clone(),
-            log_time: m.log_time,
-            bytes: m.data.into_owned(),
-        });
-    }
-    messages.sort_by_key(|m| m.log_time);
-    let mut metadata = BTreeMap::new();
-    for record in mcap::read::LinearReader::new(&bytes)
-        .with_context(|| format!("{}: not an MCAP recording", path.display()))?
-    {
-        if let Ok(mcap::records::Record::Metadata(m)) = record {
-            if m.name == RUN_METADATA {
-                metadata = m.metadata;
-            }
-        }
-    }
-    Ok(Recording {
-        metadata,
-        messages,
-        others,
-    })
 }
 
 #[cfg(test)]

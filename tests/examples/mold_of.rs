@@ -104,23 +104,24 @@ fn main() {
 /// The fusion's bytes, from a file of one message or the first fusion of a recording (with
 /// that recording's first left network).
 fn read(path: &str) -> (Vec<u8>, Option<Vec<u8>>) {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     if !path.ends_with(".mcap") {
-        return (bytes, None);
+        return (
+            std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}")),
+            None,
+        );
     }
-    let (mut fusion, mut network) = (None, None);
-    for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{path}: {e}")) {
-        let m = m.unwrap_or_else(|e| panic!("{path}: {e}"));
-        let topic = &m.channel.topic;
-        if fusion.is_none() && topic.ends_with("stereopsis/fusion") {
-            fusion = Some(m.data.into_owned());
-        } else if network.is_none() && topic.ends_with("stereopsis/left/network") {
-            network = Some(m.data.into_owned());
-        }
-    }
+    let recording =
+        launch::recording::read(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e:#}"));
+    let first = |service: &str| {
+        recording
+            .messages
+            .iter()
+            .find(|m| m.topic.ends_with(service))
+            .map(|m| m.bytes.clone())
+    };
     (
-        fusion.unwrap_or_else(|| panic!("{path}: no fusion recorded")),
-        network,
+        first("stereopsis/fusion").unwrap_or_else(|| panic!("{path}: no fusion recorded")),
+        first("stereopsis/left/network"),
     )
 }
 
