@@ -2,7 +2,7 @@
 //! polygons covered, points projected through the rig into the robot's 3-space.
 
 use crate::order::{impose_order, OrderRule};
-use crate::outline::{ladders, rungs_of, StereoVertex};
+use crate::outline::{ladders, rungs_of, Rung, StereoVertex};
 use crate::polygons::{cover, Covering, Polygon};
 use crate::rig::Camera;
 use crate::scope::{surface_scope, ScopeParams, ScopeStats};
@@ -69,7 +69,18 @@ pub struct Model {
 }
 
 /// 3-BUILD of one fusion.
-pub fn build(fusion: &Fusion, camera: &Camera, params: &BuildParams) -> Model {
+/// The mold's outline before its covering: order imposed, each kept match's points stacked as
+/// rungs (with EYES's sub-pixel disparities where it located them), and the surface scope's
+/// rungs added. Also the points kept of each steregion, and what the scope did.
+pub struct Outline {
+    pub rungs: Vec<Rung>,
+    pub stereo: Vec<StereoVertex>,
+    pub kept: Vec<u32>,
+    pub scope: ScopeStats,
+}
+
+/// [`Outline`] of `fusion` (what [`build`] covers; diagnoses of the mold read it too).
+pub fn outline(fusion: &Fusion, params: &BuildParams) -> Outline {
     let kept = impose_order(fusion, params.order);
     let mut stereo: Vec<StereoVertex> = Vec::new();
     let mut rungs = Vec::new();
@@ -93,6 +104,21 @@ pub fn build(fusion: &Fusion, camera: &Camera, params: &BuildParams) -> Model {
     }
     let size: Vec<u32> = kept.iter().map(|k| k.len() as u32).collect();
     let (rungs, stereo, scope) = surface_scope(&rungs, &stereo, &size, &params.scope);
+    Outline {
+        rungs,
+        stereo,
+        kept: size,
+        scope,
+    }
+}
+
+pub fn build(fusion: &Fusion, camera: &Camera, params: &BuildParams) -> Model {
+    let Outline {
+        rungs,
+        stereo,
+        kept: size,
+        scope,
+    } = outline(fusion, params);
     let ladders = ladders(&rungs);
     let (mut polygons, mut edges) = (Vec::new(), Vec::new());
     let covering = Covering {

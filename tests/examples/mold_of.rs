@@ -138,19 +138,8 @@ fn diagnose(
     truth: &[Option<f32>],
     network: Option<&[u8]>,
 ) {
-    use build3d::outline::{rungs_of, StereoVertex};
     use std::collections::BTreeSet;
-    let kept = build3d::order::impose_order(fusion, params.order);
-    let mut stereo: Vec<StereoVertex> = Vec::new();
-    let mut rungs = Vec::new();
-    for (s, points) in kept.iter().enumerate() {
-        rungs.extend(rungs_of(s as u32, points, &mut |p| {
-            stereo.push(StereoVertex::of(p));
-            stereo.len() as u32 - 1
-        }));
-    }
-    let size: Vec<u32> = kept.iter().map(|k| k.len() as u32).collect();
-    let (rungs, _, _) = build3d::scope::surface_scope(&rungs, &stereo, &size, &params.scope);
+    let rungs = build3d::model::outline(fusion, params).rungs;
     let (w, h) = (fusion.width as usize, fusion.height as usize);
     let mut by_line = vec![Vec::new(); h];
     for r in &rungs {
@@ -210,7 +199,8 @@ fn diagnose(
             owner[r as usize] = s as u32;
         }
     }
-    let point_lines: Vec<BTreeSet<u32>> = kept
+    // The lines where each match keeps a point after order is imposed.
+    let point_lines: Vec<BTreeSet<u32>> = build3d::order::impose_order(fusion, params.order)
         .iter()
         .map(|points| points.iter().map(|p| p.line).collect())
         .collect();
