@@ -101,19 +101,14 @@ fn main() {
             // LAZY=1 or 0 overrides the default of lazy growth.
             lazy_growth: std::env::var("LAZY").map_or(eyes::DEFAULT_LAZY_GROWTH, |v| v == "1"),
             // HYSTERESIS=h overrides the default hysteresis of breaking (0: the thesis's).
-            hysteresis: std::env::var("HYSTERESIS").map_or(eyes::DEFAULT_HYSTERESIS, |v| {
-                v.parse().expect("HYSTERESIS: a number")
-            }),
+            hysteresis: tests::env_number("HYSTERESIS", eyes::DEFAULT_HYSTERESIS),
             // MOST_OCCLUDED=s overrides the largest share of a match that may be exclusively virtual.
-            most_occluded: std::env::var("MOST_OCCLUDED")
-                .map_or(eyes::DEFAULT_MOST_OCCLUDED, |v| {
-                    v.parse().expect("MOST_OCCLUDED: a share")
-                }),
+            most_occluded: tests::env_number("MOST_OCCLUDED", eyes::DEFAULT_MOST_OCCLUDED),
             // TOLERATED_DISORDER=s overrides the share of a change's points that may cross matches.
-            tolerated_disorder: std::env::var("TOLERATED_DISORDER")
-                .map_or(eyes::DEFAULT_TOLERATED_DISORDER, |v| {
-                    v.parse().expect("TOLERATED_DISORDER: a share")
-                }),
+            tolerated_disorder: tests::env_number(
+                "TOLERATED_DISORDER",
+                eyes::DEFAULT_TOLERATED_DISORDER,
+            ),
             stop_after: None,
         },
         window,

@@ -60,15 +60,12 @@ fn main() {
                 hysteresis: eyes::DEFAULT_HYSTERESIS,
                 seed: 1,
                 // MOST_OCCLUDED=s overrides the largest share of a match that may be exclusively virtual.
-                most_occluded: std::env::var("MOST_OCCLUDED")
-                    .map_or(eyes::DEFAULT_MOST_OCCLUDED, |v| {
-                        v.parse().expect("MOST_OCCLUDED: a share")
-                    }),
+                most_occluded: tests::env_number("MOST_OCCLUDED", eyes::DEFAULT_MOST_OCCLUDED),
                 // TOLERATED_DISORDER=s overrides the share of a change's points that may cross matches.
-                tolerated_disorder: std::env::var("TOLERATED_DISORDER")
-                    .map_or(eyes::DEFAULT_TOLERATED_DISORDER, |v| {
-                        v.parse().expect("TOLERATED_DISORDER: a share")
-                    }),
+                tolerated_disorder: tests::env_number(
+                    "TOLERATED_DISORDER",
+                    eyes::DEFAULT_TOLERATED_DISORDER,
+                ),
                 stop_after: None,
             },
         );

@@ -164,6 +164,15 @@ pub fn network_of_image(
     network
 }
 
+/// The number in the environment variable `name`, else `default`: how the measurement examples
+/// (`fuse_pair`, `suite`, `suite_points`) take a parameter to override.
+pub fn env_number(name: &str, default: f64) -> f64 {
+    std::env::var(name).map_or(default, |v| {
+        v.parse()
+            .unwrap_or_else(|_| panic!("{name}: a number, not {v:?}"))
+    })
+}
+
 /// An image as the messages carry it.
 pub fn grey_image(image: &image::GrayImage) -> protocol::GreyImage {
     protocol::GreyImage {
