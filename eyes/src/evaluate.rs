@@ -1434,8 +1434,9 @@ impl Line {
     }
 }
 
-/// The census rows of line y of both images, when the photometric evidence is on.
-type CensusRows<'v> = Option<(&'v [u128], &'v [u128])>;
+/// The census rows of line y of both images, when the photometric evidence is on, with the
+/// views' numbers and the line (what a kept comparison is known by).
+type CensusRows<'v> = Option<(&'v [u128], &'v [u128], [u64; 2], u32)>;
 
 fn census_rows<'v>(
     left: &'v View,
@@ -1446,7 +1447,12 @@ fn census_rows<'v>(
     if !params.photometric {
         return None;
     }
-    Some((left.census_row(y)?, right.census_row(y)?))
+    Some((
+        left.census_row(y)?,
+        right.census_row(y)?,
+        [left.id(), right.id()],
+        y,
+    ))
 }
 
 fn geometry(
@@ -1475,7 +1481,7 @@ fn geometry(
     let mut photo = [0u32; 2];
     if let Some(rows) = census {
         for g in groups.iter().filter(|g| g.possible) {
-            let [differ, set] = compare_stretched(g, rows);
+            let [differ, set] = compare_kept(g, rows);
             photo[0] += differ;
             photo[1] += set;
         }
@@ -1488,6 +1494,68 @@ fn geometry(
         doubt,
         photo,
     }
+}
+
+/// Groups at least this wide in the left image have their comparisons kept.
+const COMPARISONS_KEPT_FROM: i64 = 16;
+
+/// The comparisons kept per thread (direct-mapped: a new one takes its slot).
+const COMPARISON_SLOTS: usize = 4096;
+
+/// A kept comparison: its key (the views' numbers, the line, the group's extents and which of
+/// its boundaries are fusible, packed) and [bits that differ, bits set in either].
+type KeptComparison = ([u64; 4], [u32; 2]);
+
+thread_local! {
+    /// Each thread's kept comparisons ([`compare_kept`]): a pure function of the key, as the
+    /// views' numbers are never reused, so the same whichever thread found it.
+    static COMPARISONS: std::cell::RefCell<Vec<KeptComparison>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// [`compare_stretched`], kept for wide groups: a large match's expansions on the lines a
+/// growth step did not touch compare the groups they compared before (on the top half of
+/// full-size Cones, 86 % of the wide groups' comparisons), and a group costs its width, at full
+/// size the match's whole width on the line.
+fn compare_kept(
+    g: &Group,
+    (left, right, [left_id, right_id], y): (&[u128], &[u128], [u64; 2], u32),
+) -> [u32; 2] {
+    let rows = (left, right);
+    let narrow = g.left.east - g.left.west + 1 < COMPARISONS_KEPT_FROM;
+    // (Numbers past 32 bits are never kept: four thousand million views into a process.)
+    if narrow || left_id >> 32 != 0 || right_id >> 32 != 0 {
+        return compare_stretched(g, rows);
+    }
+    // The fusible boundaries' disparities are the extents' (see `group`): which are fusible
+    // is all the key needs of them. Extents are columns, within 32 bits.
+    let column = |x: i64| x as u32 as u64;
+    let fusible = g.west.is_some() as u64 | (g.east.is_some() as u64) << 1;
+    let key = [
+        left_id << 32 | right_id,
+        (y as u64) << 32 | column(g.left.west),
+        column(g.left.east) << 32 | column(g.right.west),
+        column(g.right.east) << 32 | fusible << 1 | 1,
+    ];
+    let hash = key.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
+        (h ^ x).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    let slot = (hash >> 40) as usize % COMPARISON_SLOTS;
+    COMPARISONS.with(|kept| {
+        let mut kept = kept.borrow_mut();
+        if kept.is_empty() {
+            // (No kept key ends in a clear bit.)
+            kept.resize(COMPARISON_SLOTS, ([0; 4], [0; 2]));
+        }
+        let (k, found) = kept[slot];
+        if k == key {
+            debug_assert_eq!(found, compare_stretched(g, rows));
+            return found;
+        }
+        let found = compare_stretched(g, rows);
+        kept[slot] = (key, found);
+        found
+    })
 }
 
 /// III D's line-by-line comparison, pixel by pixel: the group's right pixels brought onto its
@@ -3114,4 +3182,61 @@ fn roughness(f: &Facing, neighbour: &[FusedPoint]) -> f64 {
         deviation += (d1 - expected).abs();
     }
     (deviation / span).min(1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{compare_kept, compare_stretched, group, Span, COMPARISONS_KEPT_FROM};
+    use crate::control::SplitMix64;
+
+    fn span(west: i64, east: i64) -> Span {
+        Span {
+            west,
+            east,
+            covered: east - west + 1,
+            light: 0.0,
+            moments: [0.0; 3],
+        }
+    }
+
+    /// A kept comparison answers as the comparison does, and the rows of other views (under
+    /// their own numbers) are never answered by what was kept of the first.
+    #[test]
+    fn a_kept_comparison_is_the_comparison_of_its_own_views() {
+        const W: usize = 160;
+        let mut rng = SplitMix64(7);
+        let mut row = |rng: &mut SplitMix64| -> Vec<u128> {
+            (0..W)
+                .map(|_| (rng.next_u64() as u128) << 64 | rng.next_u64() as u128)
+                .collect()
+        };
+        let views = [
+            (row(&mut rng), row(&mut rng), [1u64, 2u64]),
+            (row(&mut rng), row(&mut rng), [3u64, 4u64]),
+        ];
+        let mut kept = 0;
+        for _ in 0..400 {
+            let lw = (rng.next_u64() % 60) as i64;
+            let le = lw + (rng.next_u64() % 90) as i64;
+            let rw = (lw - (rng.next_u64() % 20) as i64 + 5).max(0);
+            let re = (le - (rng.next_u64() % 20) as i64 + 5).clamp(rw, W as i64 - 1);
+            let g = group(span(lw, le), span(rw, re), 16);
+            if !g.possible {
+                continue;
+            }
+            kept += (le - lw + 1 >= COMPARISONS_KEPT_FROM) as u32;
+            // Each group twice on each view, the views alternating.
+            for _ in 0..2 {
+                for (left, right, ids) in &views {
+                    let rows = (&left[..], &right[..]);
+                    assert_eq!(
+                        compare_kept(&g, (left, right, *ids, 3)),
+                        compare_stretched(&g, rows),
+                        "group {lw}..{le} / {rw}..{re}"
+                    );
+                }
+            }
+        }
+        assert!(kept > 100, "wide groups are kept: {kept}");
+    }
 }

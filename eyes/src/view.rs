@@ -33,7 +33,13 @@ pub struct View<'a> {
     /// (see [`census`]), row by row, for the photometric evidence of III D's line-by-line
     /// comparison; made on first use (a fusion without that evidence never needs it).
     census: std::sync::OnceLock<Option<Vec<u128>>>,
+    /// This view's number, never given to another in the process: what is kept of its census
+    /// rows elsewhere ([`crate::evaluate`]'s kept comparisons) is kept under it.
+    id: u64,
 }
+
+/// The next view's number.
+static VIEWS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// Half the side of the census window: 7×7, 48 neighbours, two bits each.
 pub const CENSUS_RADIUS: i64 = 3;
@@ -148,6 +154,7 @@ impl<'a> View<'a> {
             conjuring_at: Vec::with_capacity(network.regions.len() + 1),
             prefix,
             census: std::sync::OnceLock::new(),
+            id: VIEWS.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         };
         let contrast = network.params.contrast as f64;
         for p in 0..network.regions.len() as u32 {
@@ -212,6 +219,11 @@ impl<'a> View<'a> {
     }
 
     /// The census signatures of `line`, if the network carries its intensity image.
+    /// This view's number, unique in the process.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
     pub fn census_row(&self, line: u32) -> Option<&[u128]> {
         let w = self.network.width as usize;
         Some(&self.census()?[line as usize * w..(line as usize + 1) * w])
