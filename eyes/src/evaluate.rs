@@ -3205,7 +3205,7 @@ mod tests {
     fn a_kept_comparison_is_the_comparison_of_its_own_views() {
         const W: usize = 160;
         let mut rng = SplitMix64(7);
-        let mut row = |rng: &mut SplitMix64| -> Vec<u128> {
+        let row = |rng: &mut SplitMix64| -> Vec<u128> {
             (0..W)
                 .map(|_| (rng.next_u64() as u128) << 64 | rng.next_u64() as u128)
                 .collect()
