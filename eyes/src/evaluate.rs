@@ -1514,9 +1514,9 @@ thread_local! {
 }
 
 /// [`compare_stretched`], kept for wide groups: a large match's expansions on the lines a
-/// growth step did not touch compare the groups they compared before (on the top half of
-/// full-size Cones, 86 % of the wide groups' comparisons), and a group costs its width, at full
-/// size the match's whole width on the line.
+/// growth step did not touch compare the groups they compared before (in the full-size centre
+/// of Teddy, 225×188, 86 % of the wide groups' comparisons), and a group costs its width, at
+/// full size the match's whole width on the line.
 fn compare_kept(
     g: &Group,
     (left, right, [left_id, right_id], y): (&[u128], &[u128], [u64; 2], u32),
