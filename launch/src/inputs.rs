@@ -7,12 +7,17 @@ use std::path::{Path, PathBuf};
 
 /// The largest image accepted (pixels), as the eyes enforce it.
 pub const MAX_PIXELS: u64 = 64 << 20;
-/// `--block auto` averages down until the longer side is at most this: the thesis worked on
-/// 100×100 windows averaged from 500×500, and the fusion's cost grows with the image. Without
-/// `--thesis` it is the finest level of the coarse-to-fine fusion, and 3-BUILD's per-pixel step
-/// works at the images' own size: fusing at twice this size measured no better and fifteen
-/// times slower (ARCHITECTURE.md, "Defaults").
-pub const AUTO_SIDE: u32 = 128;
+/// `--block auto` averages a stereo pair down until the longer side is at most this. Without
+/// `--thesis` it is the finest level of the coarse-to-fine fusion, and 3-BUILD's per-pixel
+/// step works at the images' own size. On Middlebury's 450×375 pairs (block 2) it measured as
+/// well as fusing at full size, at an eighth of the time, and better than the thesis's working
+/// size ([`PACED_SIDE`], block 4), at three to four times its time (ARCHITECTURE.md, "Session
+/// 34"): bad-1 Cones 3.3 / Teddy 5.7 % against 3.2 / 5.7 % at full size and 3.7 / 6.2 % at block 4.
+pub const AUTO_SIDE: u32 = 256;
+
+/// `--block auto` for a movie (frames must keep pace) and for `--thesis` (the thesis worked on
+/// 100×100 windows averaged from 500×500): the longer side at most this.
+pub const PACED_SIDE: u32 = 128;
 
 const EXTENSIONS: [&str; 8] = ["png", "pgm", "ppm", "pnm", "jpg", "jpeg", "tif", "tiff"];
 
@@ -100,10 +105,20 @@ pub fn common_size(pairs: &[(PathBuf, PathBuf)]) -> Result<(u32, u32)> {
     size.context("no frames")
 }
 
-/// `--block`: a factor, or `auto`.
-pub fn block_for(block: &str, (w, h): (u32, u32)) -> Result<u32> {
+/// The longest side `--block auto` leaves a run's images: [`PACED_SIDE`] for a movie of
+/// `frames` and for the thesis's process, else [`AUTO_SIDE`].
+pub fn auto_side(thesis: bool, frames: usize) -> u32 {
+    if thesis || frames > 1 {
+        PACED_SIDE
+    } else {
+        AUTO_SIDE
+    }
+}
+
+/// `--block`: a factor, or `auto` (the longer side at most `auto_side`).
+pub fn block_for(block: &str, (w, h): (u32, u32), auto_side: u32) -> Result<u32> {
     let k = if block == "auto" {
-        w.max(h).div_ceil(AUTO_SIDE).max(1)
+        w.max(h).div_ceil(auto_side).max(1)
     } else {
         match block.parse::<u32>() {
             Ok(k) if k >= 1 => k,
@@ -144,4 +159,26 @@ pub fn check_rig(build3d: &Path, rig: &Path) -> Result<RigSummary> {
             rig.display()
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{auto_side, block_for};
+
+    #[test]
+    fn a_pair_fuses_at_twice_the_thesis_size_and_a_movie_at_it() {
+        let middlebury = (450, 375);
+        let auto = |thesis, frames| block_for("auto", middlebury, auto_side(thesis, frames));
+        assert_eq!(auto(false, 1).unwrap(), 2);
+        assert_eq!(auto(false, 30).unwrap(), 4);
+        assert_eq!(auto(true, 1).unwrap(), 4);
+        // A 1.5 Mpixel pair: its longer side down to at most 256.
+        assert_eq!(
+            block_for("auto", (1400, 1100), auto_side(false, 1)).unwrap(),
+            6
+        );
+        assert_eq!(block_for("3", middlebury, auto_side(false, 1)).unwrap(), 3);
+        assert!(block_for("0", middlebury, 256).is_err());
+        assert!(block_for("300", middlebury, 256).is_err());
+    }
 }

@@ -178,8 +178,9 @@ struct RunArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     max_disparity: Option<u32>,
     /// Block averaging k×k before extraction (the finest level of the fusion), or `auto`:
-    /// longer side at most 128 pixels, the thesis's working size (3-BUILD's per-pixel step
-    /// still works at the images' own size).
+    /// a pair's longer side at most 256 pixels (block 2 for 450×375: as accurate as fusing at
+    /// full size, an eighth of its time); a movie's, and with --thesis, at most 128 pixels, the
+    /// thesis's working size. 3-BUILD's per-pixel step works at the images' own size.
     #[arg(long, default_value = "auto")]
     block: String,
     /// The thesis's own process, to study and compare it: no photometric evidence, no

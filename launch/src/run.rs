@@ -132,7 +132,7 @@ pub fn plan(
 ) -> Result<Plan> {
     let binaries = Binaries::resolve(stages)?;
     let size = inputs::common_size(&pairs)?;
-    let block = inputs::block_for(block, size)?;
+    let block = inputs::block_for(block, size, inputs::auto_side(thesis, pairs.len()))?;
     let (width, height) = (size.0 / block, size.1 / block);
     // The thesis's process has no levels unless asked for some.
     let levels = if thesis && levels == "auto" {
