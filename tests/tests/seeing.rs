@@ -35,8 +35,9 @@ fn the_default_pipeline_sees_cones_and_teddy_at_their_own_size() {
     let mold = eval(&dir.join("mold"), &["--refine", "off"]);
     // (scene, most bad-1 with missing pixels counted as bad, the same without the per-pixel
     // step): measured 4.0 / 35.4 % and 6.4 / 32.1 % (session 19, slanted boxes and the weighted
-    // median along intensity edges; the mold's figures are session 15's).
-    let scenes = [("cones", 0.05, 0.37), ("teddy", 0.08, 0.34)];
+    // median along intensity edges; the mold's figures are session 15's); session 34, a pair
+    // fused at block 2 by default, 3.3 / 24.5 % and 5.7 / 30.1 %.
+    let scenes = [("cones", 0.04, 0.28), ("teddy", 0.065, 0.33)];
     for (k, (scene, most, most_mold)) in scenes.into_iter().enumerate() {
         let (d, t, m) = (&default[k], &thesis[k], &mold[k]);
         assert_eq!(d["scene"], scene);
