@@ -218,12 +218,12 @@ impl<'a> View<'a> {
             .as_deref()
     }
 
-    /// The census signatures of `line`, if the network carries its intensity image.
     /// This view's number, unique in the process.
     pub fn id(&self) -> u64 {
         self.id
     }
 
+    /// The census signatures of `line`, if the network carries its intensity image.
     pub fn census_row(&self, line: u32) -> Option<&[u128]> {
         let w = self.network.width as usize;
         Some(&self.census()?[line as usize * w..(line as usize + 1) * w])
