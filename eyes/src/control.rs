@@ -201,6 +201,15 @@ pub struct FusionParams {
     /// the thesis's process, where order is not imposed during fusion): see
     /// [`DEFAULT_TOLERATED_DISORDER`] and `Fuser::disordered_with`.
     pub tolerated_disorder: f64,
+    /// Beyond the thesis (issue 15): after a change, the match finder goes on down the unfused
+    /// list from the region that made it, back to the front only once it reaches the end,
+    /// instead of starting again at the front (III E: "the regions at the beginning of the
+    /// unfused list may be repeatedly considered"). A region touched again and again is then
+    /// attempted once per scan, not once per change: on a stereo movie with the hot start 24 to
+    /// 57 % more frames a second for at most 0.1 point of bad-1; on a single
+    /// pair, whose tall regions must decide first, it costs accuracy (ARCHITECTURE.md,
+    /// "Session 34"), so `eyes` sets it for a stream of frames only.
+    pub resume_scan: bool,
     /// Seed of the random choice made when every unfused region is postponed.
     pub seed: u64,
     /// Stop after this many changes (makes and breaks) and return the fusion so far: the
@@ -222,6 +231,7 @@ impl FusionParams {
             hysteresis: DEFAULT_HYSTERESIS,
             most_occluded: DEFAULT_MOST_OCCLUDED,
             tolerated_disorder: DEFAULT_TOLERATED_DISORDER,
+            resume_scan: false,
             seed: 1,
             stop_after: None,
         }
@@ -458,6 +468,9 @@ pub struct Fuser<'a> {
     /// finder looks (between two looks, growth touches the same regions step after step).
     touched: [Vec<u32>; 2],
     is_touched: [Vec<bool>; 2],
+    /// Where the match finder's next scan of the unfused list goes on from when
+    /// [`FusionParams::resume_scan`] is set: past the region whose attempt made the last change.
+    cursor: usize,
     /// Per line: the alive matches with fused points on it, each with its west-most point
     /// there (for the disorder check).
     line_matches: Vec<LineMatches>,
@@ -710,6 +723,7 @@ impl<'a> Fuser<'a> {
             ],
             most_freed: Vec::new(),
             pool: Pool::new(crate::pool::threads()),
+            cursor: 0,
         };
         for side in [Side::Left, Side::Right] {
             let view = fuser.view(side);
@@ -1757,10 +1771,24 @@ impl<'a> Fuser<'a> {
         let _span = tracing::trace_span!("find").entered();
         let batch_size = batch_size(self.pool.threads());
         loop {
-            // The next dirty regions still unfused, front first.
+            // The next dirty regions still unfused, front first (or, when the scan resumes,
+            // from the cursor on, and from the front once none is left past it).
             let mut batch: Vec<(usize, RegionRef, bool)> = Vec::new();
             while batch.len() < batch_size {
-                let Some(k) = self.dirty().pop_first() else {
+                let next = if self.params.resume_scan {
+                    let from = self.cursor;
+                    match self.dirty().pop_from(from) {
+                        Some(k) => Some(k),
+                        None if batch.is_empty() => {
+                            self.cursor = 0;
+                            self.dirty().pop_first()
+                        }
+                        None => None,
+                    }
+                } else {
+                    self.dirty().pop_first()
+                };
+                let Some(k) = next else {
                     break;
                 };
                 let r = self.unfused.entries[k].region;
@@ -1824,6 +1852,8 @@ impl<'a> Fuser<'a> {
                     for &(k, ..) in &batch[decided..] {
                         self.dirty.insert(k);
                     }
+                    // (Read only when the scan resumes.)
+                    self.cursor = batch[decided - 1].0 + 1;
                     return true;
                 }
             }

@@ -103,6 +103,11 @@ struct Args {
     /// during fusion). From 0 to 1.
     #[arg(long, default_value_t = eyes::DEFAULT_TOLERATED_DISORDER, value_parser = fraction)]
     tolerated_disorder: f64,
+    /// After a change, the match finder goes on down the unfused list instead of starting again
+    /// at its front (issue 15, beyond the thesis: `FusionParams::resume_scan`): `auto` (on for
+    /// a stream of frames, that is unless `--frames 1`), `on`, or `off` (the thesis's scan).
+    #[arg(long, value_enum, default_value_t = Scan::Auto)]
+    resume_scan: Scan,
     /// Coarse-to-fine fusion (when the eyes send coarser levels, `l_eye --levels`): the
     /// disparity window added to each side of a region's known range, in pixels of each
     /// finer level.
@@ -171,6 +176,14 @@ struct Args {
 /// A switch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum OnOff {
+    On,
+    Off,
+}
+
+/// The values of `--resume-scan`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Scan {
+    Auto,
     On,
     Off,
 }
@@ -409,6 +422,11 @@ fn fuse_one(
         hysteresis: args.hysteresis,
         most_occluded: args.most_occluded,
         tolerated_disorder: args.tolerated_disorder,
+        resume_scan: match args.resume_scan {
+            Scan::On => true,
+            Scan::Off => false,
+            Scan::Auto => args.frames != Some(1),
+        },
         stop_after: None,
     };
     let (fusion, begun) = fuse_frame(args, frame, (&lv, &rv), params, hot);

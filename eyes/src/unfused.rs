@@ -128,9 +128,38 @@ impl Positions {
         Positions { words, low: 0 }
     }
 
+    /// No position of a list of `n`.
+    pub fn none(n: usize) -> Self {
+        Positions {
+            words: vec![0; n.div_ceil(64)],
+            low: 0,
+        }
+    }
+
     pub fn insert(&mut self, k: usize) {
         self.words[k / 64] |= 1 << (k % 64);
         self.low = self.low.min(k / 64);
+    }
+
+    /// Removes and returns the front-most position at or after `from`.
+    pub fn pop_from(&mut self, from: usize) -> Option<usize> {
+        let mut w = (from / 64).max(self.low);
+        let mut mask = if w == from / 64 {
+            u64::MAX << (from % 64)
+        } else {
+            u64::MAX
+        };
+        while w < self.words.len() {
+            let bits = self.words[w] & mask;
+            if bits != 0 {
+                let bit = bits.trailing_zeros() as usize;
+                self.words[w] &= !(1u64 << bit);
+                return Some(w * 64 + bit);
+            }
+            mask = u64::MAX;
+            w += 1;
+        }
+        None
     }
 
     /// Removes and returns the front-most position.
@@ -168,5 +197,21 @@ mod tests {
         expected.extend(71..130);
         assert_eq!(seen, expected);
         assert_eq!(Positions::all(0).pop_first(), None);
+    }
+
+    #[test]
+    fn positions_from_a_cursor_come_in_order_and_none_past_the_last() {
+        let mut p = Positions::none(200);
+        for k in [2, 63, 64, 65, 130, 199] {
+            p.insert(k);
+        }
+        assert_eq!(p.pop_from(64), Some(64));
+        assert_eq!(p.pop_from(64), Some(65));
+        assert_eq!(p.pop_from(66), Some(130));
+        assert_eq!(p.pop_from(131), Some(199));
+        assert_eq!(p.pop_from(200), None);
+        assert_eq!(p.pop_from(3), Some(63));
+        assert_eq!(p.pop_first(), Some(2));
+        assert_eq!(p.pop_from(0), None);
     }
 }

@@ -152,6 +152,7 @@ fn occluded_features_behind_a_sheet_are_not_fused_into_an_illusion() {
         hysteresis: eyes::DEFAULT_HYSTERESIS,
         most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
         tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+        resume_scan: false,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

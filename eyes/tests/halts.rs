@@ -41,8 +41,10 @@ proptest! {
         let r_refs: Vec<&str> = right.iter().map(String::as_str).collect();
         let (l, _) = network(Side::Left, &l_refs, shade);
         let (r, _) = network(Side::Right, &r_refs, shade);
-        for (intensity, smoothness) in [(IntensityComparison::LineByLine, true), (IntensityComparison::AreaToArea, false)] {
-            let fusion = fuse(&View::new(&l), &View::new(&r), FusionParams { max_disparity, seed, intensity, smoothness, photometric: false, carried_growth: eyes::DEFAULT_CARRIED_GROWTH, lazy_growth: eyes::DEFAULT_LAZY_GROWTH, hysteresis: eyes::DEFAULT_HYSTERESIS, most_occluded: eyes::DEFAULT_MOST_OCCLUDED, tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER, stop_after: None })
+        // (The scan that goes on after a change, as a stream's frames are fused, with the
+        // first: it halts alike.)
+        for (intensity, smoothness, resume_scan) in [(IntensityComparison::LineByLine, true, false), (IntensityComparison::AreaToArea, false, false), (IntensityComparison::LineByLine, true, true)] {
+            let fusion = fuse(&View::new(&l), &View::new(&r), FusionParams { max_disparity, seed, intensity, smoothness, photometric: false, carried_growth: eyes::DEFAULT_CARRIED_GROWTH, lazy_growth: eyes::DEFAULT_LAZY_GROWTH, hysteresis: eyes::DEFAULT_HYSTERESIS, most_occluded: eyes::DEFAULT_MOST_OCCLUDED, tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER, resume_scan, stop_after: None })
                 .map_err(|e| TestCaseError::fail(e.to_string()))?;
             // Every region is in at most one steregion, and unfused exactly when in none.
             let mut seen = [vec![false; l.regions.len()], vec![false; r.regions.len()]];

@@ -132,6 +132,7 @@ fn fused(spider: (usize, usize, usize, usize), fly: (usize, usize, usize, usize)
         hysteresis: eyes::DEFAULT_HYSTERESIS,
         most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
         tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+        resume_scan: false,
         stop_after: None,
     };
     let fusion = fuse(&View::new(&l), &View::new(&r), params).unwrap();

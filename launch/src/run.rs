@@ -217,6 +217,8 @@ impl Plan {
                 "1",
                 "--tolerated-disorder",
                 "1",
+                "--resume-scan",
+                "off",
             ]);
         }
         if !self.hot_start {

@@ -50,6 +50,7 @@ fn fusion(c: &mut Criterion) {
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+            resume_scan: false,
             stop_after: None,
         };
         let evaluations = fuse(&lv, &rv, fusion_params).unwrap().stats.evaluations;
@@ -110,6 +111,7 @@ fn fusion_real(c: &mut Criterion) {
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+            resume_scan: false,
             stop_after: None,
         };
         let stats = fuse(&lv, &rv, fusion_params).unwrap().stats;
@@ -165,6 +167,7 @@ fn fusion_levels(c: &mut Criterion) {
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+            resume_scan: false,
             stop_after: None,
         };
         let thesis = FusionParams {
@@ -230,6 +233,7 @@ fn fusion_threads(c: &mut Criterion) {
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+            resume_scan: false,
             stop_after: None,
         };
         let window = eyes::coarse_to_fine::DEFAULT_WINDOW;

@@ -26,6 +26,7 @@ const FUSION: FusionParams = FusionParams {
     hysteresis: eyes::DEFAULT_HYSTERESIS,
     most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
     tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+    resume_scan: false,
     stop_after: None,
 };
 

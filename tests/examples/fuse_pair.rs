@@ -109,6 +109,8 @@ fn main() {
                 "TOLERATED_DISORDER",
                 eyes::DEFAULT_TOLERATED_DISORDER,
             ),
+            // RESUME_SCAN=1: the scan goes on after a change (as `eyes` does for a stream).
+            resume_scan: std::env::var("RESUME_SCAN").is_ok_and(|v| v == "1"),
             stop_after: None,
         },
         window,

@@ -112,3 +112,48 @@ fn eyes_fuses_cones_and_teddy_as_committed_and_above_its_floors() {
         );
     }
 }
+
+/// Issue 15: the scan that goes on after a change (`FusionParams::resume_scan`, what `eyes`
+/// fuses a stream of frames with) fuses the block-4 pairs the same on one thread and three,
+/// halts with fewer evaluations than the thesis's scan from the front, and keeps floors the
+/// current code meets. Session 34: Cones 89.0 % of the ground truth matched and 69.2 % of the
+/// points within 1 px, with 306 k evaluations against 1.95 M; Teddy 94.9 / 68.0 %, 171 k against
+/// 759 k.
+#[test]
+fn the_resumed_scan_is_deterministic_and_cheaper() {
+    for (scene, matched, within) in [("cones", 0.88, 0.67), ("teddy", 0.93, 0.65)] {
+        let open = |name: &str| block4(scene, name);
+        let (left, right) = (open("im2.png"), open("im6.png"));
+        let max_disparity = left.width() / 4;
+        let (ln, rn) = tests::networks(&left, &right);
+        let params = |resume_scan| eyes::FusionParams {
+            resume_scan,
+            ..eyes::FusionParams::defaults(max_disparity)
+        };
+        let fuse = |threads, resume| {
+            eyes::pool::with_threads(threads, || {
+                tests::fuse_networks_with(&ln, &rn, params(resume))
+            })
+        };
+        let (resumed, threaded, front) = (fuse(1, true), fuse(3, true), fuse(1, false));
+        assert_eq!(resumed.steregions, threaded.steregions, "{scene}");
+        let s = tests::fusion_score(&ln, &resumed, &open("disp2.png"), 16.0);
+        eprintln!(
+            "{scene}: {:.1} % matched, {:.1} % of the points within 1 px; {} evaluations against {}",
+            100.0 * s.matched,
+            100.0 * s.within_1px,
+            resumed.stats.evaluations,
+            front.stats.evaluations
+        );
+        assert!(
+            s.matched >= matched && s.within_1px >= within,
+            "{scene}: {s:?}"
+        );
+        assert!(
+            resumed.stats.evaluations < front.stats.evaluations,
+            "{scene}: {:?} against {:?}",
+            resumed.stats,
+            front.stats
+        );
+    }
+}

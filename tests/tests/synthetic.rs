@@ -62,6 +62,7 @@ fn fused(scene: &Scene, smoothness: bool, photometric: bool, growth: Growth) -> 
             hysteresis: eyes::DEFAULT_HYSTERESIS,
             most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
             tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+            resume_scan: false,
             stop_after: None,
         },
     )

@@ -139,5 +139,6 @@ pub const FUSION: eyes::FusionParams = eyes::FusionParams {
     hysteresis: eyes::DEFAULT_HYSTERESIS,
     most_occluded: eyes::DEFAULT_MOST_OCCLUDED,
     tolerated_disorder: eyes::DEFAULT_TOLERATED_DISORDER,
+    resume_scan: false,
     stop_after: None,
 };
