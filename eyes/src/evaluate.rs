@@ -1293,10 +1293,7 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Groups {
                     .flat_map(|s| [s.west, s.east, s.covered]),
             )
         };
-        let hash = key().fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
-            (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3)
-        });
-        let slot = (hash >> 40) as usize % DISTRIBUTION_SLOTS;
+        let slot = slot_of(key().map(|x| x as u64), DISTRIBUTION_SLOTS);
         if kept.is_empty() {
             kept.resize_with(DISTRIBUTION_SLOTS, || None);
         }
@@ -1311,6 +1308,15 @@ fn distribute(left: &[Span], right: &[Span], max_d: i64) -> Groups {
         kept[slot] = Some((key().collect(), steps));
         groups
     })
+}
+
+/// The slot of a direct-mapped table of `slots` where the key `words` is kept (FNV-1a over the
+/// words, its high bits).
+fn slot_of(words: impl Iterator<Item = u64>, slots: usize) -> usize {
+    let hash = words.fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+        (h ^ x).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    (hash >> 40) as usize % slots
 }
 
 /// Lines with at least this many (left × right) intervals have their distributions kept.
@@ -1537,10 +1543,7 @@ fn compare_kept(
         column(g.left.east) << 32 | column(g.right.west),
         column(g.right.east) << 32 | fusible << 1 | 1,
     ];
-    let hash = key.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
-        (h ^ x).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    let slot = (hash >> 40) as usize % COMPARISON_SLOTS;
+    let slot = slot_of(key.iter().copied(), COMPARISON_SLOTS);
     COMPARISONS.with(|kept| {
         let mut kept = kept.borrow_mut();
         if kept.is_empty() {

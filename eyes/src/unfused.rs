@@ -143,6 +143,9 @@ impl Positions {
 
     /// Removes and returns the front-most position at or after `from`.
     pub fn pop_from(&mut self, from: usize) -> Option<usize> {
+        // Scanned whole from `low`, the empty words passed hold nothing until an insert lowers
+        // `low` again: it moves past them.
+        let from_low = from <= self.low * 64;
         let mut w = (from / 64).max(self.low);
         let mut mask = if w == from / 64 {
             u64::MAX << (from % 64)
@@ -158,22 +161,16 @@ impl Positions {
             }
             mask = u64::MAX;
             w += 1;
+            if from_low {
+                self.low = w;
+            }
         }
         None
     }
 
     /// Removes and returns the front-most position.
     pub fn pop_first(&mut self) -> Option<usize> {
-        while self.low < self.words.len() {
-            let w = self.words[self.low];
-            if w != 0 {
-                let bit = w.trailing_zeros() as usize;
-                self.words[self.low] &= w - 1;
-                return Some(self.low * 64 + bit);
-            }
-            self.low += 1;
-        }
-        None
+        self.pop_from(0)
     }
 }
 
