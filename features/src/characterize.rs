@@ -37,6 +37,9 @@ pub struct Characterization {
     pub position_spans: Vec<Span>,
     /// The labels the traces were made on, framed (the network's interfaces walk them too).
     pub padded: Padded,
+    /// Per framed cell, the 4-sides (bit d for Freeman d) its region's outer trace found
+    /// outside the region (see [`Padded::trace_into`]).
+    pub outer: Vec<u8>,
 }
 
 impl Characterization {
@@ -157,6 +160,7 @@ pub fn characterize(
         ..Characterization::default()
     };
     out.padded = Padded::new(labels, w, h);
+    out.outer = vec![0; out.padded.len()];
     let padded = &out.padded;
     for r in 0..n {
         let codes_start = out.trace_codes.len();
@@ -166,6 +170,7 @@ pub fn characterize(
             (location[r].column, location[r].line),
             &mut out.trace_codes,
             &mut out.positions,
+            &mut out.outer,
         );
         let codes = &out.trace_codes[codes_start..];
         out.trace_spans.push(Span {

@@ -19,7 +19,7 @@ pub mod trace;
 mod union_find;
 
 use image::GrayImage;
-use protocol::{ExtractionParams, Region, RegionNetwork, Side, Span};
+use protocol::{ExtractionParams, Outsider, Region, RegionNetwork, Side, Span};
 
 /// Defaults chosen from measurements on real images; see `ARCHITECTURE.md`, "Defaults".
 pub const DEFAULT_CONTRAST: u8 = 8;
@@ -59,9 +59,17 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
     let (w, h) = (grouping.width, grouping.height);
     let n = grouping.region_count();
     let ch = characterize::characterize(image, &arrows, &grouping);
-    let adjacency =
-        network::Adjacency::build(&grouping.labels, w, h, &ch.intervals, &ch.interval_spans);
-    let enclosers = network::enclosers(&adjacency);
+    // One walk along every trace finds each region's contacts and their interfaces; the
+    // traces' scans give the enclosers, and so INSIDE and OUTSIDE.
+    let contacts = network::Contacts::walk(&ch.padded, &ch.positions, &ch.position_spans);
+    let enclosers = network::enclosers(
+        &ch.padded,
+        &ch.outer,
+        ch.stats
+            .iter()
+            .map(|s| (s.location.column, s.location.line)),
+    );
+    let (insiders, insider_spans) = network::insiders(&contacts, &enclosers);
     let (nearest, nearest_spans) = nearest::nearest(
         &grouping.labels,
         w,
@@ -69,43 +77,41 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         &ch.positions,
         &ch.position_spans,
         &enclosers,
-        &adjacency,
+        &contacts,
         params.nearest_reach,
     );
     let mut network = RegionNetwork {
         nearest,
+        insiders,
         ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
-    // The pools are sized before they are filled: insiders and outsiders are each at most the
-    // adjacency's contacts, and the interface spans rarely exceed one per trace position plus
-    // one per outsider.
+    // The pools are sized before they are filled: the outsiders are at most the contacts, and
+    // the interface spans rarely exceed one per trace position plus one per contact.
     network.regions.reserve_exact(n);
-    network.insiders.reserve(adjacency.contacts());
-    network.outsiders.reserve(adjacency.contacts());
+    network.outsiders.reserve(contacts.total());
     network
         .interfaces
-        .reserve(ch.positions.len() + adjacency.contacts());
-    let mut outsiders = Vec::new();
-    let mut scratch = network::OutsiderScratch::new(n);
+        .reserve(ch.positions.len() + contacts.total());
     for (r, stats) in ch.stats.iter().enumerate() {
-        let insiders_start = network.insiders.len();
-        outsiders.clear();
-        for &q in adjacency.of(r as u32) {
-            if enclosers[q as usize] == Some(r as u32) {
-                network.insiders.push(q);
-            } else {
-                outsiders.push(q);
+        let me = Some(r as u32);
+        // A neighbour the region does not enclose touches its trace: the contacts but the
+        // insiders among them.
+        let outsiders_start = network.outsiders.len();
+        for (q, spans) in contacts.of(r as u32) {
+            if enclosers[q as usize] != me {
+                network.outsiders.push(Outsider {
+                    region: q,
+                    interface: Span {
+                        start: network.interfaces.len() as u32,
+                        len: spans.len() as u32,
+                    },
+                });
+                // One or two spans as a rule: pushed, not copied by a call.
+                for &span in spans {
+                    network.interfaces.push(span);
+                }
             }
         }
-        let outsiders_start = network.outsiders.len();
-        network::outsiders_into(
-            &ch.padded,
-            ch.positions_of(r),
-            &outsiders,
-            &mut scratch,
-            &mut network.interfaces,
-            &mut network.outsiders,
-        );
         network.regions.push(Region {
             region_type: stats.region_type,
             location: stats.location,
@@ -116,13 +122,10 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
             shade_vector: stats.shade_vector,
             boundary_trace: ch.trace_spans[r],
             intervals: ch.interval_spans[r],
-            insiders: Span {
-                start: insiders_start as u32,
-                len: (network.insiders.len() - insiders_start) as u32,
-            },
+            insiders: insider_spans[r],
             outsiders: Span {
                 start: outsiders_start as u32,
-                len: outsiders.len() as u32,
+                len: (network.outsiders.len() - outsiders_start) as u32,
             },
             nearest: nearest_spans[r],
         });

@@ -5,289 +5,316 @@
 //! adjacent pair is related one of two ways: side by side (each OUTSIDE the other), or one
 //! enclosing the other (the enclosed one INSIDE, the encloser OUTSIDE it).
 //!
-//! "Enclosed" is computed on the region adjacency graph plus one node for the world beyond the
-//! image border: R encloses Q when every 4-connected path from Q to the border crosses R, i.e.
-//! R is an articulation point separating Q from the border node. One depth-first search
-//! (Tarjan's low-link) yields, for every region, its innermost encloser; the encloser chain
-//! holds every region that encloses it. This equals "inside the closed BOUNDARY_TRACE", which
-//! the property tests check.
+//! "Enclosed": R encloses Q when every 4-connected path from Q to the image's border crosses R,
+//! i.e. Q lies in a hole of R. This equals "inside the closed BOUNDARY_TRACE", which the
+//! property tests check. Everything here comes from the traces, without the region adjacency
+//! graph: one walk along each trace finds the regions it touches ([`Contacts`]), and the
+//! trace's own scan says which of its sides face the outside ([`enclosers`]).
 
 use crate::trace::Padded;
-use protocol::{Interval, Outsider, Span, TraceSpan};
+use protocol::{Span, TraceSpan};
 
-/// Adjacency of regions in compressed rows; `border[r]`: region r touches the image border.
-pub struct Adjacency {
+/// Every region's contacts: the regions 4-adjacent to a pixel of its boundary trace, ascending,
+/// each with the maximal runs of trace positions whose pixel is 4-adjacent to it (the interface
+/// substrings of II E), found in one walk along each trace over the framed labels.
+///
+/// Why the trace suffices for the whole network: a neighbour that a region does not enclose lies
+/// beyond its outer boundary, so it touches the trace; and of two adjacent regions at most one
+/// encloses the other, so every adjacent pair is a contact of at least one of them. A region's
+/// contacts are then its outsiders plus those of its insiders that touch the trace (where the
+/// region is one pixel thick around a hole); an insider always has its encloser as a contact.
+pub struct Contacts {
     offsets: Vec<u32>,
-    targets: Vec<u32>,
-    pub border: Vec<bool>,
+    regions: Vec<u32>,
+    /// Per contact, its span of `spans`.
+    interfaces: Vec<Span>,
+    spans: Vec<TraceSpan>,
 }
 
-impl Adjacency {
-    /// Builds the adjacency from each region's line intervals: the cells beside each interval
-    /// and along the lines above and below it, each neighbour taken once per region (a stamp
-    /// per region instead of sorting every contact).
-    pub fn build(
-        labels: &[u32],
-        w: usize,
-        h: usize,
-        intervals: &[Interval],
-        spans: &[Span],
-    ) -> Self {
-        let regions = spans.len();
-        let mut stamp = vec![u32::MAX; regions];
-        let mut offsets = Vec::with_capacity(regions + 1);
-        let mut targets = Vec::with_capacity(8 * regions);
-        let mut border = vec![false; regions];
-        for (r, span) in spans.iter().enumerate() {
-            let start = targets.len();
-            offsets.push(start as u32);
-            let me = r as u32;
-            stamp[r] = me;
-            let mut touch = |q: u32, targets: &mut Vec<u32>| {
-                if stamp[q as usize] != me {
-                    stamp[q as usize] = me;
-                    targets.push(q);
-                }
-            };
-            for iv in &intervals[span.range()] {
-                let (y, a, b) = (iv.line as usize, iv.start as usize, iv.end as usize);
-                let row = y * w;
-                if a > 0 {
-                    touch(labels[row + a - 1], &mut targets);
-                }
-                if b + 1 < w {
-                    touch(labels[row + b + 1], &mut targets);
-                }
-                if y > 0 {
-                    for &q in &labels[row - w + a..=row - w + b] {
-                        touch(q, &mut targets);
-                    }
-                }
-                if y + 1 < h {
-                    for &q in &labels[row + w + a..=row + w + b] {
-                        touch(q, &mut targets);
-                    }
-                }
-                if y == 0 || y + 1 == h || a == 0 || b + 1 == w {
-                    border[r] = true;
-                }
-            }
-            targets[start..].sort_unstable();
-        }
-        offsets.push(targets.len() as u32);
-        Adjacency {
-            offsets,
-            targets,
-            border,
-        }
-    }
-
-    /// The regions 4-adjacent to `r`, ascending.
-    pub fn of(&self, r: u32) -> &[u32] {
-        &self.targets[self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize]
-    }
-
-    /// The number of (region, neighbour) pairs, each way round.
-    pub fn contacts(&self) -> usize {
-        self.targets.len()
-    }
-
-    pub fn len(&self) -> usize {
-        self.border.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.border.is_empty()
-    }
-}
-
-/// For every region, its innermost encloser (`None` if nothing encloses it).
-pub fn enclosers(adjacency: &Adjacency) -> Vec<Option<u32>> {
-    let n = adjacency.len();
-    // Node 0 is the world beyond the border; region r is node r + 1. A node's neighbours are
-    // the world (first, if it touches the border) and then its regions, ascending; the world's
-    // are the border regions, ascending.
-    let border: Vec<u32> = (0..n as u32)
-        .filter(|&r| adjacency.border[r as usize])
-        .collect();
-    const UNSEEN: u32 = u32::MAX;
-    let mut disc = vec![UNSEEN; n + 1];
-    let mut low = vec![0u32; n + 1];
-    let mut parent = vec![u32::MAX; n + 1];
-    let mut preorder: Vec<u32> = Vec::with_capacity(n + 1);
-    // (node, the next and the end of its neighbour regions, as indices into `targets`, or
-    // into `border` for the world); the world as a neighbour is taken when the node is entered.
-    let targets = &adjacency.targets;
-    let mut stack: Vec<(u32, u32, u32)> = vec![(0, 0, border.len() as u32)];
-    disc[0] = 0;
-    preorder.push(0);
-    while let Some(&mut (v, ref mut next, end)) = stack.last_mut() {
-        if *next == end {
-            stack.pop();
-            if let Some(&(p, _, _)) = stack.last() {
-                low[p as usize] = low[p as usize].min(low[v as usize]);
-            }
-            continue;
-        }
-        let r = if v == 0 {
-            border[*next as usize]
-        } else {
-            targets[*next as usize]
-        };
-        *next += 1;
-        let u = r as usize + 1;
-        if disc[u] == UNSEEN {
-            disc[u] = preorder.len() as u32;
-            low[u] = disc[u];
-            parent[u] = v;
-            preorder.push(u as u32);
-            // The world, a neighbour of every border region, was seen first of all.
-            if adjacency.border[r as usize] && v != 0 {
-                low[u] = 0;
-            }
-            let (from, to) = (
-                adjacency.offsets[r as usize],
-                adjacency.offsets[r as usize + 1],
-            );
-            stack.push((u as u32, from, to));
-        } else if u as u32 != parent[v as usize] {
-            low[v as usize] = low[v as usize].min(disc[u]);
-        }
-    }
-    let mut encloser: Vec<Option<u32>> = vec![None; n + 1];
-    for &v in preorder.iter().skip(1) {
-        let p = parent[v as usize];
-        encloser[v as usize] = if p != 0 && low[v as usize] >= disc[p as usize] {
-            Some(p - 1)
-        } else {
-            encloser[p as usize]
-        };
-    }
-    encloser.remove(0);
-    encloser
-}
-
-/// Reusable memory of [`outsiders_into`].
-pub struct OutsiderScratch {
-    /// Per region, what the walk of the current region's trace knows of it (all zero for a
-    /// region that is not one of its outsiders), so that a side of a trace pixel finds its
-    /// outsider's state in one read.
-    state: Vec<Touching>,
-    /// The interface spans closed so far, each with the one its outsider closed before it (as
-    /// `Touching::closed`).
-    closed: Vec<(TraceSpan, u32)>,
-}
-
-/// An outsider of the region being walked: its index in the outsiders list plus one (0 for a
-/// region that is not an outsider), its interface span being extended, and the last span it
-/// closed (an index into `OutsiderScratch::closed` plus one, 0 for none).
+/// A region the walk of the current trace has touched: its interface span being extended (of
+/// length 0 for a region not yet touched), and the last span it closed (an index into the
+/// walk's closed spans plus one, 0 for none).
 #[derive(Debug, Clone, Copy)]
 struct Touching {
-    slot: u32,
     open: TraceSpan,
     closed: u32,
 }
 
 impl Touching {
     const NONE: Touching = Touching {
-        slot: 0,
         open: TraceSpan { start: 0, len: 0 },
         closed: 0,
     };
 }
 
-impl OutsiderScratch {
-    pub fn new(regions: usize) -> Self {
-        OutsiderScratch {
-            state: vec![Touching::NONE; regions],
-            closed: Vec::new(),
+impl Contacts {
+    /// Walks every region's trace (`positions[position_spans[r]]`, region r's) over the framed
+    /// labels it was traced on.
+    pub fn walk(padded: &Padded, positions: &[(u32, u32)], position_spans: &[Span]) -> Self {
+        let n = position_spans.len();
+        // Sized so that the pools rarely grow (and copy) while they are filled: on real images
+        // about one contact per trace position, and a fifth more interface spans.
+        let contacts = positions.len() + 4 * n;
+        let mut out = Contacts {
+            offsets: Vec::with_capacity(n + 1),
+            regions: Vec::with_capacity(contacts),
+            interfaces: Vec::with_capacity(contacts),
+            spans: Vec::with_capacity(contacts),
+        };
+        // Per region, what the walk of the current trace knows of it, so that a side of a trace
+        // pixel finds its region's state in one read; reset for each region it touched.
+        let mut state = vec![Touching::NONE; n];
+        // The interface spans closed so far, each with the one its region closed before it.
+        let mut closed: Vec<(TraceSpan, u32)> = Vec::new();
+        let mut touched: Vec<u32> = Vec::new();
+        let four = padded.four();
+        for span in position_spans {
+            out.offsets.push(out.regions.len() as u32);
+            closed.clear();
+            touched.clear();
+            for (i, &(x, y)) in positions[span.range()].iter().enumerate() {
+                let at = padded.index(x, y);
+                let i = i as u32;
+                // West, east, north, south (Freeman 4, 0, 2, 6), those of another label only;
+                // the frame (`u32::MAX`) has no state. Written out, so that the four stay
+                // unrolled.
+                let alike = padded.alike(at);
+                let mut side = |step: isize, bit: u8| {
+                    if alike & (1 << bit) != 0 {
+                        return;
+                    }
+                    let label = padded.at(at.wrapping_add_signed(step));
+                    let Some(touching) = state.get_mut(label as usize) else {
+                        return;
+                    };
+                    let span = &mut touching.open;
+                    let end = span.start + span.len;
+                    if span.len > 0 && end == i {
+                        span.len += 1;
+                    } else if span.len == 0 || end != i + 1 {
+                        // Not a pixel already counted (it touches the region on two sides):
+                        // the open span closes, and a new one opens.
+                        if span.len > 0 {
+                            closed.push((*span, touching.closed));
+                            touching.closed = closed.len() as u32;
+                        } else {
+                            touched.push(label);
+                        }
+                        *span = TraceSpan { start: i, len: 1 };
+                    }
+                };
+                side(four[0], 4);
+                side(four[1], 0);
+                side(four[2], 2);
+                side(four[3], 6);
+            }
+            touched.sort_unstable();
+            for &q in &touched {
+                let touching = std::mem::replace(&mut state[q as usize], Touching::NONE);
+                let start = out.spans.len();
+                out.spans.push(touching.open);
+                // Last closed first: reversed into trace order.
+                let mut entry = touching.closed;
+                while entry != 0 {
+                    let (span, before) = closed[entry as usize - 1];
+                    out.spans.push(span);
+                    entry = before;
+                }
+                out.spans[start..].reverse();
+                out.regions.push(q);
+                out.interfaces.push(Span {
+                    start: start as u32,
+                    len: (out.spans.len() - start) as u32,
+                });
+            }
         }
+        out.offsets.push(out.regions.len() as u32);
+        out
+    }
+
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The number of contacts of all regions.
+    pub fn total(&self) -> usize {
+        self.regions.len()
+    }
+
+    /// The contacts of `r`, ascending.
+    pub fn regions_of(&self, r: u32) -> &[u32] {
+        &self.regions[self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize]
+    }
+
+    /// Whether regions `r` and `q` are 4-adjacent: one is a contact of the other.
+    pub fn touch(&self, r: u32, q: u32) -> bool {
+        self.regions_of(r).binary_search(&q).is_ok() || self.regions_of(q).binary_search(&r).is_ok()
+    }
+
+    /// The contacts of `r`, ascending, and each one's interface spans.
+    pub fn of(&self, r: u32) -> impl Iterator<Item = (u32, &[TraceSpan])> {
+        let range = self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize;
+        self.regions[range.clone()]
+            .iter()
+            .zip(&self.interfaces[range])
+            .map(|(&q, span)| (q, &self.spans[span.range()]))
     }
 }
 
-/// Appends to `pool` one [`Outsider`] per region of `outsiders` (ascending), each with the
-/// maximal runs of trace positions whose pixel is 4-adjacent to it (the interface substrings of
-/// II E) appended to `interfaces`, in one walk along the trace over the framed labels.
-pub fn outsiders_into(
+/// For every region, its innermost encloser (`None` if nothing encloses it), from the region P
+/// on the cell above its LOCATION, in the order of the regions (P's LOCATION comes first).
+///
+/// Why: Q's LOCATION is on Q's top line, so the cell above it reaches the top of the image
+/// without crossing Q: Q encloses neither that cell nor P. A region R other than P that
+/// encloses Q has the 4-adjacent P in the same hole, so it encloses P; and one that encloses P
+/// encloses Q likewise (R is not Q). So Q's enclosers are P's, and P itself if P encloses Q:
+/// unless the side between P and Q is one that P's outer trace found outside P. A LOCATION on
+/// the first line has nothing above it, and nothing encloses the region.
+///
+/// `outer` is [`Characterization::outer`](crate::characterize::Characterization::outer).
+pub fn enclosers(
     padded: &Padded,
-    positions: &[(u32, u32)],
-    outsiders: &[u32],
-    scratch: &mut OutsiderScratch,
-    interfaces: &mut Vec<TraceSpan>,
-    pool: &mut Vec<Outsider>,
-) {
-    // A point (a trace of one position): every outsider touches its one pixel.
-    if positions.len() == 1 {
-        for &region in outsiders {
-            pool.push(Outsider {
-                region,
-                interface: Span {
-                    start: interfaces.len() as u32,
-                    len: 1,
-                },
-            });
-            interfaces.push(TraceSpan { start: 0, len: 1 });
-        }
-        return;
-    }
-    let (state, closed) = (&mut scratch.state, &mut scratch.closed);
-    for (k, &q) in outsiders.iter().enumerate() {
-        state[q as usize].slot = k as u32 + 1;
-    }
-    closed.clear();
-    let four = padded.four();
-    for (i, &(x, y)) in positions.iter().enumerate() {
-        let at = padded.index(x, y);
-        let i = i as u32;
-        // West, east, north, south (Freeman 4, 0, 2, 6), those of another label only; the
-        // frame (`u32::MAX`) has no state.
-        let alike = padded.alike(at);
-        for (step, bit) in four.into_iter().zip([4, 0, 2, 6]) {
-            if alike & (1 << bit) != 0 {
-                continue;
+    outer: &[u8],
+    locations: impl Iterator<Item = (u32, u32)>,
+) -> Vec<Option<u32>> {
+    const SOUTH: u8 = 1 << 6;
+    let mut encloser: Vec<Option<u32>> = Vec::new();
+    for (x, y) in locations {
+        encloser.push(if y == 0 {
+            None
+        } else {
+            let above = padded.index(x, y - 1);
+            let p = padded.at(above);
+            if outer[above] & SOUTH != 0 {
+                encloser[p as usize]
+            } else {
+                Some(p)
             }
-            let label = padded.at(at.wrapping_add_signed(step));
-            let Some(touching) = state.get_mut(label as usize) else {
-                continue;
-            };
-            if touching.slot == 0 {
-                continue;
-            }
-            let span = &mut touching.open;
-            let end = span.start + span.len;
-            if span.len > 0 && end == i {
-                span.len += 1;
-            } else if span.len == 0 || end != i + 1 {
-                // Not a pixel already counted (it touches the neighbour on two sides): the
-                // open span closes, and a new one opens.
-                if span.len > 0 {
-                    closed.push((*span, touching.closed));
-                    touching.closed = closed.len() as u32;
-                }
-                *span = TraceSpan { start: i, len: 1 };
-            }
-        }
-    }
-    for &region in outsiders {
-        let touching = std::mem::replace(&mut state[region as usize], Touching::NONE);
-        let start = interfaces.len();
-        if touching.open.len > 0 {
-            interfaces.push(touching.open);
-        }
-        // Last closed first: reversed into trace order.
-        let mut entry = touching.closed;
-        while entry != 0 {
-            let (span, before) = closed[entry as usize - 1];
-            interfaces.push(span);
-            entry = before;
-        }
-        interfaces[start..].reverse();
-        pool.push(Outsider {
-            region,
-            interface: Span {
-                start: start as u32,
-                len: (interfaces.len() - start) as u32,
-            },
         });
+    }
+    encloser
+}
+
+/// Every region's insiders, ascending, as a pool and one span per region: the regions whose
+/// innermost encloser it is and that touch it (such a region has its encloser as a contact).
+pub fn insiders(contacts: &Contacts, enclosers: &[Option<u32>]) -> (Vec<u32>, Vec<Span>) {
+    let n = enclosers.len();
+    let inside = |q: usize| {
+        enclosers[q].filter(|&r| contacts.regions_of(q as u32).binary_search(&r).is_ok())
+    };
+    let mut spans = vec![Span { start: 0, len: 0 }; n];
+    let mut total = 0;
+    for q in 0..n {
+        if let Some(r) = inside(q) {
+            spans[r as usize].len += 1;
+            total += 1;
+        }
+    }
+    let mut start = 0;
+    for span in &mut spans {
+        span.start = start;
+        start += span.len;
+    }
+    // Filled in the order of the regions: each span ascending.
+    let mut pool = vec![0u32; total];
+    let mut cursor: Vec<u32> = spans.iter().map(|s| s.start).collect();
+    for q in 0..n {
+        if let Some(r) = inside(q) {
+            pool[cursor[r as usize] as usize] = q as u32;
+            cursor[r as usize] += 1;
+        }
+    }
+    (pool, spans)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Enclosers, insiders and contacts of a picture of labels (one character a region,
+    /// numbered in the order of their first cells, as grouping numbers them).
+    /// Per region: its innermost encloser, its insiders and its contacts.
+    type Relations = (Vec<Option<u32>>, Vec<Vec<u32>>, Vec<Vec<u32>>);
+
+    fn network_of(rows: &[&str]) -> Relations {
+        let (h, w) = (rows.len(), rows[0].len());
+        let mut names: Vec<char> = Vec::new();
+        let mut locations = Vec::new();
+        let mut labels = Vec::new();
+        for (y, row) in rows.iter().enumerate() {
+            for (x, c) in row.chars().enumerate() {
+                if !names.contains(&c) {
+                    names.push(c);
+                    locations.push((x as u32, y as u32));
+                }
+                labels.push(names.iter().position(|&n| n == c).unwrap() as u32);
+            }
+        }
+        let padded = Padded::new(&labels, w, h);
+        let mut outer = vec![0; padded.len()];
+        let (mut codes, mut positions, mut spans) = (Vec::new(), Vec::new(), Vec::new());
+        for (r, &at) in locations.iter().enumerate() {
+            let start = positions.len();
+            padded.trace_into(r as u32, at, &mut codes, &mut positions, &mut outer);
+            spans.push(Span {
+                start: start as u32,
+                len: (positions.len() - start) as u32,
+            });
+        }
+        let contacts = Contacts::walk(&padded, &positions, &spans);
+        let enclosers = enclosers(&padded, &outer, locations.into_iter());
+        let (pool, insider_spans) = insiders(&contacts, &enclosers);
+        let n = names.len() as u32;
+        (
+            enclosers,
+            insider_spans
+                .iter()
+                .map(|s| pool[s.range()].to_vec())
+                .collect(),
+            (0..n).map(|r| contacts.regions_of(r).to_vec()).collect(),
+        )
+    }
+
+    #[test]
+    fn a_thin_ring_touches_its_insider_along_its_trace_and_still_encloses_it() {
+        // 0 the world, 1 a ring one cell thick, 2 its hole.
+        let (enclosers, insiders, contacts) = network_of(&["00000", "01110", "01210", "01110"]);
+        assert_eq!(enclosers, vec![None, None, Some(1)]);
+        assert_eq!(insiders, vec![vec![], vec![2], vec![]]);
+        // The hole touches the ring's trace, so it is a contact, yet an insider.
+        assert_eq!(contacts[1], vec![0, 2]);
+        assert_eq!(contacts[2], vec![1]);
+    }
+
+    #[test]
+    fn nested_rings_enclose_innermost_first() {
+        let (enclosers, insiders, _) = network_of(&[
+            "1111111", "1222221", "1233321", "1234321", "1233321", "1222221", "1111111",
+        ]);
+        assert_eq!(enclosers, vec![None, Some(0), Some(1), Some(2)]);
+        assert_eq!(insiders, vec![vec![1], vec![2], vec![3], vec![]]);
+    }
+
+    #[test]
+    fn a_region_enclosed_by_two_together_is_enclosed_by_neither() {
+        // 2 and 3 together surround 4 within the ring 1 (itself within 0); neither alone
+        // encloses it, so 4's innermost encloser is 1, which it does not touch: an insider of
+        // no region.
+        let (enclosers, insiders, contacts) = network_of(&[
+            "0000000", "0111110", "0123310", "0124310", "0122310", "0111110", "0000000",
+        ]);
+        assert_eq!(
+            enclosers,
+            vec![None, Some(0), Some(1), Some(1), Some(1)],
+            "2 and 3 are in 1's hole, and 4 with them"
+        );
+        assert_eq!(insiders[0], vec![1]);
+        assert_eq!(insiders[1], vec![2, 3]);
+        assert!(insiders[2].is_empty() && insiders[3].is_empty());
+        assert_eq!(contacts[4], vec![2, 3]);
     }
 }

@@ -22,7 +22,14 @@ pub struct Trace {
 pub fn trace(labels: &[u32], width: usize, height: usize, label: u32, start: (u32, u32)) -> Trace {
     let padded = Padded::new(labels, width, height);
     let mut result = Trace::default();
-    padded.trace_into(label, start, &mut result.codes, &mut result.positions);
+    let mut outer = vec![0; padded.len()];
+    padded.trace_into(
+        label,
+        start,
+        &mut result.codes,
+        &mut result.positions,
+        &mut outer,
+    );
     result
 }
 
@@ -66,6 +73,35 @@ const NEXT: [[u8; 256]; 8] = {
                 }
                 k += 1;
             }
+            mask += 1;
+        }
+        arrived += 1;
+    }
+    table
+};
+
+/// Per direction of arrival and 8-neighbour mask, the 4-sides (bit d for Freeman d = 0, 2, 4, 6)
+/// that the Moore scan looks across, and finds outside the region, before its next move: all
+/// four for a point.
+const SCANNED: [[u8; 256]; 8] = {
+    let mut table = [[0u8; 256]; 8];
+    let mut arrived = 0;
+    while arrived < 8 {
+        let mut mask = 0;
+        while mask < 256 {
+            let mut sides = 0u8;
+            let mut k = 0;
+            while k < 8 {
+                let d = SCAN[arrived][k];
+                if mask & (1 << d) != 0 {
+                    break;
+                }
+                if d & 1 == 0 {
+                    sides |= 1 << d;
+                }
+                k += 1;
+            }
+            table[arrived][mask] = sides;
             mask += 1;
         }
         arrived += 1;
@@ -139,23 +175,45 @@ impl Padded {
         self.cells[index]
     }
 
+    /// The number of framed cells (the length of an `outer` mask of [`Padded::trace_into`]).
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+
     /// The offsets of the west, east, north and south neighbours.
     pub fn four(&self) -> [isize; 4] {
         let stride = self.stride as isize;
         [-1, 1, -stride, stride]
     }
 
-    /// [`trace`], appending the codes and positions to shared pools.
+    /// [`trace`], appending the codes and positions to shared pools, and marking in `outer`
+    /// (one mask per framed cell, as [`Padded::outer_sides`] reads it) the 4-sides of each
+    /// traced cell that the scan found outside the region.
+    ///
+    /// Why the scan's cells are outside: each is found where the scan turns from the cell
+    /// examined before it, 4-adjacent to it on the ring around the traced cell, and the first
+    /// of them is LOCATION's north, beyond the region. So every cell the outer trace's scan
+    /// crosses into lies in the one component of the region's complement that reaches the
+    /// image's frame.
     pub fn trace_into(
         &self,
         label: u32,
         start: (u32, u32),
         codes: &mut Vec<u8>,
         positions: &mut Vec<(u32, u32)>,
+        outer: &mut [u8],
     ) {
         // Every cell the trace stands on is of the region, so "the neighbour is of the region"
         // is "the neighbour shares the cell's label": the cell's mask.
-        let next = |at: usize, arrived: u8| NEXT[arrived as usize][self.alike[at] as usize];
+        let mut next = |at: usize, arrived: u8| {
+            let mask = self.alike[at] as usize;
+            outer[at] |= SCANNED[arrived as usize][mask];
+            NEXT[arrived as usize][mask]
+        };
         let codes_start = codes.len();
         positions.push(start);
         let origin = self.index(start.0, start.1);
