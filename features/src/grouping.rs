@@ -521,9 +521,14 @@ fn consume(
         found += (sets.is_singleton(r) & (c != 0x55) & (c != 0xAA)) as usize;
     }
     let mut points: Vec<Point> = Vec::new();
+    // The runs come in raster order: the line is followed, not divided out.
+    let mut y = 0;
     for &r in &maybe[..found] {
         let i = run_start[r as usize] as usize;
-        let (y, x) = (i / w, i % w);
+        while i >= (y + 1) * w {
+            y += 1;
+        }
+        let x = i - y * w;
         // The edges a point may be consumed across, keyed by gradient and then by the
         // order the scan weighs them in (north, east, south, west): the weakest edge to a
         // region of more than one cell wins, ties to the earlier. Branch-free (points are
@@ -564,12 +569,28 @@ fn consume(
     }
     // (point, the neighbour cell's run, the neighbour's root when the round began)
     let mut joins: Vec<(u32, u32, u32)> = Vec::new();
-    for _ in 0..CONSUMPTION_ROUNDS {
+    // Per run: a point consumed in the last round, whose joins are `last`.
+    let mut consumed = vec![false; count];
+    let mut last: Vec<(u32, u32, u32)> = Vec::new();
+    let neighbour = |point: &Point, key: u64| point.cell as usize + (key as u32) as usize - w;
+    for round in 0..CONSUMPTION_ROUNDS {
         joins.clear();
         // The joins wait until the scan is over: finds within the scan see the round's start.
         for point in &points {
-            for &key in point.candidates.iter().take_while(|&&key| key != u64::MAX) {
-                let q = point.cell as usize + (key as u32) as usize - w;
+            let candidates = point.candidates.iter().take_while(|&&key| key != u64::MAX);
+            // After the first round a point chooses, or fails to find, the same neighbour as
+            // in the last, unless one of its neighbours was a point the last round consumed:
+            // a neighbour of more than one cell stays so, and a region that forbade a union
+            // forbids it still.
+            if round > 0
+                && !candidates
+                    .clone()
+                    .any(|&key| consumed[run_of[neighbour(point, key)] as usize])
+            {
+                continue;
+            }
+            for &key in candidates {
+                let q = neighbour(point, key);
                 let root = sets.find(run_of[q]);
                 if sets.size_of_root(root) >= 2 {
                     joins.push((point.run, run_of[q], root));
@@ -587,6 +608,13 @@ fn consume(
             }
         }
         points.retain(|point| sets.is_singleton(point.run));
+        for &(p, _, _) in &last {
+            consumed[p as usize] = false;
+        }
+        for &(p, _, _) in &joins {
+            consumed[p as usize] = !sets.is_singleton(p);
+        }
+        std::mem::swap(&mut last, &mut joins);
     }
 }
 
