@@ -10,7 +10,8 @@
 //! at full size, of all points and of those not occluded (by the left-right check of the truth,
 //! `disp6.png` beside GT's `disp2.png`); and how far the located points are from the full-size
 //! truth. `POINTS=file` keeps the fused points for `locate_points`, `FUSION=file` the Fusion
-//! message for `mold_of`.
+//! message for `mold_of`. `GT_PRIOR=w` (a diagnosis) narrows BLOCK by the ground truth instead of
+//! coarser levels.
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
@@ -78,6 +79,41 @@ fn main() {
     levels.push((&lv, &rv));
     let window: u32 = std::env::var("WINDOW")
         .map_or(eyes::coarse_to_fine::DEFAULT_WINDOW, |v| v.parse().unwrap());
+    // GT_PRIOR=w, a diagnosis only: BLOCK fused alone, narrowed by the ground truth of both
+    // images (widened by w pixels) instead of a coarser fusion, for what a perfect prior would
+    // save (the truth's 0 is unknown: the full range).
+    let gt_prior = std::env::var("GT_PRIOR").ok().map(|v| {
+        let (w, h) = (lv.width(), lv.height());
+        let of = |truth: &image::GrayImage| -> Vec<Option<(u32, u32)>> {
+            let at_block = features::input::prepare(
+                truth,
+                InputOptions {
+                    window: None,
+                    block,
+                },
+            )
+            .unwrap();
+            (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .map(|(x, y)| {
+                    let d = at_block.get_pixel(x, y)[0] as f32 / scale;
+                    (d > 0.0).then(|| (d.floor() as u32, d.ceil() as u32))
+                })
+                .collect()
+        };
+        let right_truth = gt_right
+            .as_ref()
+            .expect("GT_PRIOR: the right image's truth");
+        eyes::prior::Prior {
+            width: w,
+            height: h,
+            known: [of(&gt_full), of(right_truth)],
+            window: v.parse().expect("GT_PRIOR: a window in pixels"),
+        }
+    });
+    if gt_prior.is_some() {
+        levels = vec![(&lv, &rv)];
+    }
     let t = Instant::now();
     let fusion = eyes::coarse_to_fine::fuse_levels(
         &levels,
@@ -114,7 +150,7 @@ fn main() {
             stop_after: None,
         },
         window,
-        None,
+        gt_prior.as_ref(),
     )
     .unwrap();
     let fuse_ms = t.elapsed().as_secs_f64() * 1e3;
