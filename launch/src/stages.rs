@@ -65,15 +65,19 @@ impl Binaries {
         // pipeline starts (each stage's node also tries, but a run whose stages all died left
         // no one to).
         match protocol::ipc::remove_dead_nodes() {
-            Ok((0, 0)) => {}
-            Ok((removed, failed)) => eprintln!(
-                "launch: removed the files of {removed} dead iceoryx2 node(s){}",
-                if failed > 0 {
-                    format!("; {failed} could not be removed")
-                } else {
-                    String::new()
+            Ok((removed, failed)) => {
+                if removed > 0 {
+                    eprintln!("launch: removed the files of {removed} dead iceoryx2 node(s)");
                 }
-            ),
+                // Harmless to this run (its stages make nodes of their own), but named, so that
+                // a user can remove what iceoryx2 cannot.
+                for failure in failed {
+                    eprintln!(
+                        "launch: warning: the files of a dead iceoryx2 node could not be removed \
+                         ({failure}); they do not affect this run"
+                    );
+                }
+            }
             Err(e) => eprintln!("launch: warning: listing iceoryx2's nodes: {e}"),
         }
         Ok(Binaries { paths })

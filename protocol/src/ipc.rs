@@ -66,16 +66,22 @@ pub fn node(name: &str) -> Result<Node, IpcError> {
 }
 
 /// Removes the files every dead node left behind (a process killed before it could clean up),
-/// as the launcher does before it starts a pipeline; returns how many were removed and how
-/// many could not be (another user's, or in use).
-pub fn remove_dead_nodes() -> Result<(usize, usize), IpcError> {
+/// as the launcher does before it starts a pipeline; returns how many were removed, and for each
+/// that could not be (another user's, in use, or left half-made by a process killed while it
+/// created its node) its files and iceoryx2's reason.
+pub fn remove_dead_nodes() -> Result<(usize, Vec<String>), IpcError> {
     set_log_level(LogLevel::Error);
-    let (mut removed, mut failed) = (0, 0);
+    let (mut removed, mut failed) = (0, Vec::new());
     iceoryx2::node::Node::<ipc::Service>::list(Config::global_config(), |state| {
         if let NodeState::Dead(view) = state {
+            // Its files are named by its id's value, under the nodes' directory.
+            let id = iceoryx2::node::NodeView::id(&view).value();
             match view.try_remove_stale_resources() {
                 Ok(_) => removed += 1,
-                Err(_) => failed += 1,
+                Err(e) => failed.push(format!(
+                    "{}/{id}*: {e:?}",
+                    Config::global_config().global.node_dir()
+                )),
             }
         }
         CallbackProgression::Continue
