@@ -23,8 +23,8 @@ fn main() {
         "arrows",
         "group",
         "characterize",
-        "contacts",
-        "enclosers and insiders",
+        "enclosers",
+        "the walk",
         "nearest",
         "extract",
     ];
@@ -44,9 +44,6 @@ fn main() {
         let t2 = t.elapsed();
         let ch = features::characterize::characterize(&image, &arrows, &grouping);
         let t3 = t.elapsed();
-        let contacts =
-            features::network::Contacts::walk(&ch.padded, &ch.positions, &ch.position_spans);
-        let t4 = t.elapsed();
         let enc = features::network::enclosers(
             &ch.padded,
             &ch.outer,
@@ -54,7 +51,9 @@ fn main() {
                 .iter()
                 .map(|s| (s.location.column, s.location.line)),
         );
-        let _insiders = features::network::insiders(&contacts, &enc);
+        let t4 = t.elapsed();
+        let walked =
+            features::network::Walked::walk(&ch.padded, &ch.positions, &ch.position_spans, &enc);
         let t5 = t.elapsed();
         let _n = features::nearest::nearest(
             &grouping.labels,
@@ -63,7 +62,7 @@ fn main() {
             &ch.positions,
             &ch.position_spans,
             &enc,
-            &contacts,
+            &walked,
             params.nearest_reach,
         );
         let t6 = t.elapsed();

@@ -19,7 +19,7 @@ pub mod trace;
 mod union_find;
 
 use image::GrayImage;
-use protocol::{ExtractionParams, Outsider, Region, RegionNetwork, Side, Span};
+use protocol::{ExtractionParams, Region, RegionNetwork, Side};
 
 /// Defaults chosen from measurements on real images; see `ARCHITECTURE.md`, "Defaults".
 pub const DEFAULT_CONTRAST: u8 = 8;
@@ -59,9 +59,8 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
     let (w, h) = (grouping.width, grouping.height);
     let n = grouping.region_count();
     let ch = characterize::characterize(image, &arrows, &grouping);
-    // One walk along every trace finds each region's contacts and their interfaces; the
-    // traces' scans give the enclosers, and so INSIDE and OUTSIDE.
-    let contacts = network::Contacts::walk(&ch.padded, &ch.positions, &ch.position_spans);
+    // The traces' scans give the enclosers, and one walk along every trace each region's
+    // outsiders with their interfaces, and its insiders.
     let enclosers = network::enclosers(
         &ch.padded,
         &ch.outer,
@@ -69,7 +68,7 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
             .iter()
             .map(|s| (s.location.column, s.location.line)),
     );
-    let (insiders, insider_spans) = network::insiders(&contacts, &enclosers);
+    let walked = network::Walked::walk(&ch.padded, &ch.positions, &ch.position_spans, &enclosers);
     let (nearest, nearest_spans) = nearest::nearest(
         &grouping.labels,
         w,
@@ -77,41 +76,25 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         &ch.positions,
         &ch.position_spans,
         &enclosers,
-        &contacts,
+        &walked,
         params.nearest_reach,
     );
+    let network::Walked {
+        outsiders,
+        outsider_spans,
+        interfaces,
+        insiders,
+        insider_spans,
+    } = walked;
     let mut network = RegionNetwork {
         nearest,
         insiders,
+        outsiders,
+        interfaces,
         ..RegionNetwork::empty(side, frame, w as u32, h as u32, *params)
     };
-    // The pools are sized before they are filled: the outsiders are at most the contacts, and
-    // the interface spans rarely exceed one per trace position plus one per contact.
     network.regions.reserve_exact(n);
-    network.outsiders.reserve(contacts.total());
-    network
-        .interfaces
-        .reserve(ch.positions.len() + contacts.total());
     for (r, stats) in ch.stats.iter().enumerate() {
-        let me = Some(r as u32);
-        // A neighbour the region does not enclose touches its trace: the contacts but the
-        // insiders among them.
-        let outsiders_start = network.outsiders.len();
-        for (q, spans) in contacts.of(r as u32) {
-            if enclosers[q as usize] != me {
-                network.outsiders.push(Outsider {
-                    region: q,
-                    interface: Span {
-                        start: network.interfaces.len() as u32,
-                        len: spans.len() as u32,
-                    },
-                });
-                // One or two spans as a rule: pushed, not copied by a call.
-                for &span in spans {
-                    network.interfaces.push(span);
-                }
-            }
-        }
         network.regions.push(Region {
             region_type: stats.region_type,
             location: stats.location,
@@ -123,10 +106,7 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
             boundary_trace: ch.trace_spans[r],
             intervals: ch.interval_spans[r],
             insiders: insider_spans[r],
-            outsiders: Span {
-                start: outsiders_start as u32,
-                len: (network.outsiders.len() - outsiders_start) as u32,
-            },
+            outsiders: outsider_spans[r],
             nearest: nearest_spans[r],
         });
     }

@@ -12,7 +12,7 @@
 //! OUTSIDERS/INSIDERS, so only distances ≥ 2 between non-adjacent regions are recorded; the
 //! relation is made symmetric with the smaller distance, so that two dots each see the other.
 
-use crate::network::Contacts;
+use crate::network::Walked;
 use protocol::{ArrowDirection, Nearest, Span};
 
 /// The nearest links of every region, ascending by region: a pool and one span per region.
@@ -25,7 +25,7 @@ pub fn nearest(
     positions: &[(u32, u32)],
     position_spans: &[Span],
     enclosers: &[Option<u32>],
-    contacts: &Contacts,
+    walked: &Walked,
     reach: u32,
 ) -> (Vec<Nearest>, Vec<Span>) {
     let n = position_spans.len();
@@ -61,7 +61,7 @@ pub fn nearest(
     found.sort_unstable();
     // The smallest distance of each pair comes first; pairs that also touch are already related.
     found.dedup_by_key(|&mut (r, l, _)| (r, l));
-    found.retain(|&(r, l, _)| !contacts.touch(r, l));
+    found.retain(|&(r, l, _)| !walked.touch(r, l));
     let mut pool = Vec::with_capacity(found.len());
     let mut spans = Vec::with_capacity(n);
     let mut entries = found.iter().peekable();

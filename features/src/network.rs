@@ -8,27 +8,27 @@
 //! "Enclosed": R encloses Q when every 4-connected path from Q to the image's border crosses R,
 //! i.e. Q lies in a hole of R. This equals "inside the closed BOUNDARY_TRACE", which the
 //! property tests check. Everything here comes from the traces, without the region adjacency
-//! graph: one walk along each trace finds the regions it touches ([`Contacts`]), and the
-//! trace's own scan says which of its sides face the outside ([`enclosers`]).
+//! graph: the trace's own scan says which of its sides face the outside ([`enclosers`]), and one
+//! walk along each trace finds the regions it touches ([`Walked`]).
 
 use crate::trace::Padded;
-use protocol::{Span, TraceSpan};
+use protocol::{Outsider, Span, TraceSpan};
 
-/// Every region's contacts: the regions 4-adjacent to a pixel of its boundary trace, ascending,
-/// each with the maximal runs of trace positions whose pixel is 4-adjacent to it (the interface
-/// substrings of II E), found in one walk along each trace over the framed labels.
+/// What one walk along every trace finds: each region's outsiders, ascending, with the maximal
+/// runs of trace positions whose pixel is 4-adjacent to each (the interface substrings of II E),
+/// and each region's insiders, ascending; as pools and one span per region, the message's own.
 ///
-/// Why the trace suffices for the whole network: a neighbour that a region does not enclose lies
-/// beyond its outer boundary, so it touches the trace; and of two adjacent regions at most one
-/// encloses the other, so every adjacent pair is a contact of at least one of them. A region's
-/// contacts are then its outsiders plus those of its insiders that touch the trace (where the
-/// region is one pixel thick around a hole); an insider always has its encloser as a contact.
-pub struct Contacts {
-    offsets: Vec<u32>,
-    regions: Vec<u32>,
-    /// Per contact, its span of `spans`.
-    interfaces: Vec<Span>,
-    spans: Vec<TraceSpan>,
+/// Why the trace suffices: a neighbour that a region does not enclose lies beyond its outer
+/// boundary, so it touches the trace; and a region's trace touches its encloser when they are
+/// adjacent (it does not enclose its encloser). The regions a trace touches are then its
+/// outsiders, and those of its insiders it touches where it is one pixel thick around a hole,
+/// which the enclosers tell apart.
+pub struct Walked {
+    pub outsiders: Vec<Outsider>,
+    pub outsider_spans: Vec<Span>,
+    pub interfaces: Vec<TraceSpan>,
+    pub insiders: Vec<u32>,
+    pub insider_spans: Vec<Span>,
 }
 
 /// A region the walk of the current trace has touched: its interface span being extended (of
@@ -47,20 +47,24 @@ impl Touching {
     };
 }
 
-impl Contacts {
+impl Walked {
     /// Walks every region's trace (`positions[position_spans[r]]`, region r's) over the framed
-    /// labels it was traced on.
-    pub fn walk(padded: &Padded, positions: &[(u32, u32)], position_spans: &[Span]) -> Self {
+    /// labels it was traced on, with every region's innermost encloser ([`enclosers`]).
+    pub fn walk(
+        padded: &Padded,
+        positions: &[(u32, u32)],
+        position_spans: &[Span],
+        enclosers: &[Option<u32>],
+    ) -> Self {
         let n = position_spans.len();
         // Sized so that the pools rarely grow (and copy) while they are filled: on real images
-        // about one contact per trace position, and a fifth more interface spans.
-        let contacts = positions.len() + 4 * n;
-        let mut out = Contacts {
-            offsets: Vec::with_capacity(n + 1),
-            regions: Vec::with_capacity(contacts),
-            interfaces: Vec::with_capacity(contacts),
-            spans: Vec::with_capacity(contacts),
-        };
+        // about one outsider per trace position, and a fifth more interface spans.
+        let room = positions.len() + 4 * n;
+        let mut outsiders = Vec::with_capacity(room);
+        let mut outsider_spans = Vec::with_capacity(n);
+        let mut interfaces = Vec::with_capacity(room);
+        // (encloser, insider), in the order of the insiders.
+        let mut inside: Vec<(u32, u32)> = Vec::new();
         // Per region, what the walk of the current trace knows of it, so that a side of a trace
         // pixel finds its region's state in one read; reset for each region it touched.
         let mut state = vec![Touching::NONE; n];
@@ -68,8 +72,7 @@ impl Contacts {
         let mut closed: Vec<(TraceSpan, u32)> = Vec::new();
         let mut touched: Vec<u32> = Vec::new();
         let four = padded.four();
-        for span in position_spans {
-            out.offsets.push(out.regions.len() as u32);
+        for (r, span) in position_spans.iter().enumerate() {
             closed.clear();
             touched.clear();
             for (i, &(x, y)) in positions[span.range()].iter().enumerate() {
@@ -109,59 +112,72 @@ impl Contacts {
                 side(four[3], 6);
             }
             touched.sort_unstable();
+            let (me, encloser) = (Some(r as u32), enclosers[r]);
+            let start = outsiders.len();
             for &q in &touched {
                 let touching = std::mem::replace(&mut state[q as usize], Touching::NONE);
-                let start = out.spans.len();
-                out.spans.push(touching.open);
+                if Some(q) == encloser {
+                    inside.push((q, r as u32));
+                }
+                if enclosers[q as usize] == me {
+                    continue;
+                }
+                let first = interfaces.len();
+                interfaces.push(touching.open);
                 // Last closed first: reversed into trace order.
                 let mut entry = touching.closed;
                 while entry != 0 {
                     let (span, before) = closed[entry as usize - 1];
-                    out.spans.push(span);
+                    interfaces.push(span);
                     entry = before;
                 }
-                out.spans[start..].reverse();
-                out.regions.push(q);
-                out.interfaces.push(Span {
-                    start: start as u32,
-                    len: (out.spans.len() - start) as u32,
+                interfaces[first..].reverse();
+                outsiders.push(Outsider {
+                    region: q,
+                    interface: Span {
+                        start: first as u32,
+                        len: (interfaces.len() - first) as u32,
+                    },
                 });
             }
+            outsider_spans.push(Span {
+                start: start as u32,
+                len: (outsiders.len() - start) as u32,
+            });
         }
-        out.offsets.push(out.regions.len() as u32);
-        out
+        // The insiders grouped by encloser, each group in the order of the regions.
+        let mut insider_spans = vec![Span { start: 0, len: 0 }; n];
+        for &(e, _) in &inside {
+            insider_spans[e as usize].len += 1;
+        }
+        let mut total = 0;
+        for span in &mut insider_spans {
+            span.start = total;
+            total += span.len;
+        }
+        let mut insiders = vec![0u32; inside.len()];
+        let mut cursor: Vec<u32> = insider_spans.iter().map(|s| s.start).collect();
+        for &(e, q) in &inside {
+            insiders[cursor[e as usize] as usize] = q;
+            cursor[e as usize] += 1;
+        }
+        Walked {
+            outsiders,
+            outsider_spans,
+            interfaces,
+            insiders,
+            insider_spans,
+        }
     }
 
-    pub fn len(&self) -> usize {
-        self.offsets.len() - 1
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The number of contacts of all regions.
-    pub fn total(&self) -> usize {
-        self.regions.len()
-    }
-
-    /// The contacts of `r`, ascending.
-    pub fn regions_of(&self, r: u32) -> &[u32] {
-        &self.regions[self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize]
-    }
-
-    /// Whether regions `r` and `q` are 4-adjacent: one is a contact of the other.
+    /// Whether regions `r` and `q` are 4-adjacent: every neighbour is an outsider or an insider.
     pub fn touch(&self, r: u32, q: u32) -> bool {
-        self.regions_of(r).binary_search(&q).is_ok() || self.regions_of(q).binary_search(&r).is_ok()
-    }
-
-    /// The contacts of `r`, ascending, and each one's interface spans.
-    pub fn of(&self, r: u32) -> impl Iterator<Item = (u32, &[TraceSpan])> {
-        let range = self.offsets[r as usize] as usize..self.offsets[r as usize + 1] as usize;
-        self.regions[range.clone()]
-            .iter()
-            .zip(&self.interfaces[range])
-            .map(|(&q, span)| (q, &self.spans[span.range()]))
+        self.outsiders[self.outsider_spans[r as usize].range()]
+            .binary_search_by_key(&q, |o| o.region)
+            .is_ok()
+            || self.insiders[self.insider_spans[r as usize].range()]
+                .binary_search(&q)
+                .is_ok()
     }
 }
 
@@ -199,45 +215,13 @@ pub fn enclosers(
     encloser
 }
 
-/// Every region's insiders, ascending, as a pool and one span per region: the regions whose
-/// innermost encloser it is and that touch it (such a region has its encloser as a contact).
-pub fn insiders(contacts: &Contacts, enclosers: &[Option<u32>]) -> (Vec<u32>, Vec<Span>) {
-    let n = enclosers.len();
-    let inside = |q: usize| {
-        enclosers[q].filter(|&r| contacts.regions_of(q as u32).binary_search(&r).is_ok())
-    };
-    let mut spans = vec![Span { start: 0, len: 0 }; n];
-    let mut total = 0;
-    for q in 0..n {
-        if let Some(r) = inside(q) {
-            spans[r as usize].len += 1;
-            total += 1;
-        }
-    }
-    let mut start = 0;
-    for span in &mut spans {
-        span.start = start;
-        start += span.len;
-    }
-    // Filled in the order of the regions: each span ascending.
-    let mut pool = vec![0u32; total];
-    let mut cursor: Vec<u32> = spans.iter().map(|s| s.start).collect();
-    for q in 0..n {
-        if let Some(r) = inside(q) {
-            pool[cursor[r as usize] as usize] = q as u32;
-            cursor[r as usize] += 1;
-        }
-    }
-    (pool, spans)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// Enclosers, insiders and contacts of a picture of labels (one character a region,
     /// numbered in the order of their first cells, as grouping numbers them).
-    /// Per region: its innermost encloser, its insiders and its contacts.
+    /// Per region: its innermost encloser, its insiders and its outsiders.
     type Relations = (Vec<Option<u32>>, Vec<Vec<u32>>, Vec<Vec<u32>>);
 
     fn network_of(rows: &[&str]) -> Relations {
@@ -265,29 +249,37 @@ mod tests {
                 len: (positions.len() - start) as u32,
             });
         }
-        let contacts = Contacts::walk(&padded, &positions, &spans);
         let enclosers = enclosers(&padded, &outer, locations.into_iter());
-        let (pool, insider_spans) = insiders(&contacts, &enclosers);
-        let n = names.len() as u32;
+        let walked = Walked::walk(&padded, &positions, &spans, &enclosers);
         (
             enclosers,
-            insider_spans
+            walked
+                .insider_spans
                 .iter()
-                .map(|s| pool[s.range()].to_vec())
+                .map(|s| walked.insiders[s.range()].to_vec())
                 .collect(),
-            (0..n).map(|r| contacts.regions_of(r).to_vec()).collect(),
+            walked
+                .outsider_spans
+                .iter()
+                .map(|s| {
+                    walked.outsiders[s.range()]
+                        .iter()
+                        .map(|o| o.region)
+                        .collect()
+                })
+                .collect(),
         )
     }
 
     #[test]
     fn a_thin_ring_touches_its_insider_along_its_trace_and_still_encloses_it() {
         // 0 the world, 1 a ring one cell thick, 2 its hole.
-        let (enclosers, insiders, contacts) = network_of(&["00000", "01110", "01210", "01110"]);
+        let (enclosers, insiders, outsiders) = network_of(&["00000", "01110", "01210", "01110"]);
         assert_eq!(enclosers, vec![None, None, Some(1)]);
         assert_eq!(insiders, vec![vec![], vec![2], vec![]]);
-        // The hole touches the ring's trace, so it is a contact, yet an insider.
-        assert_eq!(contacts[1], vec![0, 2]);
-        assert_eq!(contacts[2], vec![1]);
+        // The hole touches the ring's trace, yet is an insider, not an outsider.
+        assert_eq!(outsiders[1], vec![0]);
+        assert_eq!(outsiders[2], vec![1]);
     }
 
     #[test]
@@ -304,7 +296,7 @@ mod tests {
         // 2 and 3 together surround 4 within the ring 1 (itself within 0); neither alone
         // encloses it, so 4's innermost encloser is 1, which it does not touch: an insider of
         // no region.
-        let (enclosers, insiders, contacts) = network_of(&[
+        let (enclosers, insiders, outsiders) = network_of(&[
             "0000000", "0111110", "0123310", "0124310", "0122310", "0111110", "0000000",
         ]);
         assert_eq!(
@@ -315,6 +307,6 @@ mod tests {
         assert_eq!(insiders[0], vec![1]);
         assert_eq!(insiders[1], vec![2, 3]);
         assert!(insiders[2].is_empty() && insiders[3].is_empty());
-        assert_eq!(contacts[4], vec![2, 3]);
+        assert_eq!(outsiders[4], vec![2, 3]);
     }
 }
