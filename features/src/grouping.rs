@@ -450,11 +450,13 @@ fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
     // vectorise. A missing neighbour is the cell itself, which has arrows and so never
     // qualifies.
     let mut best_diff = vec![0u8; w];
+    // The line's claims before and after a step: a step reads one and writes the other, so that
+    // taking a claim is a blend, not a store made on a coin toss per cell.
+    let (mut before, mut after) = (vec![UNCLAIMED; w], vec![UNCLAIMED; w]);
     for y in 0..h {
         let row = y * w..(y + 1) * w;
         let (cells, here) = (&code[row.clone()], &px[row.clone()]);
-        let out = &mut claim[row.clone()];
-        out.fill(UNCLAIMED);
+        before.fill(UNCLAIMED);
         best_diff.fill(u8::MAX);
         for (k, &step) in steps.iter().enumerate() {
             // The cells lo..hi of the line that have a neighbour in this step's direction, and
@@ -469,20 +471,23 @@ fn claims(px: &[u8], code: &[ArrowCell], w: usize, h: usize) -> Vec<u8> {
             let n = hi.saturating_sub(lo);
             let (them, their_px) = (&code[from..from + n], &px[from..from + n]);
             let (mine, my_px) = (&cells[lo..lo + n], &here[lo..lo + n]);
-            let (out, best) = (&mut out[lo..lo + n], &mut best_diff[lo..lo + n]);
+            after.copy_from_slice(&before);
+            let (was, out) = (&before[lo..lo + n], &mut after[lo..lo + n]);
+            let best = &mut best_diff[lo..lo + n];
             let claim_k = EXTENDS + step as u8;
             for j in 0..n {
                 let diff = my_px[j].abs_diff(their_px[j]);
                 // Closest in intensity; ties go to the earlier step (the first qualifier is
                 // taken whatever its difference).
                 let qualifies = (them[j].0 == 0) & (mine[j].0 & masks[k] != 0);
-                let take = qualifies & ((diff < best[j]) | (out[j] == UNCLAIMED));
-                out[j] = if take { claim_k } else { out[j] };
+                let take = qualifies & ((diff < best[j]) | (was[j] == UNCLAIMED));
+                out[j] = if take { claim_k } else { was[j] };
                 best[j] = if take { diff } else { best[j] };
             }
+            std::mem::swap(&mut before, &mut after);
         }
-        for (c, cell) in out.iter_mut().zip(cells) {
-            *c = if cell.0 == 0 { ARROWLESS } else { *c };
+        for ((c, &was), cell) in claim[row].iter_mut().zip(&before).zip(cells) {
+            *c = if cell.0 == 0 { ARROWLESS } else { was };
         }
     }
     claim
