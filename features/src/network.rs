@@ -188,8 +188,11 @@ impl Walked {
 /// without crossing Q: Q encloses neither that cell nor P. A region R other than P that
 /// encloses Q has the 4-adjacent P in the same hole, so it encloses P; and one that encloses P
 /// encloses Q likewise (R is not Q). So Q's enclosers are P's, and P itself if P encloses Q:
-/// unless the side between P and Q is one that P's outer trace found outside P. A LOCATION on
-/// the first line has nothing above it, and nothing encloses the region.
+/// unless the side between P and Q is one that P's outer trace found outside P. (The scan finds
+/// only outside sides, and every one of them on some visit of its cell: Moore tracing with
+/// Jacob's stopping rule goes round the whole outer boundary. The property tests' enclosure by
+/// filling each trace checks both.) A LOCATION on the first line has nothing above it, and
+/// nothing encloses the region.
 ///
 /// `outer` is [`Characterization::outer`](crate::characterize::Characterization::outer).
 pub fn enclosers(
