@@ -42,12 +42,6 @@ pub struct Characterization {
     pub outer: Vec<u8>,
 }
 
-impl Characterization {
-    pub fn positions_of(&self, r: usize) -> &[(u32, u32)] {
-        &self.positions[self.position_spans[r].range()]
-    }
-}
-
 pub fn characterize(
     image: &GrayImage,
     arrows: &GradientArrows,
