@@ -472,6 +472,7 @@ enum LineSource<'c> {
 
 /// The spans of `a` and of `b` (each west to east, none overlapping) west to east into `out`.
 fn merge_by_west(a: &[Span], b: &[Span], out: &mut Vec<Span>) {
+    out.reserve(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
     while i < a.len() || j < b.len() {
         if j == b.len() || (i < a.len() && a[i].west < b[j].west) {
@@ -1380,7 +1381,8 @@ fn distribution_steps(left: &[Span], right: &[Span], max_d: i64) -> Vec<(u16, u1
             }
         }
     }
-    let mut steps = Vec::new();
+    // Each step takes at least one interval of each image.
+    let mut steps = Vec::with_capacity(n.min(m));
     let (mut i, mut j) = (0, 0);
     while i < n || j < m {
         let (a, b) = best[at(i, j)].2;

@@ -2,11 +2,12 @@
 //! fuses each pair and publishes the `Fusion` on `stereopsis/fusion`.
 
 /// EYES allocates with mimalloc: a fusion makes many small, short-lived allocations per
-/// evaluation, and takes 12 % fewer instructions with it than with the system allocator. (The
-/// other stages keep the system allocator: mimalloc's arenas triple their small footprint.)
-/// Without transparent huge pages ([`eyes::heap`]). No output depends on it.
+/// evaluation, and takes 12 % fewer instructions with it than with the system allocator, 3 %
+/// fewer again when blocks are asked aligned only where they must be ([`eyes::heap::Allocator`]).
+/// (The other stages keep the system allocator: mimalloc's arenas triple their small
+/// footprint.) Without transparent huge pages ([`eyes::heap`]). No output depends on it.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: eyes::heap::Allocator = eyes::heap::Allocator;
 
 use anyhow::{Context, Result};
 use clap::Parser;

@@ -7,7 +7,7 @@
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: eyes::heap::Allocator = eyes::heap::Allocator;
 
 use build3d::{build, disparity::disparity_map, BuildParams, Rig};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};

@@ -15,7 +15,7 @@
 
 /// EYES's allocator, so that the figures are the `eyes` process's (see `eyes/src/main.rs`).
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: eyes::heap::Allocator = eyes::heap::Allocator;
 
 use eyes::{FusionParams, IntensityComparison, View};
 use features::input::{load, InputOptions};

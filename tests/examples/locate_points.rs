@@ -7,7 +7,7 @@
 //! (the points of a fusion at block 1; Middlebury 2003: GT = disp2.png, SCALE = 4).
 
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: eyes::heap::Allocator = eyes::heap::Allocator;
 
 use eyes::{FusedPoint, View};
 use protocol::Side;

@@ -7,7 +7,7 @@
 //! `cargo run --release -p tests --example suite`
 
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: eyes::heap::Allocator = eyes::heap::Allocator;
 
 use build3d::{build, disparity::disparity_map, BuildParams, Rig};
 use tests::rds::{disparity_of, Stereogram};

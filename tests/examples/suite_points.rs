@@ -6,7 +6,7 @@
 //! `cargo run --release -p tests --example suite_points -- [SIZE] [BLOCK]` (default 256, 4)
 
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: eyes::heap::Allocator = eyes::heap::Allocator;
 
 use tests::scenes::{random_bar, rocks, slanted_plane, wedding_cake};
 
