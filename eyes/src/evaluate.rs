@@ -299,14 +299,24 @@ impl Span {
         (n * sxi - sx * self.light) / det
     }
 
+    /// The spans as one: one pass, each sum in the spans' order from −0.0, as `Iterator::sum`
+    /// adds floats (so the same bits as five sums).
     fn join(spans: &[Span]) -> Span {
-        Span {
+        let mut joined = Span {
             west: spans[0].west,
             east: spans[spans.len() - 1].east,
-            covered: spans.iter().map(|s| s.covered).sum(),
-            light: spans.iter().map(|s| s.light).sum(),
-            moments: [0, 1, 2].map(|k| spans.iter().map(|s| s.moments[k]).sum()),
+            covered: 0,
+            light: -0.0,
+            moments: [-0.0; 3],
+        };
+        for s in spans {
+            joined.covered += s.covered;
+            joined.light += s.light;
+            for k in 0..3 {
+                joined.moments[k] += s.moments[k];
+            }
         }
+        joined
     }
 }
 
@@ -1417,9 +1427,9 @@ impl std::ops::Deref for Groups {
 #[derive(Debug, Clone, PartialEq)]
 struct Line {
     y: u32,
-    /// Present in the left / right image.
-    in_left: Option<Span>,
-    in_right: Option<Span>,
+    /// Present in the left / right image: its west and east columns there.
+    in_left: Option<(i64, i64)>,
+    in_right: Option<(i64, i64)>,
     groups: Groups,
     /// Doubt of this line so far (geometric, then smoothness), within 10/H.
     doubt: f64,
@@ -1471,8 +1481,8 @@ fn geometry(
     per_line: f64,
     census: CensusRows,
 ) -> Line {
-    let in_left = (!ls.is_empty()).then(|| Span::join(ls));
-    let in_right = (!rs.is_empty()).then(|| Span::join(rs));
+    let extent = |spans: &[Span]| Some((spans.first()?.west, spans.last()?.east));
+    let (in_left, in_right) = (extent(ls), extent(rs));
     if ls.is_empty() || rs.is_empty() {
         // Exclusively virtual in at least one image: the whole line must be occluded.
         return Line {
@@ -2769,8 +2779,8 @@ fn excuse_scans(
 ) {
     if line.groups.is_empty() {
         match (line.in_left, line.in_right) {
-            (Some(l), None) => scan(Side::Right, (l.west - d, l.east - d), whole),
-            (None, Some(r)) => scan(Side::Left, (r.west + d, r.east + d), whole),
+            (Some((west, east)), None) => scan(Side::Right, (west - d, east - d), whole),
+            (None, Some((west, east))) => scan(Side::Left, (west + d, east + d), whole),
             // Nothing to search: an excuse without occluders.
             _ => scan(Side::Left, (1, 0), whole),
         }
