@@ -1773,7 +1773,7 @@ impl<'a> Fuser<'a> {
         loop {
             // The next dirty regions still unfused, front first (or, when the scan resumes,
             // from the cursor on, and from the front once none is left past it).
-            let mut batch: Vec<(usize, RegionRef, bool)> = Vec::new();
+            let mut batch: Vec<(usize, RegionRef, bool)> = Vec::with_capacity(batch_size);
             while batch.len() < batch_size {
                 let next = if self.params.resume_scan {
                     let from = self.cursor;

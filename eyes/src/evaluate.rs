@@ -377,7 +377,10 @@ impl LineSpans {
         for k in 0..spans.starts.len() - 1 {
             let (begin, end) = (spans.starts[k], spans.starts[k + 1]);
             let n = merge_touching(&mut spans.spans[begin..end]);
-            spans.spans.copy_within(begin..begin + n, kept);
+            // In place until a line merged some spans (most lines' spans stay where they are).
+            if begin != kept {
+                spans.spans.copy_within(begin..begin + n, kept);
+            }
             spans.starts[k] = kept;
             kept += n;
         }

@@ -253,7 +253,7 @@ impl Pool {
         f: impl Fn(usize) -> T + Sync,
         mut stop: impl FnMut(&T) -> bool,
     ) -> Vec<T> {
-        let mut out = Vec::new();
+        let mut out = Vec::with_capacity(n);
         if self.helpers.is_empty() || n < 2 || IN_BATCH.with(|b| b.get()) {
             for k in 0..n {
                 let value = f(k);
