@@ -577,6 +577,7 @@ impl Totals {
         pixels: bool,
         (width_left, width_right): (i64, i64),
     ) -> Self {
+        let groups: &[Group] = &line.groups;
         let possible = line.possible();
         let mut shape = line.doubt;
         if let (Some(prev), Some(next)) = (prev, next) {
@@ -589,41 +590,51 @@ impl Totals {
             };
             let dif = trend(Line::west) + trend(Line::east);
             if dif != 0.0 {
-                let wl: i64 = line.groups.iter().map(|g| g.virtual_width.0).sum();
-                let wr: i64 = line.groups.iter().map(|g| g.virtual_width.1).sum();
-                let fl = wl - line.groups.iter().map(|g| g.occluded.0).sum::<i64>();
-                let fr = wr - line.groups.iter().map(|g| g.occluded.1).sum::<i64>();
+                let (mut wl, mut wr, mut fl, mut fr) = (0i64, 0i64, 0i64, 0i64);
+                for g in groups {
+                    wl += g.virtual_width.0;
+                    wr += g.virtual_width.1;
+                    fl += g.virtual_width.0 - g.occluded.0;
+                    fr += g.virtual_width.1 - g.occluded.1;
+                }
                 let rough = per_line
                     * ((dif / 2.0).min(fl as f64) / wl as f64
                         + (dif / 2.0).min(fr as f64) / wr as f64);
                 shape = (shape + rough).min(per_line);
             }
         }
-        let seen = line.groups.iter().any(|g| {
-            (g.west.is_some() && g.left.west > 0 && g.right.west > 0)
+        // Each line with fusible groups weighs equally; within a line, each group. One pass
+        // over the groups (the sum of intensities in their order from −0.0, as
+        // `Iterator::sum` adds).
+        let (mut seen, mut fusible, mut sum) = (false, 0usize, -0.0f64);
+        let (mut least_fused, mut least_possible) = (i64::MAX, i64::MAX);
+        for g in groups {
+            seen |= (g.west.is_some() && g.left.west > 0 && g.right.west > 0)
                 || (g.east.is_some()
                     && g.left.east < width_left - 1
-                    && g.right.east < width_right - 1)
-        });
-        // Each line with fusible groups weighs equally; within a line, each group.
+                    && g.right.east < width_right - 1);
+            for d in [g.west, g.east].into_iter().flatten() {
+                least_fused = least_fused.min(d);
+            }
+            if !g.possible {
+                continue;
+            }
+            fusible += 1;
+            least_possible = least_possible.min((g.left.west - g.right.east).max(0));
+            let mean = (g.left.light / g.left.covered as f64
+                - g.right.light / g.right.covered as f64)
+                .abs();
+            sum += if pixels {
+                // The west-to-east trends: the difference of the slopes, as the intensity it
+                // makes at the group's ends.
+                let n = g.left.covered.min(g.right.covered) as f64;
+                mean + (g.left.slope() - g.right.slope()).abs() * (n - 1.0) / 2.0
+            } else {
+                mean
+            };
+        }
         let intensity = if possible {
-            let groups = line.groups.iter().filter(|g| g.possible);
-            let sum: f64 = groups
-                .clone()
-                .map(|g| {
-                    let mean = (g.left.light / g.left.covered as f64
-                        - g.right.light / g.right.covered as f64)
-                        .abs();
-                    if !pixels {
-                        return mean;
-                    }
-                    // The west-to-east trends: the difference of the slopes, as the intensity
-                    // it makes at the group's ends.
-                    let n = g.left.covered.min(g.right.covered) as f64;
-                    mean + (g.left.slope() - g.right.slope()).abs() * (n - 1.0) / 2.0
-                })
-                .sum();
-            exact(sum / groups.count() as f64)
+            exact(sum / fusible as f64)
         } else {
             0
         };
@@ -640,20 +651,8 @@ impl Totals {
             } else {
                 0
             },
-            least_fused: line
-                .groups
-                .iter()
-                .flat_map(|g| [g.west, g.east])
-                .flatten()
-                .min()
-                .unwrap_or(i64::MAX),
-            least_possible: line
-                .groups
-                .iter()
-                .filter(|g| g.possible)
-                .map(|g| (g.left.west - g.right.east).max(0))
-                .min()
-                .unwrap_or(i64::MAX),
+            least_fused,
+            least_possible,
         }
     }
 }
