@@ -578,17 +578,26 @@ impl Totals {
         (width_left, width_right): (i64, i64),
     ) -> Self {
         let groups: &[Group] = &line.groups;
-        let possible = line.possible();
+        let possible = groups.iter().any(|g| g.possible);
         let mut shape = line.doubt;
         if let (Some(prev), Some(next)) = (prev, next) {
-            // Disparity smoothness along the outer vertical boundaries.
-            let trend = |side: fn(&Line) -> Option<i64>| -> f64 {
-                match (side(prev), side(line), side(next)) {
+            // Disparity smoothness along the outer vertical boundaries (each line's groups
+            // looked up once for both).
+            let ends = |l: &Line| {
+                let groups: &[Group] = &l.groups;
+                (
+                    groups.first().and_then(|g| g.west),
+                    groups.last().and_then(|g| g.east),
+                )
+            };
+            let (above, here, below) = (ends(prev), ends(line), ends(next));
+            let trend = |a: Option<i64>, b: Option<i64>, c: Option<i64>| -> f64 {
+                match (a, b, c) {
                     (Some(a), Some(b), Some(c)) => ((a + c) as f64 / 2.0 - b as f64).abs(),
                     _ => 0.0,
                 }
             };
-            let dif = trend(Line::west) + trend(Line::east);
+            let dif = trend(above.0, here.0, below.0) + trend(above.1, here.1, below.1);
             if dif != 0.0 {
                 let (mut wl, mut wr, mut fl, mut fr) = (0i64, 0i64, 0i64, 0i64);
                 for g in groups {
@@ -1438,20 +1447,6 @@ struct Line {
     /// The photometric comparison of the line's fusible groups: census bits that differ, and
     /// bits set in either image (zero when it is off, or where nothing is textured).
     photo: [u32; 2],
-}
-
-impl Line {
-    fn possible(&self) -> bool {
-        self.groups.iter().any(|g| g.possible)
-    }
-
-    fn west(&self) -> Option<i64> {
-        self.groups.first().and_then(|g| g.west)
-    }
-
-    fn east(&self) -> Option<i64> {
-        self.groups.last().and_then(|g| g.east)
-    }
 }
 
 /// The census rows of line y of both images, when the photometric evidence is on, with the
