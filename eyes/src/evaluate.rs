@@ -485,6 +485,11 @@ enum LineSource<'c> {
 
 /// The spans of `a` and of `b` (each west to east, none overlapping) west to east into `out`.
 fn merge_by_west(a: &[Span], b: &[Span], out: &mut Vec<Span>) {
+    // Most lines of a large match's expansion have nothing of the added region: one copy.
+    if b.is_empty() {
+        out.extend_from_slice(a);
+        return;
+    }
     out.reserve(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
     while i < a.len() || j < b.len() {
