@@ -53,7 +53,6 @@ pub fn characterize(
     let n = grouping.region_count();
     let mut sums = vec![0u64; n];
     let mut area = vec![0u32; n];
-    let mut runs_per_region = vec![0u32; n];
     let mut location = vec![
         Location {
             line: u32::MAX,
@@ -86,7 +85,6 @@ pub fn characterize(
             };
         }
         bottom[r] = y as u32;
-        runs_per_region[r] += 1;
         area[r] += (end - start + 1) as u32;
         // Internal arrows, each once: across the east edge of a cell whose east neighbour is
         // in the run, and across the south edge of a cell whose south neighbour has the run's
@@ -112,34 +110,21 @@ pub fn characterize(
             }
         }
     }
-    // Intervals, grouped by region (a counting sort that keeps raster order within a region).
-    let mut interval_spans = Vec::with_capacity(n);
-    let mut total = 0u32;
-    for &count in &runs_per_region {
-        interval_spans.push(Span {
-            start: total,
-            len: count,
-        });
-        total += count;
-    }
-    let mut intervals = vec![
+    // Intervals, grouped by region (keeping raster order within a region).
+    let interval = |run: &crate::grouping::Run| Interval {
+        line: run.line,
+        start: run.start,
+        end: run.end,
+    };
+    let (intervals, interval_spans) = crate::grouped(
+        n,
+        runs.iter().map(|run| (run.label, interval(run))),
         Interval {
             line: 0,
             start: 0,
-            end: 0
-        };
-        total as usize
-    ];
-    let mut cursor: Vec<u32> = interval_spans.iter().map(|s| s.start).collect();
-    for run in runs {
-        let slot = &mut cursor[run.label as usize];
-        intervals[*slot as usize] = Interval {
-            line: run.line,
-            start: run.start,
-            end: run.end,
-        };
-        *slot += 1;
-    }
+            end: 0,
+        },
+    );
     // A trace has about two positions per interval of its region (one down each side), and a
     // point one: sized so that the pools rarely grow (and copy) while they are filled.
     let traced = 2 * runs.len() + n;

@@ -19,7 +19,7 @@ pub mod trace;
 mod union_find;
 
 use image::GrayImage;
-use protocol::{ExtractionParams, Region, RegionNetwork, Side};
+use protocol::{ExtractionParams, Region, RegionNetwork, Side, Span};
 
 /// Defaults chosen from measurements on real images; see `ARCHITECTURE.md`, "Defaults".
 pub const DEFAULT_CONTRAST: u8 = 8;
@@ -117,4 +117,30 @@ pub fn extract(image: &GrayImage, side: Side, frame: u64, params: &ExtractionPar
         grouping,
         network,
     }
+}
+
+/// `items` (key, value) grouped by key into one pool and one span per key in `0..keys`, each
+/// group in the items' order: a counting sort, into the layout of the message's pools.
+pub(crate) fn grouped<T: Copy>(
+    keys: usize,
+    items: impl Iterator<Item = (u32, T)> + Clone,
+    fill: T,
+) -> (Vec<T>, Vec<Span>) {
+    let mut spans = vec![Span { start: 0, len: 0 }; keys];
+    for (k, _) in items.clone() {
+        spans[k as usize].len += 1;
+    }
+    let mut total = 0;
+    for span in &mut spans {
+        span.start = total;
+        total += span.len;
+    }
+    let mut pool = vec![fill; total as usize];
+    let mut cursor: Vec<u32> = spans.iter().map(|s| s.start).collect();
+    for (k, value) in items {
+        let slot = &mut cursor[k as usize];
+        pool[*slot as usize] = value;
+        *slot += 1;
+    }
+    (pool, spans)
 }

@@ -146,21 +146,7 @@ impl Walked {
             });
         }
         // The insiders grouped by encloser, each group in the order of the regions.
-        let mut insider_spans = vec![Span { start: 0, len: 0 }; n];
-        for &(e, _) in &inside {
-            insider_spans[e as usize].len += 1;
-        }
-        let mut total = 0;
-        for span in &mut insider_spans {
-            span.start = total;
-            total += span.len;
-        }
-        let mut insiders = vec![0u32; inside.len()];
-        let mut cursor: Vec<u32> = insider_spans.iter().map(|s| s.start).collect();
-        for &(e, q) in &inside {
-            insiders[cursor[e as usize] as usize] = q;
-            cursor[e as usize] += 1;
-        }
+        let (insiders, insider_spans) = crate::grouped(n, inside.into_iter(), 0);
         Walked {
             outsiders,
             outsider_spans,
