@@ -583,7 +583,6 @@ impl Totals {
         (width_left, width_right): (i64, i64),
     ) -> Self {
         let groups: &[Group] = &line.groups;
-        let possible = groups.iter().any(|g| g.possible);
         let mut shape = line.doubt;
         if let (Some(prev), Some(next)) = (prev, next) {
             // Disparity smoothness along the outer vertical boundaries (each line's groups
@@ -647,6 +646,7 @@ impl Totals {
                 mean
             };
         }
+        let possible = fusible > 0;
         let intensity = if possible {
             exact(sum / fusible as f64)
         } else {
